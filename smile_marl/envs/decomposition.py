@@ -1,0 +1,377 @@
+"""MjModel → agents: the SMILE decomposition of a robot into one agent per actuated joint.
+
+This is the one module that reads MJCF structure. It answers three questions:
+
+* **Who are the agents?** One per actuator that drives a hinge or slide joint, named
+  ``joint_0 … joint_{n-1}`` in actuator order (TorchRL's PettingZoo wrapper groups such names as
+  ``"joint"`` with no configuration).
+* **Who is next to whom?** :attr:`Decomposition.adjacency`, the kinematic-tree adjacency between
+  the agents' joints: two joints are adjacent when they touch the same rigid link (a joint joins
+  its parent link to its child link; bodies welded to their parent belong to the parent's link).
+* **Where does each agent's state sit in the robot's observation?** :class:`ObservationLayout`
+  maps every element of the single-robot observation (the *state*, equal to Gymnasium's v5
+  observation) to the agents that own it. Elements owned by no agent (the root joint, bodies
+  without an actuated joint) form the global state ``s_g``. Each agent observes
+  ``s_i ⊕ s_g``, one gather from the state vector.
+
+Example:
+    >>> from smile_marl.envs.decomposition import Decomposition
+    >>> d = Decomposition.from_model("half_cheetah.xml")
+    >>> d.agents[:2], d.joint_names[:2]
+    (('joint_0', 'joint_1'), ('bthigh', 'bshin'))
+    >>> d.adjacency.astype(int)[0]
+    array([0, 1, 0, 1, 0, 0])
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+
+__all__ = [
+    "BodySegment",
+    "Decomposition",
+    "DofSegment",
+    "ObservationLayout",
+    "QposSegment",
+    "QvelSegment",
+    "Segment",
+    "load_model",
+]
+
+_JOINT_TYPE_NAMES = {
+    int(mujoco.mjtJoint.mjJNT_FREE): "free",
+    int(mujoco.mjtJoint.mjJNT_BALL): "ball",
+    int(mujoco.mjtJoint.mjJNT_SLIDE): "slide",
+    int(mujoco.mjtJoint.mjJNT_HINGE): "hinge",
+}
+_SUPPORTED_JOINTS = (int(mujoco.mjtJoint.mjJNT_SLIDE), int(mujoco.mjtJoint.mjJNT_HINGE))
+
+
+def gymnasium_asset(xml_file: str) -> str:
+    """Path of an XML file shipped with Gymnasium's MuJoCo envs (or ``xml_file`` if it exists)."""
+    if os.path.exists(xml_file):
+        return xml_file
+    import gymnasium.envs.mujoco as gym_mujoco
+
+    path = os.path.join(os.path.dirname(gym_mujoco.__file__), "assets", xml_file)
+    if not os.path.exists(path):
+        raise ValueError(
+            f"xml_file {xml_file!r} is neither an existing path nor one of Gymnasium's MuJoCo "
+            f"assets (looked in {os.path.dirname(path)})"
+        )
+    return path
+
+
+def load_model(source: Any) -> mujoco.MjModel:
+    """An ``MjModel`` from an MjModel, an MJCF path (or Gymnasium asset name), or a MuJoCo env."""
+    if isinstance(source, mujoco.MjModel):
+        return source
+    if isinstance(source, (str, os.PathLike)):
+        return mujoco.MjModel.from_xml_path(gymnasium_asset(os.fspath(source)))
+    model = getattr(getattr(source, "unwrapped", source), "model", None)
+    if isinstance(model, mujoco.MjModel):
+        return model
+    raise ValueError(
+        "expected an mujoco.MjModel, an MJCF path or a Gymnasium MuJoCo env, "
+        f"got {type(source).__name__}"
+    )
+
+
+def _name(model: mujoco.MjModel, obj: mujoco.mjtObj, idx: int) -> str:
+    return mujoco.mj_id2name(model, obj, idx) or f"#{idx}"
+
+
+@dataclass(frozen=True, eq=False)
+class Decomposition:
+    """The agents of a robot, their joints and actuators, and the kinematic adjacency.
+
+    All per-agent arrays have length ``n_agents`` and follow agent order (= actuator order).
+    """
+
+    agents: tuple[str, ...]
+    joint_names: tuple[str, ...]
+    actuator_names: tuple[str, ...]
+    joint_types: tuple[str, ...]
+    actuator_ids: np.ndarray  # [n] int
+    joint_ids: np.ndarray  # [n] int
+    qpos_adr: np.ndarray  # [n] int, address of each agent's joint in qpos
+    dof_adr: np.ndarray  # [n] int, address of each agent's joint in qvel
+    body_ids: np.ndarray  # [n] int, the child body each joint moves
+    parent_link_ids: np.ndarray  # [n] int, the link (body) each joint hangs from
+    ctrl_range: np.ndarray  # [n, 2] float64, (-inf, inf) where the actuator is not ctrllimited
+    adjacency: np.ndarray  # [n, n] bool, symmetric, False on the diagonal
+
+    @property
+    def n_agents(self) -> int:
+        return len(self.agents)
+
+    @classmethod
+    def from_model(cls, source: Any) -> Decomposition:
+        """Decompose a model (MjModel, MJCF path, Gymnasium asset name or MuJoCo env).
+
+        Raises:
+            ValueError: the model has no actuator, an actuator drives something other than a
+                single hinge or slide joint, or two actuators drive the same joint.
+        """
+        model = load_model(source)
+        if model.nu == 0:
+            raise ValueError("the model has no actuator: there is no joint to make an agent of")
+        joint_ids, seen = [], {}
+        for a in range(model.nu):
+            act = _name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a)
+            if model.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT:
+                trn = mujoco.mjtTrn(model.actuator_trntype[a]).name
+                raise ValueError(
+                    f"actuator {act!r} (index {a}) has transmission {trn}; one agent per joint "
+                    "needs every actuator to drive a joint (mjTRN_JOINT)"
+                )
+            j = int(model.actuator_trnid[a, 0])
+            jtype = int(model.jnt_type[j])
+            jname = _name(model, mujoco.mjtObj.mjOBJ_JOINT, j)
+            if jtype not in _SUPPORTED_JOINTS:
+                raise ValueError(
+                    f"actuator {act!r} (index {a}) drives {_JOINT_TYPE_NAMES[jtype]} joint "
+                    f"{jname!r}; only hinge and slide joints can be agents"
+                )
+            if j in seen:
+                raise ValueError(
+                    f"actuators {seen[j]!r} and {act!r} both drive joint {jname!r}; "
+                    "one agent per joint needs one actuator per joint"
+                )
+            seen[j] = act
+            joint_ids.append(j)
+
+        jids = np.asarray(joint_ids, dtype=np.int64)
+        bodies = model.jnt_bodyid[jids].astype(np.int64)
+
+        def link(body: int) -> int:
+            # Bodies welded to their parent (no joint) belong to the parent's rigid link.
+            while body != 0 and model.body_jntnum[body] == 0:
+                body = int(model.body_parentid[body])
+            return body
+
+        parents = np.array([link(int(model.body_parentid[b])) for b in bodies], dtype=np.int64)
+        ends = np.stack([parents, bodies], axis=1)  # the two links each joint touches
+        touch = (ends[:, None, :, None] == ends[None, :, None, :]).any(axis=(2, 3))
+        np.fill_diagonal(touch, False)
+
+        limited = model.actuator_ctrllimited.astype(bool)
+        ctrl = np.where(
+            limited[:, None], model.actuator_ctrlrange, np.array([-np.inf, np.inf])
+        ).astype(np.float64)
+
+        n = model.nu
+        return cls(
+            agents=tuple(f"joint_{i}" for i in range(n)),
+            joint_names=tuple(_name(model, mujoco.mjtObj.mjOBJ_JOINT, int(j)) for j in jids),
+            actuator_names=tuple(_name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in range(n)),
+            joint_types=tuple(_JOINT_TYPE_NAMES[int(model.jnt_type[j])] for j in jids),
+            actuator_ids=np.arange(n, dtype=np.int64),
+            joint_ids=jids,
+            qpos_adr=model.jnt_qposadr[jids].astype(np.int64),
+            dof_adr=model.jnt_dofadr[jids].astype(np.int64),
+            body_ids=bodies,
+            parent_link_ids=parents,
+            ctrl_range=ctrl,
+            adjacency=touch,
+        )
+
+    def agent_of_joint(self, joint_name: str) -> str:
+        """The agent that drives MJCF joint ``joint_name``."""
+        if joint_name not in self.joint_names:
+            raise ValueError(
+                f"joint {joint_name!r} is not driven by an agent; agent joints: {self.joint_names}"
+            )
+        return self.agents[self.joint_names.index(joint_name)]
+
+
+# --------------------------------------------------------------------------------------------
+# Observation layout: the state vector as a list of segments, each element owned by agents.
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A contiguous piece of the state vector read from one ``MjData`` field.
+
+    ``extract`` works on anything with the field as an attribute: an ``MjData`` (one robot) or
+    a namespace of stacked arrays with leading batch dimensions (many robots).
+    """
+
+    field: str
+
+    def extract(self, source: Any) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def owners(self, model: mujoco.MjModel, dec: Decomposition) -> list[tuple[str, list[int]]]:
+        """Per element: (a readable name, the agent indices that own it; [] means global)."""
+        raise NotImplementedError  # pragma: no cover
+
+
+def _dof_owner(dec: Decomposition) -> dict[int, int]:
+    return {int(d): i for i, d in enumerate(dec.dof_adr)}
+
+
+def _joint_of_dof(model: mujoco.MjModel, dof: int) -> str:
+    return _name(model, mujoco.mjtObj.mjOBJ_JOINT, int(model.dof_jntid[dof]))
+
+
+@dataclass(frozen=True)
+class QposSegment(Segment):
+    """``qpos[skip:]`` (Gymnasium excludes the root's x or x, y positions)."""
+
+    field: str = "qpos"
+    skip: int = 0
+
+    def extract(self, source: Any) -> np.ndarray:
+        return source.qpos[..., self.skip :]
+
+    def owners(self, model: mujoco.MjModel, dec: Decomposition) -> list[tuple[str, list[int]]]:
+        by_adr = {int(q): i for i, q in enumerate(dec.qpos_adr)}
+        out = []
+        for q in range(self.skip, model.nq):
+            j = int(np.searchsorted(model.jnt_qposadr, q, side="right") - 1)
+            name = _name(model, mujoco.mjtObj.mjOBJ_JOINT, j)
+            offset = q - int(model.jnt_qposadr[j])
+            label = f"qpos:{name}" + (f"[{offset}]" if model.jnt_type[j] < 2 else "")
+            out.append((label, [by_adr[q]] if q in by_adr else []))
+        return out
+
+
+@dataclass(frozen=True)
+class QvelSegment(Segment):
+    """``qvel``, optionally clipped to ``[-clip, clip]`` (Hopper and Walker2d clip at 10)."""
+
+    field: str = "qvel"
+    clip: float | None = None
+
+    def extract(self, source: Any) -> np.ndarray:
+        v = source.qvel
+        return v if self.clip is None else np.clip(v, -self.clip, self.clip)
+
+    def owners(self, model: mujoco.MjModel, dec: Decomposition) -> list[tuple[str, list[int]]]:
+        by_dof = _dof_owner(dec)
+        return [
+            (f"qvel:{_joint_of_dof(model, d)}", [by_dof[d]] if d in by_dof else [])
+            for d in range(model.nv)
+        ]
+
+
+@dataclass(frozen=True)
+class DofSegment(Segment):
+    """A per-degree-of-freedom field from ``start`` on, e.g. ``qfrc_actuator[6:]``."""
+
+    field: str = "qfrc_actuator"
+    start: int = 0
+
+    def extract(self, source: Any) -> np.ndarray:
+        return getattr(source, self.field)[..., self.start :]
+
+    def owners(self, model: mujoco.MjModel, dec: Decomposition) -> list[tuple[str, list[int]]]:
+        by_dof = _dof_owner(dec)
+        return [
+            (f"{self.field}:{_joint_of_dof(model, d)}", [by_dof[d]] if d in by_dof else [])
+            for d in range(self.start, model.nv)
+        ]
+
+
+@dataclass(frozen=True)
+class BodySegment(Segment):
+    """A per-body field (``cinert`` 10 wide, ``cvel`` and ``cfrc_ext`` 6 wide) from body
+    ``start`` on, flattened body by body, optionally clipped to ``clip=(low, high)``.
+
+    A body's block belongs to every agent whose joint moves that body; blocks of bodies that no
+    agent moves (the root, welded bodies) are global.
+    """
+
+    field: str = "cfrc_ext"
+    start: int = 1
+    clip: tuple[float, float] | None = None
+
+    def extract(self, source: Any) -> np.ndarray:
+        v = getattr(source, self.field)[..., self.start :, :]
+        if self.clip is not None:
+            v = np.clip(v, self.clip[0], self.clip[1])
+        return v.reshape(*v.shape[:-2], -1)
+
+    def owners(self, model: mujoco.MjModel, dec: Decomposition) -> list[tuple[str, list[int]]]:
+        width = getattr(mujoco.MjData(model), self.field).shape[-1]
+        out = []
+        for b in range(self.start, model.nbody):
+            agents = [i for i, body in enumerate(dec.body_ids) if body == b]
+            bname = _name(model, mujoco.mjtObj.mjOBJ_BODY, b)
+            out += [(f"{self.field}:{bname}[{k}]", agents) for k in range(width)]
+        return out
+
+
+class ObservationLayout:
+    """Where each agent's local state ``s_i`` and the global state ``s_g`` sit.
+
+    Attributes:
+        segments: the state vector, in order.
+        state_dim: ``S``, the length of the single-robot observation.
+        local_dim: ``L``, the width of every ``s_i``.
+        global_dim: ``G``, the width of ``s_g``.
+        local_index: ``[n, L]`` indices of each agent's ``s_i`` in the state vector.
+        global_index: ``[G]`` indices of ``s_g`` in the state vector.
+        obs_index: ``[n, L + G]``; agent ``i``'s observation is ``state[obs_index[i]]``.
+        local_slice, global_slice: where ``s_i`` and ``s_g`` sit in an agent's observation.
+        state_labels: a readable name per state element, e.g. ``"qvel:bthigh"``.
+    """
+
+    def __init__(
+        self, model: mujoco.MjModel, dec: Decomposition, segments: Sequence[Segment]
+    ) -> None:
+        self.segments: tuple[Segment, ...] = tuple(segments)
+        labels: list[str] = []
+        owners: list[list[int]] = []
+        for seg in self.segments:
+            for label, agents in seg.owners(model, dec):
+                labels.append(label)
+                owners.append(agents)
+        n = dec.n_agents
+        local = [[k for k, o in enumerate(owners) if i in o] for i in range(n)]
+        widths = {dec.agents[i]: len(idx) for i, idx in enumerate(local)}
+        if len(set(widths.values())) != 1:
+            raise ValueError(f"agents would observe local states of different widths: {widths}")
+        self.state_labels: tuple[str, ...] = tuple(labels)
+        self.state_dim = len(labels)
+        self.local_index = np.asarray(local, dtype=np.int64).reshape(n, -1)
+        self.global_index = np.asarray([k for k, o in enumerate(owners) if not o], dtype=np.int64)
+        self.local_dim = int(self.local_index.shape[1])
+        self.global_dim = len(self.global_index)
+        self.obs_dim = self.local_dim + self.global_dim
+        self.obs_index = np.concatenate(
+            [self.local_index, np.broadcast_to(self.global_index, (n, self.global_dim))], axis=1
+        )
+        self.local_slice = slice(0, self.local_dim)
+        self.global_slice = slice(self.local_dim, self.obs_dim)
+
+    def state(self, source: Any) -> np.ndarray:
+        """The single-robot observation ``[..., S]`` from an MjData or stacked fields."""
+        parts = [seg.extract(source) for seg in self.segments]
+        return parts[0].copy() if len(parts) == 1 else np.concatenate(parts, axis=-1)
+
+    def agent_observations(self, state: np.ndarray) -> np.ndarray:
+        """``[..., S]`` state → ``[..., n, L + G]`` float32 agent observations."""
+        return state[..., self.obs_index].astype(np.float32)
+
+    def observation_labels(self, agent_index: int) -> tuple[str, ...]:
+        """A readable name per element of agent ``agent_index``'s observation."""
+        return tuple(self.state_labels[k] for k in self.obs_index[agent_index])
+
+    def as_dict(self) -> dict[str, Any]:
+        """The layout as plain values (for env metadata and logging)."""
+        return {
+            "local_dim": self.local_dim,
+            "global_dim": self.global_dim,
+            "state_dim": self.state_dim,
+            "local_slice": (self.local_slice.start, self.local_slice.stop),
+            "global_slice": (self.global_slice.start, self.global_slice.stop),
+        }

@@ -1,0 +1,359 @@
+"""The PettingZoo ParallelEnv over a robot: one agent per actuated joint.
+
+:class:`JointsEnv` holds the invariants shared by every robot (validation, seeding, truncation,
+instability handling, rendering); the robot-specific physics comes from a
+:class:`~smile_marl.envs.robots.Robot` spec. Each registered robot is a thin subclass in its own
+versioned module (``half_cheetah_joints_v0.py`` …) whose docstring is its specification.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import gymnasium
+import mujoco
+import numpy as np
+from gymnasium.utils import EzPickle, seeding
+from pettingzoo import ParallelEnv
+
+from smile_marl.envs.decomposition import Decomposition, ObservationLayout
+from smile_marl.envs.robots import Robot
+
+__all__ = ["JointsEnv"]
+
+_RENDER_MODES = ("rgb_array", "depth_array")
+_BAD_STATE_WARNINGS = (
+    int(mujoco.mjtWarning.mjWARN_BADQACC),
+    int(mujoco.mjtWarning.mjWARN_BADQPOS),
+    int(mujoco.mjtWarning.mjWARN_BADQVEL),
+)
+
+
+class JointsEnv(ParallelEnv, EzPickle):
+    """One agent per actuated joint of a MuJoCo robot (base class; use a registered robot).
+
+    Keyword Args:
+        max_cycles: steps after which every agent is truncated (Gymnasium's TimeLimit: 1000).
+        render_mode: ``None``, ``"rgb_array"`` or ``"depth_array"`` (headless: set
+            ``MUJOCO_GL=egl``), or ``"human"`` where a display exists.
+        width, height, camera_id, camera_name, max_geom, visual_options: rendering, as in
+            Gymnasium's ``MujocoEnv``.
+        per_agent_ctrl_cost: if True, agent ``i``'s reward is the team reward with the control
+            cost replaced by its own, ``-ctrl_cost_weight * a_i**2`` (deviates from
+            Gymnasium; off by default).
+        **robot_kwargs: the robot's Gymnasium v5 arguments (``ctrl_cost_weight``, ...).
+    """
+
+    robot_cls: ClassVar[type[Robot]]
+    env_id: ClassVar[str]
+    metadata: ClassVar[dict[str, Any]] = {
+        "render_modes": list(_RENDER_MODES),
+        "is_parallelizable": True,
+    }
+
+    def __init__(
+        self,
+        *,
+        max_cycles: int = 1000,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 480,
+        camera_id: int | None = None,
+        camera_name: str | None = None,
+        max_geom: int = 1000,
+        visual_options: dict[int, bool] | None = None,
+        per_agent_ctrl_cost: bool = False,
+        **robot_kwargs: Any,
+    ) -> None:
+        EzPickle.__init__(
+            self,
+            max_cycles=max_cycles,
+            render_mode=render_mode,
+            width=width,
+            height=height,
+            camera_id=camera_id,
+            camera_name=camera_name,
+            max_geom=max_geom,
+            visual_options=visual_options,
+            per_agent_ctrl_cost=per_agent_ctrl_cost,
+            **robot_kwargs,
+        )
+        if render_mode is not None and render_mode not in (*_RENDER_MODES, "human"):
+            raise ValueError(
+                f"render_mode must be None, 'human' or one of {list(_RENDER_MODES)}, "
+                f"got {render_mode!r}"
+            )
+        self._check_max_cycles(max_cycles)
+        self.robot: Robot = self.robot_cls(**robot_kwargs)
+        self.model: mujoco.MjModel = self.robot.load_model()
+        self.model.vis.global_.offwidth = max(self.model.vis.global_.offwidth, width)
+        self.model.vis.global_.offheight = max(self.model.vis.global_.offheight, height)
+        self.data = mujoco.MjData(self.model)
+        self.init_qpos = self.data.qpos.ravel().copy()
+        self.init_qvel = self.data.qvel.ravel().copy()
+
+        self.decomposition = Decomposition.from_model(self.model)
+        self.layout = ObservationLayout(self.model, self.decomposition, self.robot.segments(self.model))
+        self.possible_agents: list[str] = list(self.decomposition.agents)
+        self.agents: list[str] = []
+        self._index = {a: i for i, a in enumerate(self.possible_agents)}
+        self.max_cycles = max_cycles
+        self.per_agent_ctrl_cost = bool(per_agent_ctrl_cost)
+        self.render_mode = render_mode
+
+        lo, hi = self.decomposition.ctrl_range.T
+        self._ctrl_lo, self._ctrl_hi = lo, hi
+        self._ctrl_lo32, self._ctrl_hi32 = lo.astype(np.float32), hi.astype(np.float32)
+        self._action_spaces = {
+            a: gymnasium.spaces.Box(
+                np.float32(lo[i]), np.float32(hi[i]), (1,), np.float32
+            )
+            for i, a in enumerate(self.possible_agents)
+        }
+        # Spaces of different agents must be distinct objects so each can be seeded on its own.
+        self._observation_spaces = {
+            a: gymnasium.spaces.Box(-np.inf, np.inf, (self.layout.obs_dim,), np.float32)
+            for a in self.possible_agents
+        }
+        self.state_space = gymnasium.spaces.Box(
+            -np.inf, np.inf, (self.layout.state_dim,), np.float64
+        )
+        self.metadata = {
+            **type(self).metadata,
+            "name": getattr(type(self), "env_id", type(self).__name__),
+            "render_fps": int(np.round(1.0 / self.dt)),
+            "observation_layout": self.layout.as_dict(),
+            "adjacency": self.decomposition.adjacency.copy(),
+            "joint_names": dict(zip(self.possible_agents, self.decomposition.joint_names)),
+        }
+        self._rng, self._seed = seeding.np_random()
+        self._steps = 0
+        self._needs_reset = True
+        self._state = self.layout.state(self.data)
+        self._renderer: Any = None
+        self._render_kwargs = {
+            "width": width,
+            "height": height,
+            "camera_id": camera_id,
+            "camera_name": camera_name,
+            "max_geom": max_geom,
+            "visual_options": visual_options,
+        }
+
+    # -- spaces ----------------------------------------------------------------------------------
+    def observation_space(self, agent: str) -> gymnasium.spaces.Box:
+        try:
+            return self._observation_spaces[agent]
+        except KeyError:
+            raise ValueError(self._unknown_agent(agent)) from None
+
+    def action_space(self, agent: str) -> gymnasium.spaces.Box:
+        try:
+            return self._action_spaces[agent]
+        except KeyError:
+            raise ValueError(self._unknown_agent(agent)) from None
+
+    def _unknown_agent(self, agent: Any) -> str:
+        return f"unknown agent {agent!r}; this env's agents are {self.possible_agents}"
+
+    @property
+    def dt(self) -> float:
+        return float(self.model.opt.timestep * self.robot.frame_skip)
+
+    @property
+    def np_random(self) -> np.random.Generator:
+        return self._rng
+
+    @staticmethod
+    def _check_max_cycles(value: Any) -> None:
+        if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 1:
+            raise ValueError(f"max_cycles must be a positive int, got {value!r}")
+
+    # -- core API --------------------------------------------------------------------------------
+    def reset(
+        self, seed: int | None = None, options: dict | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
+        """Reset as Gymnasium's ``MujocoEnv.reset`` does: same seed → same initial state."""
+        if seed is not None:
+            self._rng, self._seed = seeding.np_random(seed)
+        mujoco.mj_resetData(self.model, self.data)
+        qpos, qvel = self.robot.reset_noise(self._rng, self.init_qpos, self.init_qvel)
+        self.data.qpos[:] = qpos
+        self.data.qvel[:] = qvel
+        mujoco.mj_forward(self.model, self.data)
+        if self.robot.needs_rne_post_constraint:
+            mujoco.mj_rnePostConstraint(self.model, self.data)
+        self.agents = self.possible_agents[:]
+        self._steps = 0
+        self._needs_reset = False
+        self._state = self.layout.state(self.data)
+        info = self._info(np.zeros(self.robot.position_dims), dict.fromkeys(
+            self.robot.reward_term_names(), 0.0), unstable=False)
+        return self._observations(self._state), self._per_agent_infos(info, None)
+
+    def step(self, actions: dict[str, Any]) -> tuple[
+        dict[str, np.ndarray],
+        dict[str, float],
+        dict[str, bool],
+        dict[str, bool],
+        dict[str, dict[str, Any]],
+    ]:
+        """Step every agent's joint at once. Raises before the simulation moves on bad input."""
+        if self._needs_reset:
+            raise RuntimeError(
+                "step() called before reset() or after the episode ended "
+                "(every agent terminated or truncated); call reset() first"
+            )
+        action = self._validated_action(actions)
+        self._check_max_cycles(self.max_cycles)
+        if action.dtype == np.float32:
+            action = np.minimum(np.maximum(action, self._ctrl_lo32), self._ctrl_hi32)
+        else:
+            action = np.minimum(np.maximum(action, self._ctrl_lo), self._ctrl_hi)
+
+        model, data, robot = self.model, self.data, self.robot
+        before = robot.position(model, data)
+        warnings_before = sum(data.warning[w].number for w in _BAD_STATE_WARNINGS)
+        data.ctrl[:] = action
+        mujoco.mj_step(model, data, nstep=robot.frame_skip)
+        if robot.needs_rne_post_constraint:
+            mujoco.mj_rnePostConstraint(model, data)
+        after = robot.position(model, data)
+        velocity = (after - before) / self.dt
+        state = self.layout.state(data)
+        self._steps += 1
+
+        unstable = (
+            sum(data.warning[w].number for w in _BAD_STATE_WARNINGS) != warnings_before
+            or not np.isfinite(state).all()
+        )
+        if unstable:
+            # MuJoCo resets a diverged simulation by itself; nothing here is a real transition.
+            state = np.nan_to_num(state, nan=0.0, posinf=0.0, neginf=0.0)
+            velocity = np.zeros_like(velocity)
+            terms = dict.fromkeys(robot.reward_term_names(), 0.0)
+            reward, terminated, truncated = 0.0, False, True
+        else:
+            reward, terms = robot.reward(velocity, action, data)
+            terminated = robot.terminates(data)
+            truncated = self._steps >= self.max_cycles
+        self._state = state
+        reward = float(reward)
+        info = self._info(velocity, terms, unstable=unstable)
+        infos = self._per_agent_infos(info, action)
+        obs = self._observations(state)
+        agents = self.agents
+        if self.per_agent_ctrl_cost:
+            rewards = {
+                a: float(reward - terms["reward_ctrl"] + infos[a]["reward_ctrl_agent"])
+                for a in agents
+            }
+        else:
+            rewards = dict.fromkeys(agents, reward)
+        terminations = dict.fromkeys(agents, bool(terminated))
+        truncations = dict.fromkeys(agents, bool(truncated))
+        if terminated or truncated:
+            self.agents = []
+            self._needs_reset = True
+        return obs, rewards, terminations, truncations, infos
+
+    def state(self) -> np.ndarray:
+        """The single-robot observation, equal to Gymnasium v5's observation (float64)."""
+        return self._state.copy()
+
+    # -- helpers ---------------------------------------------------------------------------------
+    def _observations(self, state: np.ndarray) -> dict[str, np.ndarray]:
+        obs = self.layout.agent_observations(state)
+        return dict(zip(self.possible_agents, obs))
+
+    def _info(self, velocity: np.ndarray, terms: dict[str, Any], *, unstable: bool) -> dict:
+        info = self.robot.position_info(self.model, self.data)
+        info.update(self.robot.velocity_info(velocity))
+        info.update(terms)
+        info["unstable"] = unstable
+        return info
+
+    def _per_agent_infos(self, info: dict, action: np.ndarray | None) -> dict[str, dict]:
+        if not self.per_agent_ctrl_cost:
+            return {a: dict(info) for a in self.possible_agents}
+        w = self.robot.params["ctrl_cost_weight"]
+        own = np.zeros(len(self.possible_agents)) if action is None else -w * np.square(action)
+        return {
+            a: {**info, "reward_ctrl_agent": float(own[i])}
+            for i, a in enumerate(self.possible_agents)
+        }
+
+    def _validated_action(self, actions: Any) -> np.ndarray:
+        """``{agent: array (1,)}`` → ``[n]`` array, or a ValueError naming the agent."""
+        agents = self.possible_agents
+        if isinstance(actions, dict) and len(actions) == len(agents):
+            try:
+                arr = np.array([actions[a] for a in agents])
+            except (KeyError, ValueError, TypeError):
+                arr = None
+            if (
+                arr is not None
+                and arr.shape == (len(agents), 1)
+                and arr.dtype.kind in "fiu"
+                and np.isfinite(arr).all()
+            ):
+                return arr[:, 0] if arr.dtype.kind == "f" else arr[:, 0].astype(np.float64)
+        raise ValueError(self._diagnose(actions))
+
+    def _diagnose(self, actions: Any) -> str:
+        if not isinstance(actions, dict):
+            return f"actions must be a dict {{agent: action}}, got {type(actions).__name__}"
+        extra = [a for a in actions if a not in self._index]
+        if extra:
+            return f"actions for unknown agent(s) {extra}; this env's agents are {self.agents}"
+        missing = [a for a in self.possible_agents if a not in actions]
+        if missing:
+            return (
+                f"missing action for agent(s) {missing}: every live agent acts each step "
+                f"(live agents: {self.agents})"
+            )
+        for a in self.possible_agents:
+            space = self._action_spaces[a]
+            try:
+                v = np.asarray(actions[a])
+            except Exception as err:  # noqa: BLE001 - report any conversion failure
+                return f"action for agent {a!r} is not an array: {err}"
+            if v.dtype.kind not in "fiu":
+                return f"action for agent {a!r} must be numeric like {space}, got dtype {v.dtype}"
+            if v.shape != (1,):
+                return (
+                    f"action for agent {a!r} must have shape (1,) as in {space}, "
+                    f"got shape {v.shape}"
+                )
+            if not np.isfinite(v).all():
+                return f"action for agent {a!r} is not finite: {v.tolist()} (NaN or Inf)"
+        return f"invalid actions {actions!r}"  # pragma: no cover - unreachable in practice
+
+    # -- rendering -------------------------------------------------------------------------------
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gymnasium.logger.warn(
+                "render() called without a render_mode; pass render_mode='rgb_array' to make()"
+            )
+            return None
+        if self._renderer is None:
+            from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+
+            kw = self._render_kwargs
+            self._renderer = MujocoRenderer(
+                self.model,
+                self.data,
+                self.robot.camera_config(),
+                kw["width"],
+                kw["height"],
+                kw["max_geom"],
+                kw["camera_id"],
+                kw["camera_name"],
+                kw["visual_options"] or {},
+            )
+        return self._renderer.render(self.render_mode)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
