@@ -350,11 +350,21 @@ class ObservationLayout:
         self.obs_index = np.concatenate(
             [self.local_index, np.broadcast_to(self.global_index, (n, self.global_dim))], axis=1
         )
+        plain = (
+            len(self.segments) == 2
+            and type(self.segments[0]) is QposSegment
+            and type(self.segments[1]) is QvelSegment
+            and self.segments[1].clip is None
+        )
+        self._qpos_qvel: int | None = self.segments[0].skip if plain else None  # type: ignore[attr-defined]
         self.local_slice = slice(0, self.local_dim)
         self.global_slice = slice(self.local_dim, self.obs_dim)
 
     def state(self, source: Any) -> np.ndarray:
         """The single-robot observation ``[..., S]`` from an MjData or stacked fields."""
+        if self._qpos_qvel is not None:  # the common case, without per-segment calls
+            skip = self._qpos_qvel
+            return np.concatenate((source.qpos[..., skip:], source.qvel), axis=-1)
         parts = [seg.extract(source) for seg in self.segments]
         return parts[0].copy() if len(parts) == 1 else np.concatenate(parts, axis=-1)
 

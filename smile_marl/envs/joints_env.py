@@ -8,6 +8,8 @@ versioned module (``half_cheetah_joints_v0.py`` …) whose docstring is its spec
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import gymnasium
@@ -21,12 +23,9 @@ from smile_marl.envs.robots import Robot
 
 __all__ = ["JointsEnv"]
 
+_add_reduce = np.add.reduce
+
 _RENDER_MODES = ("rgb_array", "depth_array")
-_BAD_STATE_WARNINGS = (
-    int(mujoco.mjtWarning.mjWARN_BADQACC),
-    int(mujoco.mjtWarning.mjWARN_BADQPOS),
-    int(mujoco.mjtWarning.mjWARN_BADQVEL),
-)
 
 
 class JointsEnv(ParallelEnv, EzPickle):
@@ -97,7 +96,12 @@ class JointsEnv(ParallelEnv, EzPickle):
         self.possible_agents: list[str] = list(self.decomposition.agents)
         self.agents: list[str] = []
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
+        self._n_agents = len(self.possible_agents)
+        self._action_batch_shape = (self._n_agents, 1)
+        self._all_true = dict.fromkeys(self.possible_agents, True)
+        self._all_false = dict.fromkeys(self.possible_agents, False)
         self.max_cycles = max_cycles
+        self._checked_max_cycles = max_cycles
         self.per_agent_ctrl_cost = bool(per_agent_ctrl_cost)
         self.render_mode = render_mode
 
@@ -181,14 +185,20 @@ class JointsEnv(ParallelEnv, EzPickle):
         self.data.qpos[:] = qpos
         self.data.qvel[:] = qvel
         mujoco.mj_forward(self.model, self.data)
+        self._frame_skip = self.robot.frame_skip
+        self._dt = self.dt
+        self._min_step_time = (self._frame_skip - 0.5) * float(self.model.opt.timestep)
         if self.robot.needs_rne_post_constraint:
             mujoco.mj_rnePostConstraint(self.model, self.data)
         self.agents = self.possible_agents[:]
         self._steps = 0
         self._needs_reset = False
         self._state = self.layout.state(self.data)
-        info = self._info(np.zeros(self.robot.position_dims), dict.fromkeys(
-            self.robot.reward_term_names(), 0.0), unstable=False)
+        info = self._info(
+            self.robot.zero_velocity(),
+            dict.fromkeys(self.robot.reward_term_names(), 0.0),
+            unstable=False,
+        )
         return self._observations(self._state), self._per_agent_infos(info, None)
 
     def step(self, actions: dict[str, Any]) -> tuple[
@@ -205,7 +215,9 @@ class JointsEnv(ParallelEnv, EzPickle):
                 "(every agent terminated or truncated); call reset() first"
             )
         action = self._validated_action(actions)
-        self._check_max_cycles(self.max_cycles)
+        if self.max_cycles is not self._checked_max_cycles:  # parallel_api_test assigns it
+            self._check_max_cycles(self.max_cycles)
+            self._checked_max_cycles = self.max_cycles
         if action.dtype == np.float32:
             action = np.minimum(np.maximum(action, self._ctrl_lo32), self._ctrl_hi32)
         else:
@@ -213,24 +225,24 @@ class JointsEnv(ParallelEnv, EzPickle):
 
         model, data, robot = self.model, self.data, self.robot
         before = robot.position(model, data)
-        warnings_before = sum(data.warning[w].number for w in _BAD_STATE_WARNINGS)
+        time_before = data.time
         data.ctrl[:] = action
-        mujoco.mj_step(model, data, nstep=robot.frame_skip)
+        mujoco.mj_step(model, data, nstep=self._frame_skip)
         if robot.needs_rne_post_constraint:
             mujoco.mj_rnePostConstraint(model, data)
         after = robot.position(model, data)
-        velocity = (after - before) / self.dt
+        velocity = (after - before) / self._dt
         state = self.layout.state(data)
         self._steps += 1
 
-        unstable = (
-            sum(data.warning[w].number for w in _BAD_STATE_WARNINGS) != warnings_before
-            or not np.isfinite(state).all()
+        # MuJoCo resets a diverged simulation by itself (mj_resetData, time back to 0) and goes
+        # on; a step that advanced less time than its substeps did has been through that reset.
+        unstable = data.time < time_before + self._min_step_time or not math.isfinite(
+            _add_reduce(state, None)
         )
         if unstable:
-            # MuJoCo resets a diverged simulation by itself; nothing here is a real transition.
             state = np.nan_to_num(state, nan=0.0, posinf=0.0, neginf=0.0)
-            velocity = np.zeros_like(velocity)
+            velocity = robot.zero_velocity()
             terms = dict.fromkeys(robot.reward_term_names(), 0.0)
             reward, terminated, truncated = 0.0, False, True
         else:
@@ -250,8 +262,9 @@ class JointsEnv(ParallelEnv, EzPickle):
             }
         else:
             rewards = dict.fromkeys(agents, reward)
-        terminations = dict.fromkeys(agents, bool(terminated))
-        truncations = dict.fromkeys(agents, bool(truncated))
+        terminated, truncated = bool(terminated), bool(truncated)
+        terminations = (self._all_true if terminated else self._all_false).copy()
+        truncations = (self._all_true if truncated else self._all_false).copy()
         if terminated or truncated:
             self.agents = []
             self._needs_reset = True
@@ -263,19 +276,19 @@ class JointsEnv(ParallelEnv, EzPickle):
 
     # -- helpers ---------------------------------------------------------------------------------
     def _observations(self, state: np.ndarray) -> dict[str, np.ndarray]:
-        obs = self.layout.agent_observations(state)
+        obs = state.astype(np.float32).take(self.layout.obs_index)
         return dict(zip(self.possible_agents, obs))
 
-    def _info(self, velocity: np.ndarray, terms: dict[str, Any], *, unstable: bool) -> dict:
-        info = self.robot.position_info(self.model, self.data)
-        info.update(self.robot.velocity_info(velocity))
+    def _info(self, velocity: Any, terms: dict[str, Any], *, unstable: bool) -> dict:
+        info = self.robot.info(self.model, self.data, velocity)
         info.update(terms)
         info["unstable"] = unstable
         return info
 
     def _per_agent_infos(self, info: dict, action: np.ndarray | None) -> dict[str, dict]:
         if not self.per_agent_ctrl_cost:
-            return {a: dict(info) for a in self.possible_agents}
+            copy = info.copy
+            return {a: copy() for a in self.possible_agents}
         w = self.robot.params["ctrl_cost_weight"]
         own = np.zeros(len(self.possible_agents)) if action is None else -w * np.square(action)
         return {
@@ -285,23 +298,30 @@ class JointsEnv(ParallelEnv, EzPickle):
 
     def _validated_action(self, actions: Any) -> np.ndarray:
         """``{agent: array (1,)}`` → ``[n]`` array, or a ValueError naming the agent."""
-        agents = self.possible_agents
-        if isinstance(actions, dict) and len(actions) == len(agents):
-            try:
-                arr = np.array([actions[a] for a in agents])
-            except (KeyError, ValueError, TypeError):
-                arr = None
-            if (
-                arr is not None
-                and arr.shape == (len(agents), 1)
-                and arr.dtype.kind in "fiu"
-                and np.isfinite(arr).all()
-            ):
-                return arr[:, 0] if arr.dtype.kind == "f" else arr[:, 0].astype(np.float64)
-        raise ValueError(self._diagnose(actions))
+        try:  # fast path: a dict of float arrays of shape (1,), one per agent
+            if len(actions) == self._n_agents:
+                arr = np.array([actions[a] for a in self.possible_agents])
+                if (
+                    arr.shape == self._action_batch_shape
+                    and arr.dtype.kind == "f"
+                    and math.isfinite(_add_reduce(arr, None))
+                ):
+                    return arr.reshape(self._n_agents)
+        except (KeyError, ValueError, TypeError):
+            pass
+        return self._slow_validated_action(actions)
 
-    def _diagnose(self, actions: Any) -> str:
-        if not isinstance(actions, dict):
+    def _slow_validated_action(self, actions: Any) -> np.ndarray:
+        error = self._diagnose(actions)
+        if error is not None:
+            raise ValueError(error)
+        # Valid but not float arrays (lists, ints, float scalars in (1,)-lists): convert.
+        return np.array(
+            [np.asarray(actions[a], dtype=np.float64) for a in self.possible_agents]
+        ).reshape(self._n_agents)
+
+    def _diagnose(self, actions: Any) -> str | None:
+        if not isinstance(actions, Mapping):
             return f"actions must be a dict {{agent: action}}, got {type(actions).__name__}"
         extra = [a for a in actions if a not in self._index]
         if extra:
@@ -327,7 +347,7 @@ class JointsEnv(ParallelEnv, EzPickle):
                 )
             if not np.isfinite(v).all():
                 return f"action for agent {a!r} is not finite: {v.tolist()} (NaN or Inf)"
-        return f"invalid actions {actions!r}"  # pragma: no cover - unreachable in practice
+        return None
 
     # -- rendering -------------------------------------------------------------------------------
     def render(self) -> np.ndarray | None:

@@ -30,6 +30,7 @@ __all__ = ["ROBOTS", "Ant", "HalfCheetah", "Hopper", "Humanoid", "ManySegmentSwi
            "Swimmer", "Walker2d", "many_segment_swimmer_xml"]
 
 _INF = float("inf")
+_add_reduce = np.add.reduce
 
 
 class Robot:
@@ -59,6 +60,8 @@ class Robot:
             )
         self.params: dict[str, Any] = {**self.defaults, **params}
         p = self.params
+        self._forward_reward_weight = p["forward_reward_weight"]
+        self._ctrl_cost_weight = p["ctrl_cost_weight"]
         for key in ("frame_skip",):
             if not isinstance(p[key], (int, np.integer)) or p[key] < 1:
                 raise ValueError(f"{key} must be a positive int, got {p[key]!r}")
@@ -94,9 +97,10 @@ class Robot:
         skip = self.position_dims if self.params["exclude_current_positions_from_observation"] else 0
         return [QposSegment(skip=skip), QvelSegment()]
 
-    def position(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
-        """The position whose change rewards progress (a copy)."""
-        return data.qpos[: self.position_dims].copy()
+    def position(self, model: mujoco.MjModel, data: mujoco.MjData) -> Any:
+        """The position whose change rewards progress: a float for ``position_dims == 1``,
+        else a ``(2,)`` array (x, y); always a copy."""
+        return data.qpos[0] if self.position_dims == 1 else data.qpos[:2].copy()
 
     def healthy(self, data: mujoco.MjData) -> bool:
         return True
@@ -105,7 +109,8 @@ class Robot:
         return False
 
     def ctrl_cost(self, action: np.ndarray, data: mujoco.MjData) -> Any:
-        return self.params["ctrl_cost_weight"] * np.sum(np.square(action))
+        # np.add.reduce is np.sum's reduction: bitwise equal to Gymnasium's np.sum(np.square(a)).
+        return self._ctrl_cost_weight * _add_reduce(np.square(action), None)
 
     def contact_cost(self, data: mujoco.MjData) -> Any:
         return None
@@ -117,11 +122,16 @@ class Robot:
         return {"x_position": data.qpos[0]}
 
     # -- shared ----------------------------------------------------------------------------------
+    def zero_velocity(self) -> Any:
+        return 0.0 if self.position_dims == 1 else np.zeros(2)
+
     def reward(
-        self, velocity: np.ndarray, action: np.ndarray, data: mujoco.MjData
+        self, velocity: Any, action: np.ndarray, data: mujoco.MjData
     ) -> tuple[Any, dict[str, Any]]:
         """``(reward, terms)`` exactly as Gymnasium's ``_get_rew``; terms sum to the reward."""
-        forward = self.params["forward_reward_weight"] * velocity[0]
+        forward = self._forward_reward_weight * (
+            velocity if self.position_dims == 1 else velocity[0]
+        )
         survive = self.survive_reward(data)
         ctrl = self.ctrl_cost(action, data)
         contact = self.contact_cost(data)
@@ -134,10 +144,15 @@ class Robot:
             terms["reward_survive"] = survive
         return rewards - costs, terms
 
-    def velocity_info(self, velocity: np.ndarray) -> dict[str, Any]:
+    def info(self, model: mujoco.MjModel, data: mujoco.MjData, velocity: np.ndarray) -> dict:
+        """Gymnasium's step info without the reward terms: positions, then velocities."""
+        info = self.position_info(model, data)
         if self.position_dims == 1:
-            return {"x_velocity": velocity[0]}
-        return {"x_velocity": velocity[0], "y_velocity": velocity[1]}
+            info["x_velocity"] = velocity
+        else:
+            info["x_velocity"] = velocity[0]
+            info["y_velocity"] = velocity[1]
+        return info
 
     def reward_term_names(self) -> tuple[str, ...]:
         names = ["reward_forward", "reward_ctrl"]

@@ -1,0 +1,123 @@
+"""Steps/s of smile/HalfCheetahJoints-v0 through the PettingZoo dict API, side by side with
+Gymnasium HalfCheetah-v5 (``gym.make``, with its default wrappers) and MaMuJoCo HalfCheetah 6x1
+(Gymnasium-Robotics, ``pip install -e ".[bench]"``), in one process.
+
+Random actions are drawn up front (the same numbers for every contender); building the per-agent
+action dict is part of the multi-agent API's cost and is timed. Episodes reset when they end.
+Contenders run interleaved for ``--rounds`` rounds; the table shows the median of the rounds and
+each contender's ratio to Gymnasium's single-agent rate.
+
+    python benchmarks/env_speed.py [--steps 20000] [--rounds 5] [--out docs/benchmarks/env_speed.md]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+import warnings
+from collections.abc import Callable
+
+import numpy as np
+
+warnings.filterwarnings("ignore")
+
+
+def _actions(steps: int, n: int = 6) -> np.ndarray:
+    return np.random.default_rng(0).uniform(-1, 1, size=(steps, n)).astype(np.float32)
+
+
+def bench_gymnasium(steps: int) -> float:
+    import gymnasium as gym
+
+    env = gym.make("HalfCheetah-v5")
+    acts = _actions(steps)
+    env.reset(seed=0)
+    t0 = time.perf_counter()
+    for t in range(steps):
+        _, _, term, trunc, _ = env.step(acts[t])
+        if term or trunc:
+            env.reset()
+    return steps / (time.perf_counter() - t0)
+
+
+def bench_smile(steps: int) -> float:
+    import smile_marl
+
+    env = smile_marl.make("smile/HalfCheetahJoints-v0")
+    agents = env.possible_agents
+    acts = _actions(steps)[:, :, None]  # [T, n, 1]: one (1,) array per agent and step
+    env.reset(seed=0)
+    t0 = time.perf_counter()
+    for t in range(steps):
+        row = acts[t]
+        _, _, term, trunc, _ = env.step(dict(zip(agents, row)))
+        if not env.agents:
+            env.reset()
+    return steps / (time.perf_counter() - t0)
+
+
+def bench_mamujoco(steps: int) -> float:
+    from gymnasium_robotics import mamujoco_v1
+
+    env = mamujoco_v1.parallel_env("HalfCheetah", "6x1")
+    agents = env.possible_agents
+    acts = _actions(steps)[:, :, None]
+    env.reset(seed=0)
+    t0 = time.perf_counter()
+    for t in range(steps):
+        row = acts[t]
+        env.step(dict(zip(agents, row)))
+        if not env.agents:
+            env.reset()
+    return steps / (time.perf_counter() - t0)
+
+
+CONTENDERS: dict[str, Callable[[int], float]] = {
+    "Gymnasium HalfCheetah-v5 (single agent, gym.make)": bench_gymnasium,
+    "smile/HalfCheetahJoints-v0 (PettingZoo dict API, 6 agents)": bench_smile,
+    "MaMuJoCo HalfCheetah 6x1 (PettingZoo dict API, 6 agents)": bench_mamujoco,
+}
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=20000)
+    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--out", default=None, help="also write the markdown table here")
+    args = ap.parse_args(argv)
+
+    available = {}
+    for name, fn in CONTENDERS.items():
+        try:
+            fn(200)  # warm-up and availability check
+            available[name] = fn
+        except ImportError as err:
+            print(f"skipping {name}: {err}", file=sys.stderr)
+    rates: dict[str, list[float]] = {name: [] for name in available}
+    for _ in range(args.rounds):
+        for name, fn in available.items():
+            rates[name].append(fn(args.steps))
+    ref = statistics.median(rates[next(iter(available))])
+    lines = [
+        f"Steps/s, HalfCheetah, random actions, one process; median of {args.rounds} interleaved "
+        f"rounds of {args.steps} steps ({os.cpu_count()} CPUs).",
+        "",
+        "| contender | median steps/s | min–max | ratio to Gymnasium |",
+        "| --- | --- | --- | --- |",
+    ]
+    for name, r in rates.items():
+        med = statistics.median(r)
+        lines.append(f"| {name} | {med:,.0f} | {min(r):,.0f}–{max(r):,.0f} | {med / ref:.2f}× |")
+    table = "\n".join(lines)
+    print(table)
+    if args.out:
+        os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
+        with open(args.out, "w") as f:
+            f.write(table + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,114 @@
+"""# A swimmer of N segments, one agent per joint: `smile/ManySegmentSwimmerJoints-v0`
+
+A generated planar chain of `n_segments` capsules (default 10) joined by `n_segments - 1`
+actuated hinges, with Swimmer-v5's fluid, densities, armature, gear and reward: for studying how
+coordination methods scale with the number of agents. `n_segments=3` has Swimmer-v5's physics.
+The tables below are for the default `n_segments=10`; agent `joint_k` drives `motor{k+1}_rot`.
+
+This module defines the ParallelEnv class `ManySegmentSwimmerJointsEnv` (also `parallel_env`) and the AEC form `env`.
+
+| | |
+| --- | --- |
+| Import | `smile_marl.make("smile/ManySegmentSwimmerJoints-v0")` or `pettingzoo.make("parallel", "smile/ManySegmentSwimmerJoints-v0")` |
+| Agents | `joint_0, joint_1, joint_2, …, joint_8` (9 agents) |
+| Action shape | `(1,)` per agent, float32, in the actuator's control range |
+| Observation shape | `(6,)` per agent, float32 |
+| State shape | `(22,)` float64, equal to a Swimmer-v5-style observation |
+
+## Agents
+
+| Agent | MJCF joint | Type | Actuator | Control range | Gear |
+| --- | --- | --- | --- | --- | --- |
+| joint_0 | motor1_rot | hinge | (unnamed #0) | [-1, 1] | 150 |
+| joint_1 | motor2_rot | hinge | (unnamed #1) | [-1, 1] | 150 |
+| joint_2 | motor3_rot | hinge | (unnamed #2) | [-1, 1] | 150 |
+| joint_3 | motor4_rot | hinge | (unnamed #3) | [-1, 1] | 150 |
+| joint_4 | motor5_rot | hinge | (unnamed #4) | [-1, 1] | 150 |
+| joint_5 | motor6_rot | hinge | (unnamed #5) | [-1, 1] | 150 |
+| joint_6 | motor7_rot | hinge | (unnamed #6) | [-1, 1] | 150 |
+| joint_7 | motor8_rot | hinge | (unnamed #7) | [-1, 1] | 150 |
+| joint_8 | motor9_rot | hinge | (unnamed #8) | [-1, 1] | 150 |
+
+## Observations
+
+Agent `joint_i` observes `s_i ⊕ s_g`: its local state `s_i` (indices 0–1) and the global state
+`s_g` (indices 2–5), all agents of equal width. `env.layout` holds the index maps
+(`local_slice`, `global_slice`, `obs_index`) and `env.metadata["observation_layout"]` the same as
+plain values; `env.decomposition.adjacency` is the kinematic adjacency between the agents' joints.
+
+| Index | Part | Element |
+| --- | --- | --- |
+| 0 | s_i | qpos:<own joint> |
+| 1 | s_i | qvel:<own joint> |
+| 2 | s_g | qpos:free_body_rot |
+| 3 | s_g | qvel:slider1 |
+| 4 | s_g | qvel:slider2 |
+| 5 | s_g | qvel:free_body_rot |
+
+`state()` returns the single-robot observation (`state_space`), equal to Gymnasium's.
+
+## Actions
+
+Each agent sets the control of its joint's actuator: a float32 array of shape `(1,)`. Values outside
+the control range are clipped to it (the control cost uses the clipped value; identical to Gymnasium
+for in-range actions). A missing or unknown agent, a wrong shape or dtype, or a NaN/Inf raises a
+ValueError naming the agent, before the simulation moves.
+
+## Rewards
+
+As Swimmer: `reward = forward_reward_weight * x_velocity - ctrl_cost_weight * Σ_i a_i²`, the
+same for every agent, with Swimmer's info keys.
+
+## Starting state
+
+`qpos = qpos0 + U(±reset_noise_scale)`, `qvel = U(±reset_noise_scale)`.
+
+## Episode end
+
+Never terminates. Truncated after `max_cycles` steps. A simulation that diverges (MuJoCo reports a bad `qpos`/`qvel`/`qacc`, or the state is not
+finite) truncates every agent with `infos[agent]["unstable"] = True`, reward 0 and a finite
+observation. Stepping after the episode ended raises a RuntimeError.
+
+## Arguments
+
+| Argument | Default | Meaning |
+| --- | --- | --- |
+| `max_cycles` | `1000` | steps after which every agent is truncated (Gymnasium's TimeLimit) |
+| `render_mode` | `None` | `"rgb_array"` or `"depth_array"` (headless with `MUJOCO_GL=egl`), or `"human"` with a display |
+| `width`, `height` | `480` | rendered image size |
+| `camera_id`, `camera_name` | `None` | camera to render from (default: Gymnasium's camera for this robot) |
+| `per_agent_ctrl_cost` | `False` | if True, each agent pays only its own control cost (deviates from Gymnasium) |
+
+Gymnasium v5 arguments of this robot, with Gymnasium's defaults:
+
+| Argument | Default |
+| --- | --- |
+| `frame_skip` | `4` |
+| `forward_reward_weight` | `1.0` |
+| `ctrl_cost_weight` | `0.0001` |
+| `reset_noise_scale` | `0.1` |
+| `exclude_current_positions_from_observation` | `True` |
+| `n_segments` | `10` |
+
+## Version history
+
+* v0: initial release (smile_marl 0.1.0), physics and reward identical to Gymnasium `Swimmer-v5 (for n_segments=3)`.
+"""
+
+from __future__ import annotations
+
+from smile_marl.envs._aec import aec_constructor
+from smile_marl.envs.joints_env import JointsEnv
+from smile_marl.envs.robots import ManySegmentSwimmer
+
+__all__ = ["ManySegmentSwimmerJointsEnv", "env", "parallel_env"]
+
+
+class ManySegmentSwimmerJointsEnv(JointsEnv):
+    __doc__ = __doc__
+    robot_cls = ManySegmentSwimmer
+    env_id = "smile/ManySegmentSwimmerJoints-v0"
+
+
+parallel_env = ManySegmentSwimmerJointsEnv
+env = aec_constructor(ManySegmentSwimmerJointsEnv)
