@@ -5,9 +5,10 @@ Gymnasium HalfCheetah-v5 (``gym.make``, with its default wrappers) and MaMuJoCo 
 Random actions are drawn up front (the same numbers for every contender); building the per-agent
 action dict is part of the multi-agent API's cost and is timed. Episodes reset when they end.
 Contenders run interleaved for ``--rounds`` rounds; the table shows the median of the rounds and
-each contender's ratio to Gymnasium's single-agent rate.
+each contender's ratio to Gymnasium's single-agent rate, taken round by round (so that slow
+drifts of a shared machine cancel) and reported as the median of the per-round ratios.
 
-    python benchmarks/env_speed.py [--steps 20000] [--rounds 5] [--out docs/benchmarks/env_speed.md]
+    python benchmarks/env_speed.py [--steps 5000] [--rounds 21] [--out FILE]
 """
 
 from __future__ import annotations
@@ -53,7 +54,7 @@ def bench_smile(steps: int) -> float:
     t0 = time.perf_counter()
     for t in range(steps):
         row = acts[t]
-        _, _, term, trunc, _ = env.step(dict(zip(agents, row)))
+        _, _, _term, _trunc, _ = env.step(dict(zip(agents, row)))
         if not env.agents:
             env.reset()
     return steps / (time.perf_counter() - t0)
@@ -84,8 +85,8 @@ CONTENDERS: dict[str, Callable[[int], float]] = {
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=20000)
-    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--steps", type=int, default=5000)
+    ap.add_argument("--rounds", type=int, default=21)
     ap.add_argument("--out", default=None, help="also write the markdown table here")
     args = ap.parse_args(argv)
 
@@ -100,17 +101,22 @@ def main(argv: list[str] | None = None) -> None:
     for _ in range(args.rounds):
         for name, fn in available.items():
             rates[name].append(fn(args.steps))
-    ref = statistics.median(rates[next(iter(available))])
+    ref = rates[next(iter(available))]
     lines = [
-        f"Steps/s, HalfCheetah, random actions, one process; median of {args.rounds} interleaved "
-        f"rounds of {args.steps} steps ({os.cpu_count()} CPUs).",
+        f"Steps/s, HalfCheetah, random actions, one process; {args.rounds} interleaved rounds of "
+        f"{args.steps} steps ({os.cpu_count()} CPUs). Ratio: median over rounds of the rate "
+        "divided by Gymnasium's rate in the same round (with its interquartile range).",
         "",
-        "| contender | median steps/s | min–max | ratio to Gymnasium |",
+        "| contender | median steps/s | ratio to Gymnasium | ratio IQR |",
         "| --- | --- | --- | --- |",
     ]
     for name, r in rates.items():
-        med = statistics.median(r)
-        lines.append(f"| {name} | {med:,.0f} | {min(r):,.0f}–{max(r):,.0f} | {med / ref:.2f}× |")
+        ratios = sorted(x / y for x, y in zip(r, ref))
+        q1, q3 = np.percentile(ratios, [25, 75])
+        lines.append(
+            f"| {name} | {statistics.median(r):,.0f} | {statistics.median(ratios):.2f}× | "
+            f"{q1:.2f}–{q3:.2f} |"
+        )
     table = "\n".join(lines)
     print(table)
     if args.out:

@@ -25,7 +25,9 @@ COMMON_ARGS = """\
 
 ROBOTS = {
     "half_cheetah": dict(
-        cls="HalfCheetahJointsEnv", robot="HalfCheetah", env_id="smile/HalfCheetahJoints-v0",
+        cls="HalfCheetahJointsEnv",
+        robot="HalfCheetah",
+        env_id="smile/HalfCheetahJoints-v0",
         title="HalfCheetah, one agent per joint",
         description="""Gymnasium's `HalfCheetah-v5` (a planar cat-like runner: torso, back and front legs with
 thigh, shin and foot) split into 6 agents, one per actuated hinge joint. The torso's root joints
@@ -39,7 +41,9 @@ drawn from `np_random` in Gymnasium's order: `reset(seed=s)` equals `HalfCheetah
         end="""Never terminates. Every agent is truncated after `max_cycles` steps (1000).""",
     ),
     "hopper": dict(
-        cls="HopperJointsEnv", robot="Hopper", env_id="smile/HopperJoints-v0",
+        cls="HopperJointsEnv",
+        robot="Hopper",
+        env_id="smile/HopperJoints-v0",
         title="Hopper, one agent per joint",
         description="""Gymnasium's `Hopper-v5` (a planar one-legged hopper: torso, thigh, leg, foot) split into 3
 agents, one per actuated hinge joint. The root joints (`rootx`, `rootz`, `rooty`) form the global
@@ -53,7 +57,9 @@ reward), `x_position`, `z_distance_from_origin`, `x_velocity`, `unstable`.""",
 angle leaves `healthy_angle_range` (all open intervals). Truncated after `max_cycles` steps.""",
     ),
     "walker2d": dict(
-        cls="Walker2dJointsEnv", robot="Walker2d", env_id="smile/Walker2dJoints-v0",
+        cls="Walker2dJointsEnv",
+        robot="Walker2d",
+        env_id="smile/Walker2dJoints-v0",
         title="Walker2d, one agent per joint",
         description="""Gymnasium's `Walker2d-v5` (a planar biped: torso and two legs of thigh, leg, foot) split into 6
 agents, one per actuated hinge joint. The root joints form the global state. Velocities in the
@@ -66,7 +72,9 @@ the same for every agent. Infos: `reward_forward`, `reward_ctrl`, `reward_surviv
 `healthy_angle_range` (if `terminate_when_unhealthy`). Truncated after `max_cycles` steps.""",
     ),
     "swimmer": dict(
-        cls="SwimmerJointsEnv", robot="Swimmer", env_id="smile/SwimmerJoints-v0",
+        cls="SwimmerJointsEnv",
+        robot="Swimmer",
+        env_id="smile/SwimmerJoints-v0",
         title="Swimmer, one agent per joint",
         description="""Gymnasium's `Swimmer-v5` (three capsules in a viscous fluid) split into 2 agents, one per
 actuated hinge joint. The free planar root (`slider1`, `slider2`, `free_body_rot`) forms the global
@@ -78,7 +86,9 @@ agent. Infos: `reward_forward`, `reward_ctrl`, `x_position`, `y_position`, `dist
         end="""Never terminates. Truncated after `max_cycles` steps.""",
     ),
     "ant": dict(
-        cls="AntJointsEnv", robot="Ant", env_id="smile/AntJoints-v0",
+        cls="AntJointsEnv",
+        robot="Ant",
+        env_id="smile/AntJoints-v0",
         title="Ant, one agent per joint",
         description="""Gymnasium's `Ant-v5` (a quadruped: torso and four legs of hip and ankle) split into 8 agents, one
 per actuated hinge joint, in the XML's actuator order (hip_4, ankle_4, hip_1, …). Each agent's local
@@ -95,7 +105,9 @@ the global state.""",
 (closed interval; if `terminate_when_unhealthy`). Truncated after `max_cycles` steps.""",
     ),
     "humanoid": dict(
-        cls="HumanoidJointsEnv", robot="Humanoid", env_id="smile/HumanoidJoints-v0",
+        cls="HumanoidJointsEnv",
+        robot="Humanoid",
+        env_id="smile/HumanoidJoints-v0",
         title="Humanoid, one agent per joint",
         description="""Gymnasium's `Humanoid-v5` split into 17 agents, one per actuated hinge joint (abdomen, hips,
 knees, shoulders, elbows). A body moved by several joints (a hip's x, y and z joints) gives its
@@ -111,7 +123,8 @@ and the bodies no joint moves (torso, feet) form the global state.""",
 `terminate_when_unhealthy`). Truncated after `max_cycles` steps.""",
     ),
     "many_segment_swimmer": dict(
-        cls="ManySegmentSwimmerJointsEnv", robot="ManySegmentSwimmer",
+        cls="ManySegmentSwimmerJointsEnv",
+        robot="ManySegmentSwimmer",
         env_id="smile/ManySegmentSwimmerJoints-v0",
         title="A swimmer of N segments, one agent per joint",
         description="""A generated planar chain of `n_segments` capsules (default 10) joined by `n_segments - 1`
@@ -225,7 +238,9 @@ def main() -> None:
             n=len(agents),
             obs_dim=lay.obs_dim,
             state_dim=lay.state_dim,
-            gym_obs=f"`{gym_id}`'s observation" if robot.gymnasium_id else "a Swimmer-v5-style observation",
+            gym_obs=f"`{gym_id}`'s observation"
+            if robot.gymnasium_id
+            else "a Swimmer-v5-style observation",
             gym_id=gym_id,
             agents_table=spec_tables.agents_table(e),
             obs_table=spec_tables.observation_table(e),

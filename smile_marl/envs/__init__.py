@@ -14,5 +14,11 @@ from smile_marl.envs.decomposition import Decomposition, ObservationLayout
 from smile_marl.envs.joints_env import JointsEnv
 from smile_marl.envs.registry import ENV_MODULES, make, registered_ids
 
-__all__ = ["ENV_MODULES", "Decomposition", "JointsEnv", "ObservationLayout", "make",
-           "registered_ids"]
+__all__ = [
+    "ENV_MODULES",
+    "Decomposition",
+    "JointsEnv",
+    "ObservationLayout",
+    "make",
+    "registered_ids",
+]

@@ -23,7 +23,9 @@ from smile_marl.envs.robots import Robot
 
 __all__ = ["JointsEnv"]
 
-_add_reduce = np.add.reduce
+_BADQPOS = int(mujoco.mjtWarning.mjWARN_BADQPOS)
+_BADQVEL = int(mujoco.mjtWarning.mjWARN_BADQVEL)
+_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
 
 _RENDER_MODES = ("rgb_array", "depth_array")
 
@@ -88,11 +90,14 @@ class JointsEnv(ParallelEnv, EzPickle):
         self.model.vis.global_.offwidth = max(self.model.vis.global_.offwidth, width)
         self.model.vis.global_.offheight = max(self.model.vis.global_.offheight, height)
         self.data = mujoco.MjData(self.model)
+        self._warning_counts = self.data.warning.number  # a live view of MuJoCo's counters
         self.init_qpos = self.data.qpos.ravel().copy()
         self.init_qvel = self.data.qvel.ravel().copy()
 
         self.decomposition = Decomposition.from_model(self.model)
-        self.layout = ObservationLayout(self.model, self.decomposition, self.robot.segments(self.model))
+        self.layout = ObservationLayout(
+            self.model, self.decomposition, self.robot.segments(self.model)
+        )
         self.possible_agents: list[str] = list(self.decomposition.agents)
         self.agents: list[str] = []
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
@@ -109,9 +114,7 @@ class JointsEnv(ParallelEnv, EzPickle):
         self._ctrl_lo, self._ctrl_hi = lo, hi
         self._ctrl_lo32, self._ctrl_hi32 = lo.astype(np.float32), hi.astype(np.float32)
         self._action_spaces = {
-            a: gymnasium.spaces.Box(
-                np.float32(lo[i]), np.float32(hi[i]), (1,), np.float32
-            )
+            a: gymnasium.spaces.Box(np.float32(lo[i]), np.float32(hi[i]), (1,), np.float32)
             for i, a in enumerate(self.possible_agents)
         }
         # Spaces of different agents must be distinct objects so each can be seeded on its own.
@@ -187,7 +190,6 @@ class JointsEnv(ParallelEnv, EzPickle):
         mujoco.mj_forward(self.model, self.data)
         self._frame_skip = self.robot.frame_skip
         self._dt = self.dt
-        self._min_step_time = (self._frame_skip - 0.5) * float(self.model.opt.timestep)
         if self.robot.needs_rne_post_constraint:
             mujoco.mj_rnePostConstraint(self.model, self.data)
         self.agents = self.possible_agents[:]
@@ -201,7 +203,9 @@ class JointsEnv(ParallelEnv, EzPickle):
         )
         return self._observations(self._state), self._per_agent_infos(info, None)
 
-    def step(self, actions: dict[str, Any]) -> tuple[
+    def step(
+        self, actions: dict[str, Any]
+    ) -> tuple[
         dict[str, np.ndarray],
         dict[str, float],
         dict[str, bool],
@@ -225,7 +229,8 @@ class JointsEnv(ParallelEnv, EzPickle):
 
         model, data, robot = self.model, self.data, self.robot
         before = robot.position(model, data)
-        time_before = data.time
+        warn = self._warning_counts
+        bad_before = warn[_BADQPOS] + warn[_BADQVEL] + warn[_BADQACC]
         data.ctrl[:] = action
         mujoco.mj_step(model, data, nstep=self._frame_skip)
         if robot.needs_rne_post_constraint:
@@ -235,10 +240,10 @@ class JointsEnv(ParallelEnv, EzPickle):
         state = self.layout.state(data)
         self._steps += 1
 
-        # MuJoCo resets a diverged simulation by itself (mj_resetData, time back to 0) and goes
-        # on; a step that advanced less time than its substeps did has been through that reset.
-        unstable = data.time < time_before + self._min_step_time or not math.isfinite(
-            _add_reduce(state, None)
+        # MuJoCo resets a diverged simulation by itself (mj_resetData) and goes on, counting a
+        # bad-qpos/qvel/qacc warning; a state that is not finite is caught here as well.
+        unstable = warn[_BADQPOS] + warn[_BADQVEL] + warn[_BADQACC] != bad_before or not (
+            math.isfinite(sum(state.tolist()))
         )
         if unstable:
             state = np.nan_to_num(state, nan=0.0, posinf=0.0, neginf=0.0)
@@ -301,13 +306,13 @@ class JointsEnv(ParallelEnv, EzPickle):
         try:  # fast path: a dict of float arrays of shape (1,), one per agent
             if len(actions) == self._n_agents:
                 arr = np.array([actions[a] for a in self.possible_agents])
-                if (
-                    arr.shape == self._action_batch_shape
-                    and arr.dtype.kind == "f"
-                    and math.isfinite(_add_reduce(arr, None))
-                ):
-                    return arr.reshape(self._n_agents)
-        except (KeyError, ValueError, TypeError):
+                if arr.shape == self._action_batch_shape and arr.dtype.kind == "f":
+                    flat = arr.reshape(self._n_agents)
+                    # NaN and Inf propagate through the sum; an overflow of huge finite values
+                    # only sends a valid action to the slow path, which accepts it.
+                    if math.isfinite(sum(flat.tolist())):
+                        return flat
+        except Exception:  # noqa: BLE001 - anything odd goes to the diagnosing slow path
             pass
         return self._slow_validated_action(actions)
 
@@ -338,7 +343,7 @@ class JointsEnv(ParallelEnv, EzPickle):
                 v = np.asarray(actions[a])
             except Exception as err:  # noqa: BLE001 - report any conversion failure
                 return f"action for agent {a!r} is not an array: {err}"
-            if v.dtype.kind not in "fiu":
+            if v.dtype.kind not in "biuf":  # bools convert to 0/1, as numpy converts them
                 return f"action for agent {a!r} must be numeric like {space}, got dtype {v.dtype}"
             if v.shape != (1,):
                 return (

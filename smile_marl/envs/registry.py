@@ -31,7 +31,9 @@ def register_envs() -> None:
     for env_id, module in ENV_MODULES.items():
         target = f"smile_marl.envs.{module}"
         for env_type, attr in (("parallel", "parallel_env"), ("aec", "env")):
-            registry = pettingzoo.parallel_registry if env_type == "parallel" else pettingzoo.aec_registry
+            registry = (
+                pettingzoo.parallel_registry if env_type == "parallel" else pettingzoo.aec_registry
+            )
             if env_id not in registry:
                 pettingzoo.register(
                     env_type, env_id, entry_point=f"{target}:{attr}", max_cycles=MAX_CYCLES

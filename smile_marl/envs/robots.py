@@ -26,8 +26,18 @@ from smile_marl.envs.decomposition import (
     gymnasium_asset,
 )
 
-__all__ = ["ROBOTS", "Ant", "HalfCheetah", "Hopper", "Humanoid", "ManySegmentSwimmer", "Robot",
-           "Swimmer", "Walker2d", "many_segment_swimmer_xml"]
+__all__ = [
+    "ROBOTS",
+    "Ant",
+    "HalfCheetah",
+    "Hopper",
+    "Humanoid",
+    "ManySegmentSwimmer",
+    "Robot",
+    "Swimmer",
+    "Walker2d",
+    "many_segment_swimmer_xml",
+]
 
 _INF = float("inf")
 _add_reduce = np.add.reduce
@@ -55,8 +65,7 @@ class Robot:
         unknown = sorted(set(params) - set(self.defaults))
         if unknown:
             raise ValueError(
-                f"unknown argument(s) {unknown} for {self.name}; "
-                f"accepted: {sorted(self.defaults)}"
+                f"unknown argument(s) {unknown} for {self.name}; accepted: {sorted(self.defaults)}"
             )
         self.params: dict[str, Any] = {**self.defaults, **params}
         p = self.params
@@ -67,14 +76,16 @@ class Robot:
                 raise ValueError(f"{key} must be a positive int, got {p[key]!r}")
         for key, value in p.items():
             if key.endswith("_weight") or key in ("reset_noise_scale", "healthy_reward"):
-                if not isinstance(value, (int, float, np.floating, np.integer)) or not math.isfinite(
-                    value
-                ):
+                if not isinstance(
+                    value, (int, float, np.floating, np.integer)
+                ) or not math.isfinite(value):
                     raise ValueError(f"{key} must be a finite number, got {value!r}")
             if key.endswith("_range") and (
                 not isinstance(value, (tuple, list)) or len(value) != 2 or value[0] > value[1]
             ):
-                raise ValueError(f"{key} must be a (low, high) pair with low <= high, got {value!r}")
+                raise ValueError(
+                    f"{key} must be a (low, high) pair with low <= high, got {value!r}"
+                )
 
     # -- model ---------------------------------------------------------------------------------
     def load_model(self) -> mujoco.MjModel:
@@ -94,7 +105,9 @@ class Robot:
     # -- hooks -----------------------------------------------------------------------------------
     def segments(self, model: mujoco.MjModel) -> list[Segment]:
         """The single-robot observation (Gymnasium's ``_get_obs``) as segments."""
-        skip = self.position_dims if self.params["exclude_current_positions_from_observation"] else 0
+        skip = (
+            self.position_dims if self.params["exclude_current_positions_from_observation"] else 0
+        )
         return [QposSegment(skip=skip), QvelSegment()]
 
     def position(self, model: mujoco.MjModel, data: mujoco.MjData) -> Any:
@@ -286,8 +299,9 @@ class Swimmer(Robot):
         }
 
 
-def many_segment_swimmer_xml(n_segments: int, *, segment_length: float = 1.0,
-                             gear: float = 150.0) -> str:
+def many_segment_swimmer_xml(
+    n_segments: int, *, segment_length: float = 1.0, gear: float = 150.0
+) -> str:
     """MJCF of a planar swimmer with ``n_segments`` capsules and ``n_segments - 1`` motors.
 
     ``n_segments=3`` reproduces Gymnasium's ``swimmer.xml`` physics (same densities, viscosity,
@@ -381,7 +395,9 @@ class Ant(Robot):
     def segments(self, model: mujoco.MjModel) -> list[Segment]:
         segs = super().segments(model)
         if self.params["include_cfrc_ext_in_observation"]:
-            segs.append(BodySegment("cfrc_ext", start=1, clip=tuple(self.params["contact_force_range"])))
+            segs.append(
+                BodySegment("cfrc_ext", start=1, clip=tuple(self.params["contact_force_range"]))
+            )
         return segs
 
     def position(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:

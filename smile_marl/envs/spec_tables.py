@@ -32,8 +32,10 @@ def agents_table(env: JointsEnv) -> str:
 
 def observation_table(env: JointsEnv) -> str:
     lay = env.layout
-    local = [lab.replace(f":{env.decomposition.joint_names[0]}", ":<own joint>")
-             for lab in lay.observation_labels(0)[: lay.local_dim]]
+    local = [
+        lab.replace(f":{env.decomposition.joint_names[0]}", ":<own joint>")
+        for lab in lay.observation_labels(0)[: lay.local_dim]
+    ]
     glob = [lay.state_labels[k] for k in lay.global_index]
     rows = ["| Index | Part | Element |", "| --- | --- | --- |"]
     rows += [f"| {k} | s_i | {lab} |" for k, lab in enumerate(local)]
