@@ -1,0 +1,131 @@
+"""ATTENTION (SMILE eq. 2–3): a dense, learned, state-dependent coordination graph.
+
+For every agent, ``f_i = F_in(s_i) ∈ R^b``. For every pair ``(i, j)``, the joint feature
+``⟨f_i, f_j⟩`` (concatenation) goes to an attention MLP, ``K_ij ∈ R^h``, and a value MLP,
+``V_ij ∈ R^m``. Then
+
+    Att(i, j) = exp(K_iiᵀ K_ij) / Σ_k exp(K_iiᵀ K_ik)           (eq. 2)
+    ŝ_i = concat_j(Att(i, j) · V_ij) ⊕ s_g                      (eq. 3)
+
+and the DoI is ``Att``. Cost: ``n²`` pairs through two MLPs, O(n²).
+
+Shapes: ``(joint, observation) [*B, n, L + G] → (joint, enhanced_observation) [*B, n, n·m + G]``,
+``(joint, doi) [*B, n, n]`` (rows sum to 1).
+
+Parameters are per agent by default (agent ``i``'s ``F_in`` encodes ``s_i``; agent ``i``'s
+attention and value MLPs read the pairs ``(i, ·)``), as batched weights; ``share_params=True``
+uses one set for all agents, with a one-hot agent id appended to ``s_i`` (``agent_id=True``) so
+that shared networks can still tell agents apart.
+
+Example:
+    >>> import torch
+    >>> from smile_marl import coordination
+    >>> m = coordination.make("attention", n_agents=6, local_dim=2, global_dim=5, value_dim=4)
+    >>> enhanced, doi = m.coordinate(torch.randn(10, 6, 7))
+    >>> enhanced.shape, doi.shape, bool(torch.allclose(doi.sum(-1), torch.ones(10, 6)))
+    (torch.Size([10, 6, 29]), torch.Size([10, 6, 6]), True)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import torch
+
+from smile_marl.coordination.base import (
+    CoordinationConfig,
+    CoordinationModule,
+    _check_int,
+    _check_positive,
+)
+from smile_marl.coordination.nets import AgentMLP
+
+__all__ = ["Attention", "AttentionConfig"]
+
+
+@dataclass(kw_only=True)
+class AttentionConfig(CoordinationConfig):
+    """ATTENTION's configuration.
+
+    Attributes:
+        feature_dim: ``b``, the width of ``f_i = F_in(s_i)``.
+        key_dim: ``h``, the width of ``K_ij``.
+        value_dim: ``m``, the width of ``V_ij``.
+        hidden: hidden widths of ``F_in`` and of the attention and value MLPs.
+        share_params: one set of parameters for all agents (else one per agent).
+        agent_id: append a one-hot agent id to ``s_i`` (default: when ``share_params``).
+        temperature: logits are ``K_iiᵀ K_ij / temperature`` (1: the paper's eq. 2).
+    """
+
+    feature_dim: int = 32
+    key_dim: int = 16
+    value_dim: int = 8
+    hidden: Sequence[int] = (64,)
+    share_params: bool = False
+    agent_id: bool | None = None
+    temperature: float = 1.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for name in ("feature_dim", "key_dim", "value_dim"):
+            _check_int(name, getattr(self, name), minimum=1)
+        self.hidden = tuple(self.hidden)
+        for h in self.hidden:
+            _check_int("hidden width", h, minimum=1)
+        _check_positive("temperature", self.temperature)
+        if self.agent_id is None:
+            self.agent_id = bool(self.share_params)
+
+
+class Attention(CoordinationModule):
+    """ATTENTION coordination (eq. 2–3); see the module docstring."""
+
+    config_cls = AttentionConfig
+
+    def __init__(self, config: AttentionConfig) -> None:
+        super().__init__(config)
+        c = config
+        n_params = None if c.share_params else c.n_agents
+        in_dim = c.local_dim + (c.n_agents if c.agent_id else 0)
+        self.encoder = AgentMLP(in_dim, c.feature_dim, hidden=c.hidden, n_agents=n_params)
+        self.key_net = AgentMLP(2 * c.feature_dim, c.key_dim, hidden=c.hidden, n_agents=n_params)
+        self.value_net = AgentMLP(
+            2 * c.feature_dim, c.value_dim, hidden=c.hidden, n_agents=n_params
+        )
+        self.register_buffer("agent_ids", torch.eye(c.n_agents), persistent=False)
+
+    @property
+    def enhanced_dim(self) -> int:
+        return self.n_agents * self.config.value_dim + self.global_dim
+
+    def attention_parameters(self) -> list[torch.nn.Parameter]:
+        return list(self.parameters())
+
+    def features(self, s: torch.Tensor) -> torch.Tensor:
+        """``F_in``: ``[*B, n, L] → [*B, n, b]``."""
+        if self.config.agent_id:
+            ids = self.agent_ids.to(s.dtype).expand(*s.shape[:-1], self.n_agents)
+            s = torch.cat([s, ids], dim=-1)
+        return self.encoder(s.unsqueeze(-2)).squeeze(-2)
+
+    def keys_values(self, f: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Pairs ``⟨f_i, f_j⟩`` → (``K`` ``[*B, n, n, h]``, ``V`` ``[*B, n, n, m]``)."""
+        n = self.n_agents
+        fi = f.unsqueeze(-2).expand(*f.shape[:-1], n, f.shape[-1])  # [*B, n(i), n(j), b]
+        fj = f.unsqueeze(-3).expand(*f.shape[:-2], n, n, f.shape[-1])
+        pairs = torch.cat([fi, fj], dim=-1)
+        return self.key_net(pairs), self.value_net(pairs)
+
+    def attention(self, K: torch.Tensor) -> torch.Tensor:
+        """Eq. 2: ``softmax_j(K_iiᵀ K_ij)``, ``[*B, n, n, h] → [*B, n, n]``."""
+        k_ii = torch.diagonal(K, dim1=-3, dim2=-2).transpose(-1, -2)  # [*B, n, h]
+        logits = (k_ii.unsqueeze(-2) * K).sum(-1) / self.config.temperature
+        return torch.softmax(logits, dim=-1)
+
+    def coordinate(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        s, g = self.split(obs)
+        K, V = self.keys_values(self.features(s))
+        att = self.attention(K)
+        enhanced = (att.unsqueeze(-1) * V).flatten(-2)  # eq. 3: concat_j Att(i,j)·V_ij
+        return torch.cat([enhanced, g], dim=-1), att

@@ -1,0 +1,252 @@
+"""The coordination-module contract, its config dataclass, the registry and DoI diagnostics.
+
+A coordination module is a ``tensordict.nn`` module:
+
+* reads ``(group, "observation")``: ``[*B, n, L + G]``, each agent's ``s_i ⊕ s_g`` as laid out by
+  the joint-agent envs (``s_i`` first, ``L`` wide; ``s_g`` last, ``G`` wide);
+* writes ``(group, "enhanced_observation")``: ``[*B, n, M]``, the enhanced state ``ŝ_i``;
+* writes ``(group, "doi")``: ``[*B, n, n]``, row ``i`` the weights agent ``i`` gives every agent.
+
+``group`` is ``"joint"`` by default (TorchRL's name for agents ``joint_0 … joint_{n-1}``). Any
+number of batch dims ``*B``. Methods subclass :class:`CoordinationModule`, implement
+:meth:`~CoordinationModule.coordinate` on plain tensors, and register with :func:`register`.
+
+Adding your own method::
+
+    from dataclasses import dataclass
+    import torch
+    from smile_marl import coordination
+
+    @dataclass(kw_only=True)
+    class MeanFieldConfig(coordination.CoordinationConfig):
+        pass
+
+    class MeanField(coordination.CoordinationModule):
+        config_cls = MeanFieldConfig
+
+        @property
+        def enhanced_dim(self):
+            return 2 * self.local_dim + self.global_dim
+
+        def coordinate(self, obs):
+            s, g = self.split(obs)
+            mean = s.mean(dim=-2, keepdim=True).expand_as(s)
+            doi = torch.full((*obs.shape[:-1], self.n_agents), 1 / self.n_agents)
+            return torch.cat([s, mean, g], dim=-1), doi
+
+    coordination.register("mean_field", MeanField)
+    module = coordination.make("mean_field", n_agents=6, local_dim=2, global_dim=5)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+
+__all__ = [
+    "METHODS",
+    "CoordinationConfig",
+    "CoordinationModule",
+    "doi_diagnostics",
+    "make",
+    "register",
+]
+
+
+@dataclass(kw_only=True)
+class CoordinationConfig:
+    """Configuration shared by every method (keyword-only).
+
+    Attributes:
+        n_agents: ``n``, the number of agents (joints).
+        local_dim: ``L``, the width of each agent's local state ``s_i``.
+        global_dim: ``G``, the width of the global state ``s_g``.
+        group: the TensorDict group key (``"joint"`` for the joint-agent envs).
+    """
+
+    n_agents: int
+    local_dim: int
+    global_dim: int
+    group: str = "joint"
+
+    def __post_init__(self) -> None:
+        for name in ("n_agents", "local_dim"):
+            _check_int(name, getattr(self, name), minimum=1)
+        _check_int("global_dim", self.global_dim, minimum=0)
+        if not isinstance(self.group, str) or not self.group:
+            raise ValueError(f"group must be a non-empty string, got {self.group!r}")
+
+
+def _check_int(name: str, value: Any, *, minimum: int, maximum: int | None = None) -> None:
+    ok = isinstance(value, int) and not isinstance(value, bool) and value >= minimum
+    if ok and maximum is not None:
+        ok = value <= maximum
+    if not ok:
+        span = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
+        raise ValueError(f"{name} must be an int {span}, got {value!r}")
+
+
+def _check_positive(name: str, value: Any) -> None:
+    if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+        raise ValueError(f"{name} must be a positive number, got {value!r}")
+
+
+class CoordinationModule(TensorDictModuleBase):
+    """Base class: validates the observation, calls :meth:`coordinate`, writes the outputs.
+
+    Subclasses set ``config_cls`` and implement :attr:`enhanced_dim` and :meth:`coordinate`.
+    """
+
+    config_cls: ClassVar[type[CoordinationConfig]] = CoordinationConfig
+
+    def __init__(self, config: CoordinationConfig) -> None:
+        super().__init__()
+        if not isinstance(config, self.config_cls):
+            raise ValueError(
+                f"{type(self).__name__} needs a {self.config_cls.__name__}, "
+                f"got {type(config).__name__}"
+            )
+        self.config = config
+        self.n_agents = config.n_agents
+        self.local_dim = config.local_dim
+        self.global_dim = config.global_dim
+        g = config.group
+        self.in_keys = [(g, "observation")]
+        self.out_keys = [(g, "enhanced_observation"), (g, "doi")]
+
+    # -- the contract ------------------------------------------------------------------------
+    @property
+    def obs_dim(self) -> int:
+        return self.local_dim + self.global_dim
+
+    @property
+    def enhanced_dim(self) -> int:
+        """``M``, the width of each agent's enhanced observation."""
+        raise NotImplementedError
+
+    def coordinate(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``[*B, n, L + G]`` observations → (``[*B, n, M]`` enhanced, ``[*B, n, n]`` DoI)."""
+        raise NotImplementedError
+
+    # -- shared machinery --------------------------------------------------------------------
+    def check_observation(self, obs: torch.Tensor) -> None:
+        key = self.in_keys[0]
+        if obs.dim() < 2:
+            raise ValueError(
+                f"{key} must be [*B, n_agents={self.n_agents}, {self.obs_dim}], "
+                f"got shape {tuple(obs.shape)}"
+            )
+        if obs.shape[-2] != self.n_agents:
+            raise ValueError(
+                f"{key}: expected n_agents={self.n_agents} at dim -2, got {obs.shape[-2]} "
+                f"(shape {tuple(obs.shape)})"
+            )
+        if obs.shape[-1] != self.obs_dim:
+            raise ValueError(
+                f"{key}: expected feature width local_dim + global_dim = {self.local_dim} + "
+                f"{self.global_dim} = {self.obs_dim} at dim -1, got {obs.shape[-1]}"
+            )
+
+    def split(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``[*B, n, L + G]`` → (``s``: ``[*B, n, L]``, ``s_g``: ``[*B, n, G]``)."""
+        return obs[..., : self.local_dim], obs[..., self.local_dim :]
+
+    def weighted_states(self, s: torch.Tensor, g: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
+        """Eq. 1: ``ŝ_i = concat(w_i1·s_1, …, w_in·s_n, s_g)``; ``w`` is ``[*B, n, n]`` or ``[n, n]``.
+
+        Returns ``[*B, n, n·L + G]``.
+        """
+        weighted = w[..., :, :, None] * s[..., None, :, :]  # [*B, n(i), n(j), L]
+        weighted = weighted.flatten(-2)
+        if weighted.shape[:-1] != g.shape[:-1]:
+            weighted = weighted.expand(*g.shape[:-1], weighted.shape[-1])
+        return torch.cat([weighted, g], dim=-1)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        obs = tensordict.get(self.in_keys[0])
+        self.check_observation(obs)
+        enhanced, doi = self.coordinate(obs)
+        tensordict.set(self.out_keys[0], enhanced)
+        tensordict.set(self.out_keys[1], doi)
+        return tensordict
+
+    def attention_parameters(self) -> list[torch.nn.Parameter]:
+        """Parameters that A-PODT's gradient mixing treats as attention parameters (θ)."""
+        return []
+
+    def extra_repr(self) -> str:
+        fields = ", ".join(
+            f"{f.name}={getattr(self.config, f.name)!r}"
+            for f in dataclasses.fields(self.config)
+            if f.name != "adjacency"
+        )
+        return fields
+
+
+METHODS: dict[str, type[CoordinationModule]] = {}
+
+
+def register(name: str, module_cls: type[CoordinationModule], *, overwrite: bool = False) -> None:
+    """Register a coordination method under ``name`` (its config class is ``module_cls.config_cls``)."""
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"method name must be a non-empty string, got {name!r}")
+    if not (isinstance(module_cls, type) and issubclass(module_cls, CoordinationModule)):
+        raise ValueError(f"{module_cls!r} is not a CoordinationModule subclass")
+    if name in METHODS and not overwrite and METHODS[name] is not module_cls:
+        raise ValueError(f"method {name!r} is already registered; pass overwrite=True to replace")
+    METHODS[name] = module_cls
+
+
+def make(
+    method: str, *, n_agents: int, local_dim: int, global_dim: int, **config: Any
+) -> CoordinationModule:
+    """Build the registered coordination ``method`` with its config.
+
+    Raises:
+        ValueError: unknown method (the message lists the registered ones), an unknown config
+            field (the message lists the method's fields), or an invalid value.
+    """
+    if method not in METHODS:
+        raise ValueError(f"unknown coordination method {method!r}; registered: {sorted(METHODS)}")
+    module_cls = METHODS[method]
+    cfg_cls = module_cls.config_cls
+    names = {f.name for f in dataclasses.fields(cfg_cls)}
+    unknown = sorted(set(config) - names)
+    if unknown:
+        raise ValueError(
+            f"unknown config field(s) {unknown} for method {method!r}; fields: {sorted(names)}"
+        )
+    cfg = cfg_cls(n_agents=n_agents, local_dim=local_dim, global_dim=global_dim, **config)
+    return module_cls(cfg)
+
+
+def doi_diagnostics(doi: torch.Tensor, *, link_threshold: float | None = None) -> dict[str, float]:
+    """Summary statistics of a DoI batch ``[*B, n, n]`` for logging (``doi/*`` metrics).
+
+    * ``row_entropy``: mean entropy (nats) of each row normalised to sum to 1;
+    * ``off_diagonal_mass``: mean share of each row's weight given to other agents;
+    * ``links``: mean number of other agents per row whose normalised weight exceeds
+      ``link_threshold`` (default ``1 / n``, i.e. above uniform attention; a 0/1 graph counts its
+      links exactly).
+    """
+    with torch.no_grad():
+        doi = doi.detach().abs().float()
+        n = doi.shape[-1]
+        rows = doi / doi.sum(-1, keepdim=True).clamp_min(1e-12)
+        entropy = -(rows * rows.clamp_min(1e-12).log()).sum(-1)
+        eye = torch.eye(n, dtype=torch.bool, device=doi.device)
+        off = rows.masked_fill(eye, 0.0)
+        threshold = (1.0 / n) if link_threshold is None else link_threshold
+        binary = bool(((doi == 0) | (doi == 1)).all())
+        links = (off > 0).sum(-1) if binary else (off > threshold).sum(-1)
+        return {
+            "row_entropy": float(entropy.mean()),
+            "off_diagonal_mass": float(off.sum(-1).mean()),
+            "links": float(links.float().mean()),
+        }
