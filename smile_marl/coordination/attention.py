@@ -129,3 +129,29 @@ class Attention(CoordinationModule):
         att = self.attention(K)
         enhanced = (att.unsqueeze(-1) * V).flatten(-2)  # eq. 3: concat_j Att(i,j)·V_ij
         return torch.cat([enhanced, g], dim=-1), att
+
+    def coordinate_on(
+        self, obs: torch.Tensor, support: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Eq. 2–3 restricted to a sparse support: agent ``i`` attends only to ``support[i]``.
+
+        ``support`` is ``[n, k + 1]`` agent indices with ``support[i, 0] == i``. Only these
+        ``n·(k + 1)`` pairs go through the MLPs (O(n·k)); ``Att`` and ``ŝ`` are scattered back to
+        the dense layout (zero off the support), so shapes equal :meth:`coordinate`'s.
+        """
+        s, g = self.split(obs)
+        f = self.features(s)  # [*B, n, b]
+        fj = f[..., support, :]  # [*B, n, k+1, b]
+        pairs = torch.cat([f.unsqueeze(-2).expand_as(fj), fj], dim=-1)
+        K, V = self.key_net(pairs), self.value_net(pairs)  # [*B, n, k+1, h | m]
+        logits = (K[..., :1, :] * K).sum(-1) / self.config.temperature  # K_ii is slot 0
+        att_s = torch.softmax(logits, dim=-1)  # [*B, n, k+1]
+        lead = att_s.shape[:-1]
+        idx = support.expand(*lead, support.shape[-1])
+        att = att_s.new_zeros(*lead, self.n_agents).scatter(-1, idx, att_s)
+        m = V.shape[-1]
+        blocks = (att_s.unsqueeze(-1) * V).new_zeros(*lead, self.n_agents, m)
+        blocks = blocks.scatter(
+            -2, idx.unsqueeze(-1).expand(*lead, idx.shape[-1], m), att_s.unsqueeze(-1) * V
+        )
+        return torch.cat([blocks.flatten(-2), g], dim=-1), att

@@ -158,7 +158,7 @@ class CoordinationModule(TensorDictModuleBase):
         return obs[..., : self.local_dim], obs[..., self.local_dim :]
 
     def weighted_states(self, s: torch.Tensor, g: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
-        """Eq. 1: ``ŝ_i = concat(w_i1·s_1, …, w_in·s_n, s_g)``; ``w`` is ``[*B, n, n]`` or ``[n, n]``.
+        """Eq. 1: ``ŝ_i = concat(w_i1·s_1, …, w_in·s_n, s_g)``, ``w`` ``[*B, n, n]`` or ``[n, n]``.
 
         Returns ``[*B, n, n·L + G]``.
         """
@@ -193,7 +193,7 @@ METHODS: dict[str, type[CoordinationModule]] = {}
 
 
 def register(name: str, module_cls: type[CoordinationModule], *, overwrite: bool = False) -> None:
-    """Register a coordination method under ``name`` (its config class is ``module_cls.config_cls``)."""
+    """Register a coordination method as ``name``; its config is ``module_cls.config_cls``."""
     if not isinstance(name, str) or not name:
         raise ValueError(f"method name must be a non-empty string, got {name!r}")
     if not (isinstance(module_cls, type) and issubclass(module_cls, CoordinationModule)):

@@ -116,7 +116,8 @@ class PhysicalConfig(CoordinationConfig):
         if self.adjacency is None:
             raise ValueError("physical coordination needs adjacency=[n, n] (the kinematic graph)")
         adj = np.asarray(
-            self.adjacency.detach().cpu() if isinstance(self.adjacency, torch.Tensor)
+            self.adjacency.detach().cpu()
+            if isinstance(self.adjacency, torch.Tensor)
             else self.adjacency,
             dtype=np.float64,
         )

@@ -7,6 +7,7 @@ parameters, agent ``i``'s weights ``W[i]`` transform every ``x[..., i, k, :]`` i
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 
@@ -69,7 +70,7 @@ class AgentMLP(nn.Sequential):
     ) -> None:
         widths = [in_features, *hidden, out_features]
         layers: list[nn.Module] = []
-        for k, (a, b) in enumerate(zip(widths[:-1], widths[1:])):
+        for k, (a, b) in enumerate(itertools.pairwise(widths)):
             layers.append(AgentLinear(a, b, n_agents=n_agents))
             if k < len(widths) - 2:
                 layers.append(activation())

@@ -1,0 +1,172 @@
+"""A-PODT (SMILE eq. 4–5): attention, with its gradient corrected toward the PODT graph.
+
+The enhanced state and the DoI are ATTENTION's (eq. 2–3): ``W_a = Att``. A PODT module keeps the
+running graph ``W_p`` (its rows normalised to sum to 1, the target). The alignment loss is
+
+    loss_{a→p} = ‖W_a − W_p‖₂                                            (eq. 4)
+
+(the Frobenius norm per sample, averaged over the batch; ``W_p`` is a constant target), and the
+attention parameters θ receive
+
+    g_θ = (1 − τ) · ∂loss_policy/∂θ + τ · ∂loss_{a→p}/∂θ                  (eq. 5)
+
+while every other parameter (the policy and value heads, the PODT predictors) keeps its plain
+gradient. :meth:`APODT.mix_gradients` performs eq. 5 exactly: call it after
+``loss_policy.backward()`` and before the optimiser step, with the same observations.
+
+Shapes as ATTENTION: ``(joint, observation) [*B, n, L + G] → (joint, enhanced_observation)
+[*B, n, n·m + G]``, ``(joint, doi) [*B, n, n]``.
+
+Example:
+    >>> import torch
+    >>> from smile_marl import coordination
+    >>> m = coordination.make("apodt", n_agents=4, local_dim=2, global_dim=3, tau=0.3)
+    >>> obs = torch.randn(16, 4, 5)
+    >>> head = torch.nn.Linear(m.enhanced_dim, 1)
+    >>> loss_policy = head(m.coordinate(obs)[0]).pow(2).mean()
+    >>> loss_policy.backward()
+    >>> float(m.mix_gradients(obs)) >= 0.0
+    True
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDictBase
+
+from smile_marl.coordination.attention import Attention, AttentionConfig
+from smile_marl.coordination.base import CoordinationModule
+from smile_marl.coordination.podt import PODT, PODTConfig
+
+__all__ = ["APODT", "APODTConfig"]
+
+
+@dataclass(kw_only=True)
+class APODTConfig(AttentionConfig):
+    """A-PODT's configuration: ATTENTION's fields, PODT's graph fields, and ``tau``.
+
+    Attributes:
+        tau: τ in eq. 5, in ``[0, 1]`` (0: plain attention; 1: attention learns only to match
+            the PODT graph).
+        support: ``"dense"`` (attention over all ``n`` agents, eq. 2 as written) or ``"podt"``
+            (each agent attends only to itself and its current PODT links: ``n·(top_k + 1)``
+            pairs instead of ``n²``, O(n·k); ``Att`` is zero off the PODT graph).
+        top_k, action_dim, predictor_hidden, ema, weighting: the PODT graph (see
+            :class:`~smile_marl.coordination.podt.PODTConfig`).
+    """
+
+    tau: float = 0.5
+    support: str = "dense"
+    top_k: int = 2
+    action_dim: int = 1
+    predictor_hidden: Sequence[int] = (64,)
+    ema: float = 0.1
+    weighting: str = "binary"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not isinstance(self.tau, (int, float)) or not 0.0 <= self.tau <= 1.0:
+            raise ValueError(f"tau must be a number in [0, 1], got {self.tau!r}")
+        self.predictor_hidden = tuple(self.predictor_hidden)
+        if self.support not in ("dense", "podt"):
+            raise ValueError(f"support must be 'dense' or 'podt', got {self.support!r}")
+        self.podt_config()  # validates top_k, ema, weighting
+
+    def attention_config(self) -> AttentionConfig:
+        return AttentionConfig(
+            n_agents=self.n_agents,
+            local_dim=self.local_dim,
+            global_dim=self.global_dim,
+            group=self.group,
+            feature_dim=self.feature_dim,
+            key_dim=self.key_dim,
+            value_dim=self.value_dim,
+            hidden=self.hidden,
+            share_params=self.share_params,
+            agent_id=self.agent_id,
+            temperature=self.temperature,
+        )
+
+    def podt_config(self) -> PODTConfig:
+        return PODTConfig(
+            n_agents=self.n_agents,
+            local_dim=self.local_dim,
+            global_dim=self.global_dim,
+            group=self.group,
+            top_k=self.top_k,
+            action_dim=self.action_dim,
+            hidden=self.predictor_hidden,
+            share_params=self.share_params,
+            ema=self.ema,
+            weighting=self.weighting,
+        )
+
+
+class APODT(CoordinationModule):
+    """A-PODT coordination; see the module docstring."""
+
+    config_cls = APODTConfig
+
+    def __init__(self, config: APODTConfig) -> None:
+        super().__init__(config)
+        self.attention = Attention(config.attention_config())
+        self.podt = PODT(config.podt_config())
+        self.tau = float(config.tau)
+
+    @property
+    def enhanced_dim(self) -> int:
+        return self.attention.enhanced_dim
+
+    def attention_parameters(self) -> list[torch.nn.Parameter]:
+        return list(self.attention.parameters())
+
+    def coordinate(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        if self.config.support == "podt":
+            return self.attention.coordinate_on(obs, self.podt.neighbors)
+        return self.attention.coordinate(obs)
+
+    # -- eq. 4 ---------------------------------------------------------------------------------
+    def alignment_loss(self, w_a: torch.Tensor) -> torch.Tensor:
+        """``mean_B ‖W_a − W_p‖₂`` for attention graphs ``w_a`` ``[*B, n, n]``."""
+        w_p = self.podt.target_graph().to(w_a.dtype).detach()
+        diff = (w_a - w_p).flatten(-2)
+        return torch.sqrt(diff.square().sum(-1) + 1e-12).mean()
+
+    # -- eq. 5 ---------------------------------------------------------------------------------
+    def mix_gradients(
+        self, obs: torch.Tensor | TensorDictBase, tau: float | None = None
+    ) -> torch.Tensor:
+        """Replace each attention parameter's ``.grad`` (the policy gradient, from a backward
+        already run) by ``(1 − τ)·grad + τ·∂loss_{a→p}/∂θ`` on these observations.
+
+        Args:
+            obs: the observations ``[*B, n, L + G]`` the policy loss was computed on, or a
+                TensorDict holding them at ``(group, "observation")``.
+            tau: overrides the configured τ.
+
+        Returns:
+            The alignment loss (detached), for logging.
+        """
+        tau = self.tau if tau is None else float(tau)
+        if isinstance(obs, TensorDictBase):
+            obs = obs.get(self.in_keys[0])
+        self.check_observation(obs)
+        params = [p for p in self.attention_parameters() if p.requires_grad]
+        with torch.enable_grad():
+            _, w_a = self.coordinate(obs)
+            loss = self.alignment_loss(w_a)
+            grads = torch.autograd.grad(loss, params, allow_unused=True)
+        for p, g in zip(params, grads):
+            g = torch.zeros_like(p) if g is None else g
+            p.grad = g.mul(tau) if p.grad is None else p.grad.mul(1.0 - tau).add_(g, alpha=tau)
+        return loss.detach()
+
+    # -- the PODT graph, delegated ----------------------------------------------------------------
+    def predictor_loss(self, td: TensorDictBase) -> torch.Tensor:
+        return self.podt.predictor_loss(td)
+
+    def update_doi(self, td: TensorDictBase) -> torch.Tensor:
+        return self.podt.update_doi(td)
