@@ -7,6 +7,11 @@ reward terms, health check and info keys. Argument names and defaults are Gymnas
 
 Rewards are computed as Gymnasium computes them, ``(forward + survive) - (ctrl + contact)``, term
 by term and in the same floating-point order, so the two agree bit for bit.
+
+Every hook reads MuJoCo fields from ``f``: an ``MjData`` (one robot, the PettingZoo env) or a
+namespace of the same fields stacked with a leading batch dimension (``N`` robots, the batched
+engine), so both APIs run the same code. Indexing is ``[..., k]`` and reductions are over the
+trailing axes for that reason.
 """
 
 from __future__ import annotations
@@ -43,6 +48,24 @@ _INF = float("inf")
 _add_reduce = np.add.reduce
 
 
+def _at(x: np.ndarray, k: int) -> Any:
+    """``x[..., k]`` as a copy: a scalar for one robot (``x[k]``), a new array for a batch.
+
+    (``x[..., k]`` of a 1-D array is a 0-d *view*, which would change as the simulation runs.)
+    """
+    return x[k] if x.ndim == 1 else x[..., k].copy()
+
+
+def _norm(xy: np.ndarray) -> Any:
+    """Gymnasium's ``np.linalg.norm(qpos[0:2], ord=2)``, row by row for a batch."""
+    return np.linalg.norm(xy, ord=2) if xy.ndim == 1 else np.linalg.norm(xy, ord=2, axis=-1)
+
+
+def _sum_last2(x: np.ndarray) -> Any:
+    """``np.sum`` over a ``[nbody, 6]`` field (one robot) or each robot's (a batch)."""
+    return np.sum(x) if x.ndim == 2 else np.sum(x.reshape(*x.shape[:-2], -1), axis=-1)
+
+
 class Robot:
     """Base robot spec. Subclasses set the class attributes and override the hooks.
 
@@ -60,6 +83,7 @@ class Robot:
     position_dims: ClassVar[int] = 1  # 1: progress along x; 2: along x and y
     needs_rne_post_constraint: ClassVar[bool] = False  # obs or reward read cfrc_ext
     camera_module: ClassVar[str | None] = None  # Gymnasium module holding DEFAULT_CAMERA_CONFIG
+    batch_fields: ClassVar[tuple[str, ...]] = ()  # derived MjData fields the hooks read
 
     def __init__(self, **params: Any) -> None:
         unknown = sorted(set(params) - set(self.defaults))
@@ -110,44 +134,44 @@ class Robot:
         )
         return [QposSegment(skip=skip), QvelSegment()]
 
-    def position(self, model: mujoco.MjModel, data: mujoco.MjData) -> Any:
-        """The position whose change rewards progress: a float for ``position_dims == 1``,
-        else a ``(2,)`` array (x, y); always a copy."""
-        return data.qpos[0] if self.position_dims == 1 else data.qpos[:2].copy()
+    def position(self, model: mujoco.MjModel, f: Any) -> Any:
+        """The position whose change rewards progress: x (``position_dims == 1``) or (x, y), as a
+        copy; ``[...]`` or ``[..., 2]``."""
+        return _at(f.qpos, 0) if self.position_dims == 1 else f.qpos[..., :2].copy()
 
-    def healthy(self, data: mujoco.MjData) -> bool:
+    def healthy(self, f: Any) -> Any:
         return True
 
-    def terminates(self, data: mujoco.MjData) -> bool:
+    def terminates(self, f: Any) -> Any:
         return False
 
-    def ctrl_cost(self, action: np.ndarray, data: mujoco.MjData) -> Any:
+    def ctrl_cost(self, action: np.ndarray, f: Any) -> Any:
         # np.add.reduce is np.sum's reduction: bitwise equal to Gymnasium's np.sum(np.square(a)).
-        return self._ctrl_cost_weight * _add_reduce(np.square(action), None)
+        return self._ctrl_cost_weight * _add_reduce(np.square(action), -1)
 
-    def contact_cost(self, data: mujoco.MjData) -> Any:
+    def contact_cost(self, f: Any) -> Any:
         return None
 
-    def survive_reward(self, data: mujoco.MjData) -> Any:
+    def survive_reward(self, f: Any) -> Any:
         return None
 
-    def position_info(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, Any]:
-        return {"x_position": data.qpos[0]}
+    def position_info(self, model: mujoco.MjModel, f: Any) -> dict[str, Any]:
+        return {"x_position": _at(f.qpos, 0)}
 
     # -- shared ----------------------------------------------------------------------------------
-    def zero_velocity(self) -> Any:
-        return 0.0 if self.position_dims == 1 else np.zeros(2)
+    def zero_velocity(self, batch: tuple[int, ...] = ()) -> Any:
+        if self.position_dims == 1:
+            return np.zeros(batch) if batch else 0.0
+        return np.zeros((*batch, 2))
 
-    def reward(
-        self, velocity: Any, action: np.ndarray, data: mujoco.MjData
-    ) -> tuple[Any, dict[str, Any]]:
+    def reward(self, velocity: Any, action: np.ndarray, f: Any) -> tuple[Any, dict[str, Any]]:
         """``(reward, terms)`` exactly as Gymnasium's ``_get_rew``; terms sum to the reward."""
         forward = self._forward_reward_weight * (
-            velocity if self.position_dims == 1 else velocity[0]
+            velocity if self.position_dims == 1 else velocity[..., 0]
         )
-        survive = self.survive_reward(data)
-        ctrl = self.ctrl_cost(action, data)
-        contact = self.contact_cost(data)
+        survive = self.survive_reward(f)
+        ctrl = self.ctrl_cost(action, f)
+        contact = self.contact_cost(f)
         rewards = forward if survive is None else forward + survive
         costs = ctrl if contact is None else ctrl + contact
         terms = {"reward_forward": forward, "reward_ctrl": -ctrl}
@@ -157,14 +181,14 @@ class Robot:
             terms["reward_survive"] = survive
         return rewards - costs, terms
 
-    def info(self, model: mujoco.MjModel, data: mujoco.MjData, velocity: np.ndarray) -> dict:
+    def info(self, model: mujoco.MjModel, f: Any, velocity: Any) -> dict:
         """Gymnasium's step info without the reward terms: positions, then velocities."""
-        info = self.position_info(model, data)
+        info = self.position_info(model, f)
         if self.position_dims == 1:
             info["x_velocity"] = velocity
         else:
-            info["x_velocity"] = velocity[0]
-            info["y_velocity"] = velocity[1]
+            info["x_velocity"] = _at(velocity, 0)
+            info["y_velocity"] = _at(velocity, 1)
         return info
 
     def reward_term_names(self) -> tuple[str, ...]:
@@ -195,16 +219,16 @@ class _Planar(Robot):
         skip = 1 if self.params["exclude_current_positions_from_observation"] else 0
         return [QposSegment(skip=skip), QvelSegment(clip=10.0)]
 
-    def survive_reward(self, data: mujoco.MjData) -> Any:
-        return self.healthy(data) * self.params["healthy_reward"]
+    def survive_reward(self, f: Any) -> Any:
+        return self.healthy(f) * self.params["healthy_reward"]
 
-    def terminates(self, data: mujoco.MjData) -> bool:
-        return (not self.healthy(data)) and bool(self.params["terminate_when_unhealthy"])
+    def terminates(self, f: Any) -> Any:
+        return ~self.healthy(f) & bool(self.params["terminate_when_unhealthy"])
 
-    def position_info(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, Any]:
+    def position_info(self, model: mujoco.MjModel, f: Any) -> dict[str, Any]:
         return {
-            "x_position": data.qpos[0],
-            "z_distance_from_origin": data.qpos[1] - model.qpos0[1],
+            "x_position": _at(f.qpos, 0),
+            "z_distance_from_origin": _at(f.qpos, 1) - model.qpos0[1],
         }
 
 
@@ -241,16 +265,15 @@ class Hopper(_Planar):
         "exclude_current_positions_from_observation": True,
     }
 
-    def healthy(self, data: mujoco.MjData) -> bool:
+    def healthy(self, f: Any) -> Any:
         p = self.params
-        z, angle = data.qpos[1:3]
-        state = np.concatenate([data.qpos.flat, data.qvel.flat])[2:]
-        healthy_state = np.all(
-            np.logical_and(p["healthy_state_range"][0] < state, state < p["healthy_state_range"][1])
-        )
-        healthy_z = p["healthy_z_range"][0] < z < p["healthy_z_range"][1]
-        healthy_angle = p["healthy_angle_range"][0] < angle < p["healthy_angle_range"][1]
-        return bool(healthy_state and healthy_z and healthy_angle)
+        z, angle = f.qpos[..., 1], f.qpos[..., 2]
+        state = np.concatenate([f.qpos, f.qvel], axis=-1)[..., 2:]
+        lo, hi = p["healthy_state_range"]
+        healthy_state = np.all((lo < state) & (state < hi), axis=-1)
+        healthy_z = (p["healthy_z_range"][0] < z) & (z < p["healthy_z_range"][1])
+        healthy_angle = (p["healthy_angle_range"][0] < angle) & (angle < p["healthy_angle_range"][1])
+        return healthy_state & healthy_z & healthy_angle
 
 
 class Walker2d(_Planar):
@@ -270,12 +293,12 @@ class Walker2d(_Planar):
         "exclude_current_positions_from_observation": True,
     }
 
-    def healthy(self, data: mujoco.MjData) -> bool:
+    def healthy(self, f: Any) -> Any:
         p = self.params
-        z, angle = data.qpos[1:3]
-        healthy_z = p["healthy_z_range"][0] < z < p["healthy_z_range"][1]
-        healthy_angle = p["healthy_angle_range"][0] < angle < p["healthy_angle_range"][1]
-        return bool(healthy_z and healthy_angle)
+        z, angle = f.qpos[..., 1], f.qpos[..., 2]
+        healthy_z = (p["healthy_z_range"][0] < z) & (z < p["healthy_z_range"][1])
+        healthy_angle = (p["healthy_angle_range"][0] < angle) & (angle < p["healthy_angle_range"][1])
+        return healthy_z & healthy_angle
 
 
 class Swimmer(Robot):
@@ -291,11 +314,11 @@ class Swimmer(Robot):
         "exclude_current_positions_from_observation": True,
     }
 
-    def position_info(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, Any]:
+    def position_info(self, model: mujoco.MjModel, f: Any) -> dict[str, Any]:
         return {
-            "x_position": data.qpos[0],
-            "y_position": data.qpos[1],
-            "distance_from_origin": np.linalg.norm(data.qpos[0:2], ord=2),
+            "x_position": _at(f.qpos, 0),
+            "y_position": _at(f.qpos, 1),
+            "distance_from_origin": _norm(f.qpos[..., 0:2]),
         }
 
 
@@ -376,6 +399,7 @@ class Ant(Robot):
     position_dims = 2
     needs_rne_post_constraint = True
     camera_module = "gymnasium.envs.mujoco.ant_v5"
+    batch_fields = ("xpos",)
     defaults: ClassVar[dict[str, Any]] = {
         "xml_file": "ant.xml",
         "frame_skip": 5,
@@ -400,27 +424,38 @@ class Ant(Robot):
             )
         return segs
 
-    def position(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
-        return data.body(self.params["main_body"]).xpos[:2].copy()
+    def main_body_id(self, model: mujoco.MjModel) -> int:
+        body = self.params["main_body"]
+        if isinstance(body, str):
+            idx = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body)
+            if idx < 0:
+                raise ValueError(f"main_body {body!r} is not a body of the model")
+            return idx
+        if not 0 <= int(body) < model.nbody:
+            raise ValueError(f"main_body {body!r} is not a body index in [0, {model.nbody})")
+        return int(body)
 
-    def healthy(self, data: mujoco.MjData) -> bool:
-        state = np.concatenate([data.qpos.flat, data.qvel.flat])
+    def position(self, model: mujoco.MjModel, f: Any) -> np.ndarray:
+        return f.xpos[..., self.main_body_id(model), :2].copy()
+
+    def healthy(self, f: Any) -> Any:
+        state = np.concatenate([f.qpos, f.qvel], axis=-1)
         lo, hi = self.params["healthy_z_range"]
-        return bool(np.isfinite(state).all() and lo <= state[2] <= hi)
+        return np.isfinite(state).all(axis=-1) & (lo <= state[..., 2]) & (state[..., 2] <= hi)
 
-    def survive_reward(self, data: mujoco.MjData) -> Any:
-        return self.healthy(data) * self.params["healthy_reward"]
+    def survive_reward(self, f: Any) -> Any:
+        return self.healthy(f) * self.params["healthy_reward"]
 
-    def terminates(self, data: mujoco.MjData) -> bool:
-        return (not self.healthy(data)) and bool(self.params["terminate_when_unhealthy"])
+    def terminates(self, f: Any) -> Any:
+        return ~self.healthy(f) & bool(self.params["terminate_when_unhealthy"])
 
-    def contact_cost(self, data: mujoco.MjData) -> Any:
+    def contact_cost(self, f: Any) -> Any:
         lo, hi = self.params["contact_force_range"]
-        forces = np.clip(data.cfrc_ext, lo, hi)
-        return self.params["contact_cost_weight"] * np.sum(np.square(forces))
+        forces = np.clip(f.cfrc_ext, lo, hi)
+        return self.params["contact_cost_weight"] * _sum_last2(np.square(forces))
 
-    def position_info(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, Any]:
-        return Swimmer.position_info(self, model, data)  # type: ignore[arg-type]
+    def position_info(self, model: mujoco.MjModel, f: Any) -> dict[str, Any]:
+        return Swimmer.position_info(self, model, f)  # type: ignore[arg-type]
 
 
 class Humanoid(Robot):
@@ -429,6 +464,7 @@ class Humanoid(Robot):
     position_dims = 2
     needs_rne_post_constraint = True
     camera_module = "gymnasium.envs.mujoco.humanoid_v5"
+    batch_fields = ("xipos", "ten_length", "ten_velocity")
     defaults: ClassVar[dict[str, Any]] = {
         "xml_file": "humanoid.xml",
         "frame_skip": 5,
@@ -460,35 +496,35 @@ class Humanoid(Robot):
             segs.append(BodySegment("cfrc_ext", start=1))
         return segs
 
-    def position(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    def position(self, model: mujoco.MjModel, f: Any) -> np.ndarray:
         mass = np.expand_dims(model.body_mass, axis=1)
-        return (np.sum(mass * data.xipos, axis=0) / np.sum(mass))[0:2].copy()
+        return (np.sum(mass * f.xipos, axis=-2) / np.sum(mass))[..., 0:2].copy()
 
-    def healthy(self, data: mujoco.MjData) -> bool:
+    def healthy(self, f: Any) -> Any:
         lo, hi = self.params["healthy_z_range"]
-        return bool(lo < data.qpos[2] < hi)
+        return (lo < f.qpos[..., 2]) & (f.qpos[..., 2] < hi)
 
-    def survive_reward(self, data: mujoco.MjData) -> Any:
-        return self.healthy(data) * self.params["healthy_reward"]
+    def survive_reward(self, f: Any) -> Any:
+        return self.healthy(f) * self.params["healthy_reward"]
 
-    def terminates(self, data: mujoco.MjData) -> bool:
-        return (not self.healthy(data)) and bool(self.params["terminate_when_unhealthy"])
+    def terminates(self, f: Any) -> Any:
+        return ~self.healthy(f) & bool(self.params["terminate_when_unhealthy"])
 
-    def ctrl_cost(self, action: np.ndarray, data: mujoco.MjData) -> Any:
-        return self.params["ctrl_cost_weight"] * np.sum(np.square(data.ctrl))
+    def ctrl_cost(self, action: np.ndarray, f: Any) -> Any:
+        return self.params["ctrl_cost_weight"] * np.sum(np.square(f.ctrl), axis=-1)
 
-    def contact_cost(self, data: mujoco.MjData) -> Any:
-        cost = self.params["contact_cost_weight"] * np.sum(np.square(data.cfrc_ext))
+    def contact_cost(self, f: Any) -> Any:
+        cost = self.params["contact_cost_weight"] * _sum_last2(np.square(f.cfrc_ext))
         lo, hi = self.params["contact_cost_range"]
         return np.clip(cost, lo, hi)
 
-    def position_info(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, Any]:
+    def position_info(self, model: mujoco.MjModel, f: Any) -> dict[str, Any]:
         return {
-            "x_position": data.qpos[0],
-            "y_position": data.qpos[1],
-            "tendon_length": data.ten_length.copy(),
-            "tendon_velocity": data.ten_velocity.copy(),
-            "distance_from_origin": np.linalg.norm(data.qpos[0:2], ord=2),
+            "x_position": _at(f.qpos, 0),
+            "y_position": _at(f.qpos, 1),
+            "tendon_length": f.ten_length.copy(),
+            "tendon_velocity": f.ten_velocity.copy(),
+            "distance_from_origin": _norm(f.qpos[..., 0:2]),
         }
 
 

@@ -48,3 +48,19 @@ def test_per_agent_ctrl_cost_splits_the_control_cost() -> None:
         assert per_agent[i] == pytest.approx(-0.1 * (0.1 * (i + 1)) ** 2, rel=1e-5)
         assert r_own[a] == pytest.approx(r_team[a] - ctrl + per_agent[i], rel=1e-9)
     assert len(set(r_own.values())) == 6
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_infos_and_observations_are_snapshots_not_views_of_the_simulation(env_id: str) -> None:
+    env = smile_marl.make(env_id)
+    obs, infos = env.reset(seed=0)
+    obs1, _, _, _, infos1 = env.step({a: env.action_space(a).sample() for a in env.agents})
+    saved = {k: np.copy(v) for k, v in infos1["joint_0"].items()}
+    saved_obs = np.copy(obs1["joint_0"])
+    for _ in range(3):
+        if env.agents:
+            env.step({a: env.action_space(a).sample() for a in env.agents})
+    for k, v in saved.items():
+        np.testing.assert_array_equal(infos1["joint_0"][k], v, err_msg=k)
+    np.testing.assert_array_equal(obs1["joint_0"], saved_obs)
+    assert np.isscalar(infos1["joint_0"]["x_position"])

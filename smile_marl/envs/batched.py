@@ -1,0 +1,271 @@
+"""Many robots of one smile_marl env, stepped in one call, as numpy arrays.
+
+:class:`BatchedJointsEnv` runs ``num_envs`` copies of a registered joint-agent robot on MuJoCo's
+``mujoco.batch.Batch`` (a persistent thread pool over the simulations, bit-identical to a loop
+over one ``MjData`` each). It shares the robot spec, the observation layout and the reward code
+with the PettingZoo env (:mod:`smile_marl.envs.joints_env`), so sub-env ``k`` of an env seeded
+``s`` follows exactly the trajectory of the PettingZoo env after ``reset(seed=s + k)`` given the
+same actions. No framework is needed; :mod:`smile_marl.torchrl` wraps it for TorchRL.
+
+Example:
+    >>> import numpy as np
+    >>> from smile_marl.envs.batched import BatchedJointsEnv
+    >>> env = BatchedJointsEnv("smile/HalfCheetahJoints-v0", num_envs=4, seed=0)
+    >>> obs = env.reset()
+    >>> obs.shape
+    (4, 6, 7)
+    >>> out = env.step(np.zeros((4, 6), dtype=np.float32))
+    >>> out.observation.shape, out.reward.shape
+    ((4, 6, 7), (4,))
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+from gymnasium.utils import seeding
+from mujoco import batch as mj_batch
+
+import smile_marl.envs.registry as registry
+from smile_marl.envs.joints_env import JointsEnv
+
+__all__ = ["BatchedJointsEnv", "BatchStep"]
+
+_BAD = [
+    int(mujoco.mjtWarning.mjWARN_BADQPOS),
+    int(mujoco.mjtWarning.mjWARN_BADQVEL),
+    int(mujoco.mjtWarning.mjWARN_BADQACC),
+]
+
+
+@dataclass
+class BatchStep:
+    """One step of every sub-env (arrays with leading dimension ``num_envs``)."""
+
+    observation: np.ndarray  # [N, n, L + G] float32
+    state: np.ndarray  # [N, S] float64, each robot's Gymnasium-v5 observation
+    reward: np.ndarray  # [N] float64, the team reward
+    terminated: np.ndarray  # [N] bool
+    truncated: np.ndarray  # [N] bool (time limit, or an unstable simulation)
+    unstable: np.ndarray  # [N] bool, the simulation diverged and MuJoCo reset it
+    episode_return: np.ndarray  # [N] float64, the return so far in each sub-env's episode
+    episode_length: np.ndarray  # [N] int64
+
+
+class _Fields:
+    """MjData-like access to the batch: live ``[N, ...]`` arrays, one attribute per field."""
+
+    def __init__(self, batch: mj_batch.Batch, names: Sequence[str]) -> None:
+        for name in names:
+            setattr(self, name, batch.bind(name))
+
+
+class BatchedJointsEnv:
+    """``num_envs`` robots of a registered smile_marl env in one simulation batch.
+
+    Args:
+        env_id: a registered ID, e.g. ``"smile/HalfCheetahJoints-v0"``.
+        num_envs: ``N``, the number of robots.
+        seed: sub-env ``k`` draws its reset noise from ``np_random(seed + k)``; ``None`` for
+            fresh entropy.
+        nthread: simulation threads (default: all CPUs).
+        max_cycles: steps after which a sub-env is truncated.
+        **robot_kwargs: the robot's Gymnasium v5 arguments, as for :func:`smile_marl.make`.
+
+    Raises:
+        ValueError: unknown env id, bad ``num_envs``/``nthread``, or bad robot arguments.
+    """
+
+    def __init__(
+        self,
+        env_id: str,
+        num_envs: int,
+        *,
+        seed: int | None = None,
+        nthread: int | None = None,
+        max_cycles: int = 1000,
+        **robot_kwargs: Any,
+    ) -> None:
+        if not isinstance(num_envs, (int, np.integer)) or isinstance(num_envs, bool) or num_envs < 1:
+            raise ValueError(f"num_envs must be a positive int, got {num_envs!r}")
+        if "per_agent_ctrl_cost" in robot_kwargs or "render_mode" in robot_kwargs:
+            raise ValueError(
+                "the batched env takes the robot's arguments and max_cycles only "
+                "(per_agent_ctrl_cost and rendering belong to the PettingZoo env)"
+            )
+        nthread = (os.cpu_count() or 1) if nthread is None else nthread
+        if not isinstance(nthread, int) or nthread < 1:
+            raise ValueError(f"nthread must be a positive int, got {nthread!r}")
+        self.env_id = env_id
+        self.template: JointsEnv = registry.make(env_id, max_cycles=max_cycles, **robot_kwargs)
+        t = self.template
+        self.robot, self.model = t.robot, t.model
+        self.layout, self.decomposition = t.layout, t.decomposition
+        self.agents: list[str] = list(t.possible_agents)
+        self.num_envs, self.n_agents = int(num_envs), len(self.agents)
+        self.max_cycles = max_cycles
+        self.dt = t.dt
+        self._frame_skip = self.robot.frame_skip
+        self._rne = self.robot.needs_rne_post_constraint
+        self._batch = mj_batch.Batch(
+            self.model, self.num_envs, nthread=min(nthread, self.num_envs), persistent=self._rne
+        )
+        fields = {"qpos", "qvel", "ctrl", *self.robot.batch_fields}
+        fields |= {seg.field for seg in self.layout.segments}
+        fields.discard("cfrc_ext")  # computed here, by mj_rnePostConstraint, as the env does
+        self.fields = _Fields(self._batch, sorted(fields))
+        if self._rne:
+            self.fields.cfrc_ext = np.zeros((self.num_envs, self.model.nbody, 6))
+            self._scratch = mujoco.MjData(self.model)
+        self._warnings = self._batch.warning  # [N, mjNWARNING, (lastinfo, number)]
+        self.ctrl_low, self.ctrl_high = self.decomposition.ctrl_range.T
+        self._low32, self._high32 = self.ctrl_low.astype(np.float32), self.ctrl_high.astype(np.float32)
+        self._init_qpos, self._init_qvel = t.init_qpos, t.init_qvel
+        self._rngs: list[np.random.Generator] = []
+        self.seed(seed)
+        self._steps = np.zeros(self.num_envs, dtype=np.int64)
+        self._returns = np.zeros(self.num_envs)
+        self._needs_reset = np.ones(self.num_envs, dtype=bool)
+        self._state = np.zeros((self.num_envs, self.layout.state_dim))
+
+    # -- seeding and reset ---------------------------------------------------------------------
+    def seed(self, seed: int | None) -> None:
+        """Sub-env ``k`` draws from ``np_random(seed + k)`` (as the PettingZoo env after
+        ``reset(seed=seed + k)``); ``None``: fresh entropy for each."""
+        if seed is not None and (not isinstance(seed, (int, np.integer)) or seed < 0):
+            raise ValueError(f"seed must be a non-negative int or None, got {seed!r}")
+        self._rngs = [
+            seeding.np_random(None if seed is None else int(seed) + k)[0]
+            for k in range(self.num_envs)
+        ]
+
+    def reset(self, ids: Sequence[int] | np.ndarray | None = None) -> np.ndarray:
+        """Reset the sub-envs ``ids`` (a boolean mask ``[N]`` or indices; ``None``: all).
+
+        Returns the observations of **every** sub-env, ``[N, n, L + G]`` float32.
+        """
+        idx = self._ids(ids)
+        if idx.size:
+            b = self._batch
+            b.reset(idx, stage=mujoco.mjtStage.mjSTAGE_NONE)
+            qpos, qvel = self.fields.qpos, self.fields.qvel
+            for k in idx.tolist():
+                qpos[k], qvel[k] = self.robot.reset_noise(
+                    self._rngs[k], self._init_qpos, self._init_qvel
+                )
+            b.forward(idx)
+            if self._rne:
+                self._rne_post_constraint(idx)
+            self._steps[idx] = 0
+            self._returns[idx] = 0.0
+            self._needs_reset[idx] = False
+            self._state[idx] = self.layout.state(self.fields)[idx]
+        return self.layout.agent_observations(self._state)
+
+    def _ids(self, ids: Any) -> np.ndarray:
+        if ids is None:
+            return np.arange(self.num_envs)
+        arr = np.asarray(ids)
+        if arr.dtype == bool:
+            if arr.shape != (self.num_envs,):
+                raise ValueError(f"reset mask must have shape ({self.num_envs},), got {arr.shape}")
+            return np.flatnonzero(arr)
+        if arr.ndim != 1 or arr.dtype.kind not in "iu" or (arr.size and (
+            arr.min() < 0 or arr.max() >= self.num_envs
+        )):
+            raise ValueError(f"reset ids must be indices in [0, {self.num_envs}), got {ids!r}")
+        return arr.astype(np.int64)
+
+    def _rne_post_constraint(self, idx: np.ndarray) -> None:
+        # Gymnasium calls mj_rnePostConstraint after every step (for cfrc_ext); so do we, per sim.
+        scratch, cfrc = self._scratch, self.fields.cfrc_ext
+        for k in idx.tolist():
+            self._batch.get_data(k, scratch)
+            mujoco.mj_rnePostConstraint(self.model, scratch)
+            cfrc[k] = scratch.cfrc_ext
+
+    # -- step ------------------------------------------------------------------------------------
+    def check_action(self, action: Any) -> np.ndarray:
+        """``[N, n]`` or ``[N, n, 1]`` finite numbers → ``[N, n]`` float array, or a ValueError
+        naming the expected shape or the first offending sub-env and agent."""
+        arr = np.asarray(action)
+        n, N = self.n_agents, self.num_envs
+        if arr.shape == (N, n, 1):
+            arr = arr[..., 0]
+        if arr.shape != (N, n):
+            raise ValueError(
+                f"action must have shape ({N}, {n}, 1) or ({N}, {n}) "
+                f"(num_envs, agents[, 1]), got {arr.shape}"
+            )
+        if arr.dtype.kind not in "fiu":
+            raise ValueError(f"action must be a float array, got dtype {arr.dtype}")
+        if arr.dtype.kind != "f":
+            arr = arr.astype(np.float64)
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            k, i = (int(v) for v in np.argwhere(bad)[0])
+            raise ValueError(
+                f"non-finite action in sub-env {k}, agent {self.agents[i]!r} "
+                f"({int(bad.sum())} non-finite value(s) in all); nothing was stepped"
+            )
+        return arr
+
+    def step(self, action: Any) -> BatchStep:
+        """Step every sub-env once. Sub-envs that ended must be reset (see :meth:`reset`)."""
+        a = self.check_action(action)
+        if self._needs_reset.any():
+            k = int(np.flatnonzero(self._needs_reset)[0])
+            raise RuntimeError(
+                f"sub-env {k} ended its episode (or was never reset); reset it before stepping "
+                f"({int(self._needs_reset.sum())} sub-env(s) need a reset)"
+            )
+        if a.dtype == np.float32:
+            a = np.minimum(np.maximum(a, self._low32), self._high32)
+        else:
+            a = np.minimum(np.maximum(a, self.ctrl_low), self.ctrl_high)
+        model, robot, f = self.model, self.robot, self.fields
+        bad_before = self._warnings[:, _BAD, 1].sum(-1)
+        before = robot.position(model, f)
+        f.ctrl[:] = a
+        self._batch.step(nstep=self._frame_skip)
+        if self._rne:
+            self._rne_post_constraint(np.arange(self.num_envs))
+        after = robot.position(model, f)
+        velocity = (after - before) / self.dt
+        state = self.layout.state(f)
+        unstable = (self._warnings[:, _BAD, 1].sum(-1) != bad_before) | ~np.isfinite(state).all(-1)
+        reward, _ = robot.reward(velocity, a, f)
+        reward = np.asarray(reward, dtype=np.float64)
+        terminated = np.broadcast_to(robot.terminates(f), (self.num_envs,)).copy()
+        self._steps += 1
+        truncated = self._steps >= self.max_cycles
+        if unstable.any():
+            state[unstable] = np.nan_to_num(state[unstable], nan=0.0, posinf=0.0, neginf=0.0)
+            reward[unstable] = 0.0
+            terminated[unstable] = False
+            truncated = truncated | unstable
+        self._state = state
+        self._returns += reward
+        self._needs_reset |= terminated | truncated
+        return BatchStep(
+            observation=self.layout.agent_observations(state),
+            state=state,
+            reward=reward,
+            terminated=terminated,
+            truncated=truncated,
+            unstable=unstable,
+            episode_return=self._returns.copy(),
+            episode_length=self._steps.copy(),
+        )
+
+    def state(self) -> np.ndarray:
+        """Each robot's single-robot observation, ``[N, S]`` float64."""
+        return self._state.copy()
+
+    def close(self) -> None:
+        self._batch = None  # type: ignore[assignment]
