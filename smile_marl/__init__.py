@@ -12,9 +12,21 @@ The environment half needs only numpy, mujoco, gymnasium and pettingzoo; the Tor
 
 from __future__ import annotations
 
+from typing import Any
+
 from smile_marl.envs.registry import make, register_envs, registered_ids
 
 __version__ = "0.1.0"
-__all__ = ["__version__", "make", "registered_ids"]
+__all__ = ["__version__", "make", "make_torchrl_env", "registered_ids"]
+
+
+def make_torchrl_env(env_id: str, **kwargs: Any) -> Any:
+    """``N`` robots of ``env_id`` as one TorchRL env (``num_envs=``, ``seed=``, ``device=``).
+
+    Needs the ``torchrl`` extra; see :class:`smile_marl.torchrl.JointsTorchRLEnv`.
+    """
+    from smile_marl.torchrl.env import make_torchrl_env as _make
+
+    return _make(env_id, **kwargs)
 
 register_envs()

@@ -1,0 +1,7 @@
+"""TorchRL integration (needs the ``torchrl`` extra): the batched joint-agent env."""
+
+from __future__ import annotations
+
+from smile_marl.torchrl.env import JointsTorchRLEnv, make_torchrl_env
+
+__all__ = ["JointsTorchRLEnv", "make_torchrl_env"]

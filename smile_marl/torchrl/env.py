@@ -1,0 +1,252 @@
+"""A TorchRL ``EnvBase`` over :class:`~smile_marl.envs.batched.BatchedJointsEnv`: ``N`` robots,
+their joints as the ``"joint"`` agent group, in one call per step.
+
+Keys (``N = num_envs``, ``n`` agents, ``d = L + G``, ``S`` the single-robot observation):
+
+=====================================================  ==================  ==================
+key                                                    shape               dtype
+=====================================================  ==================  ==================
+``("joint", "observation")``                           ``[N, n, d]``       float32
+``("joint", "action")``                                ``[N, n, 1]``       float32, bounded
+``("joint", "reward")``                                ``[N, n, 1]``       float32 (team)
+``("joint", "done" | "terminated" | "truncated")``     ``[N, n, 1]``       bool
+``"done" | "terminated" | "truncated"``                ``[N, 1]``          bool
+``"state"``                                            ``[N, S]``          float32
+``"episode_return"`` / ``"episode_length"``            ``[N, 1]``          float32 / int64
+``"unstable"``                                         ``[N, 1]``          bool
+=====================================================  ==================  ==================
+
+``episode_return`` and ``episode_length`` count the current episode including this step (read
+them where ``done`` is set for finished episodes). Partial resets follow TorchRL's ``_reset`` masks
+(root or ``("joint", "_reset")``), as collectors send them. Sub-env ``k`` of an env made with
+``seed=s`` is the PettingZoo env after ``reset(seed=s + k)``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from smile_marl.envs.batched import BatchedJointsEnv
+
+__all__ = ["JointsTorchRLEnv", "make_torchrl_env"]
+
+GROUP = "joint"
+
+
+class JointsTorchRLEnv(EnvBase):
+    """``N`` robots of a registered smile_marl env as one TorchRL env (``batch_size=[N]``).
+
+    Args:
+        env_id: a registered ID, e.g. ``"smile/HalfCheetahJoints-v0"``.
+        num_envs: ``N``.
+        seed: sub-env ``k`` is seeded ``seed + k``.
+        device: where the output tensors live (the simulation runs on CPU).
+        nthread: simulation threads (default: all CPUs).
+        max_cycles: steps after which a sub-env is truncated.
+        **robot_kwargs: the robot's Gymnasium v5 arguments.
+    """
+
+    def __init__(
+        self,
+        env_id: str,
+        *,
+        num_envs: int = 1,
+        seed: int | None = None,
+        device: Any = "cpu",
+        nthread: int | None = None,
+        max_cycles: int = 1000,
+        **robot_kwargs: Any,
+    ) -> None:
+        self.engine = BatchedJointsEnv(
+            env_id, num_envs, seed=seed, nthread=nthread, max_cycles=max_cycles, **robot_kwargs
+        )
+        super().__init__(device=device, batch_size=torch.Size([num_envs]))
+        self.env_id = env_id
+        self._seed_value = seed
+        self._make_specs()
+        self.layout = self.engine.layout
+        self.decomposition = self.engine.decomposition
+        self.agent_names = list(self.engine.agents)
+        self.group_map = {GROUP: list(self.engine.agents)}
+
+    # -- specs ---------------------------------------------------------------------------------
+    def _make_specs(self) -> None:
+        e, dev = self.engine, self.device
+        N, n, d, S = e.num_envs, e.n_agents, e.layout.obs_dim, e.layout.state_dim
+        lo = torch.as_tensor(e.ctrl_low, dtype=torch.float32).reshape(n, 1).expand(N, n, 1)
+        hi = torch.as_tensor(e.ctrl_high, dtype=torch.float32).reshape(n, 1).expand(N, n, 1)
+
+        def flag(*shape: int) -> Categorical:
+            return Categorical(n=2, shape=torch.Size(shape), dtype=torch.bool, device=dev)
+
+        self.full_observation_spec = Composite(
+            {
+                GROUP: Composite(
+                    {"observation": Unbounded((N, n, d), dtype=torch.float32, device=dev)},
+                    shape=(N, n),
+                ),
+                "state": Unbounded((N, S), dtype=torch.float32, device=dev),
+                "episode_return": Unbounded((N, 1), dtype=torch.float32, device=dev),
+                "episode_length": Unbounded((N, 1), dtype=torch.int64, device=dev),
+                "unstable": flag(N, 1),
+            },
+            shape=(N,),
+        )
+        self.full_action_spec = Composite(
+            {
+                GROUP: Composite(
+                    {"action": Bounded(lo.clone(), hi.clone(), (N, n, 1), device=dev)},
+                    shape=(N, n),
+                )
+            },
+            shape=(N,),
+        )
+        self.full_reward_spec = Composite(
+            {GROUP: Composite({"reward": Unbounded((N, n, 1), device=dev)}, shape=(N, n))},
+            shape=(N,),
+        )
+        self.full_done_spec = Composite(
+            {
+                "done": flag(N, 1),
+                "terminated": flag(N, 1),
+                "truncated": flag(N, 1),
+                GROUP: Composite(
+                    {
+                        "done": flag(N, n, 1),
+                        "terminated": flag(N, n, 1),
+                        "truncated": flag(N, n, 1),
+                    },
+                    shape=(N, n),
+                ),
+            },
+            shape=(N,),
+        )
+
+    # -- EnvBase hooks ---------------------------------------------------------------------------
+    def _set_seed(self, seed: int | None) -> None:
+        self.engine.seed(seed)
+        self._seed_value = seed
+
+    def _reset_mask(self, tensordict: TensorDictBase | None) -> np.ndarray | None:
+        if tensordict is None:
+            return None
+        mask = None
+        root = tensordict.get("_reset", None)
+        if root is not None:
+            mask = root.reshape(self.engine.num_envs, -1).any(-1)
+        group = tensordict.get((GROUP, "_reset"), None)
+        if group is not None:
+            g = group.reshape(self.engine.num_envs, -1).any(-1)
+            mask = g if mask is None else mask | g
+        return None if mask is None else mask.cpu().numpy()
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs: Any) -> TensorDictBase:
+        mask = self._reset_mask(tensordict)
+        obs = self.engine.reset(mask)
+        e = self.engine
+        N = e.num_envs
+        false = torch.zeros(N, 1, dtype=torch.bool)
+        return self._output(
+            obs,
+            e.state(),
+            episode_return=e._returns,
+            episode_length=e._steps,
+            unstable=false,
+            done=false,
+            terminated=false,
+            truncated=false,
+        )
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        action = tensordict.get((GROUP, "action"))
+        if not isinstance(action, torch.Tensor):
+            raise ValueError(f"{(GROUP, 'action')} must be a tensor, got {type(action).__name__}")
+        spec = self.full_action_spec[GROUP, "action"]
+        if action.shape != spec.shape:
+            raise ValueError(
+                f"{(GROUP, 'action')} must have shape {tuple(spec.shape)} as in {spec}, "
+                f"got {tuple(action.shape)}"
+            )
+        if not action.is_floating_point():
+            raise ValueError(f"{(GROUP, 'action')} must be floating point, got {action.dtype}")
+        out = self.engine.step(action.detach().cpu().numpy())
+        N, n = self.engine.num_envs, self.engine.n_agents
+        reward = torch.from_numpy(out.reward.astype(np.float32)).reshape(N, 1, 1).expand(N, n, 1)
+        td = self._output(
+            out.observation,
+            out.state,
+            episode_return=out.episode_return,
+            episode_length=out.episode_length,
+            unstable=torch.from_numpy(out.unstable).reshape(N, 1),
+            done=torch.from_numpy(out.terminated | out.truncated).reshape(N, 1),
+            terminated=torch.from_numpy(out.terminated).reshape(N, 1),
+            truncated=torch.from_numpy(out.truncated).reshape(N, 1),
+        )
+        td.set((GROUP, "reward"), reward.to(self.device))
+        return td
+
+    def _output(
+        self,
+        obs: np.ndarray,
+        state: np.ndarray,
+        *,
+        episode_return: np.ndarray,
+        episode_length: np.ndarray,
+        unstable: torch.Tensor,
+        done: torch.Tensor,
+        terminated: torch.Tensor,
+        truncated: torch.Tensor,
+    ) -> TensorDictBase:
+        N, n = self.engine.num_envs, self.engine.n_agents
+
+        def per_agent(x: torch.Tensor) -> torch.Tensor:
+            return x.reshape(N, 1, 1).expand(N, n, 1)
+
+        td = TensorDict(
+            {
+                GROUP: TensorDict(
+                    {
+                        "observation": torch.from_numpy(obs),
+                        "done": per_agent(done),
+                        "terminated": per_agent(terminated),
+                        "truncated": per_agent(truncated),
+                    },
+                    batch_size=(N, n),
+                ),
+                "state": torch.from_numpy(state.astype(np.float32)),
+                "episode_return": torch.from_numpy(episode_return.astype(np.float32)).reshape(N, 1),
+                "episode_length": torch.from_numpy(episode_length.astype(np.int64)).reshape(N, 1),
+                "unstable": unstable,
+                "done": done,
+                "terminated": terminated,
+                "truncated": truncated,
+            },
+            batch_size=(N,),
+        )
+        return td if self.device is None or self.device == torch.device("cpu") else td.to(self.device)
+
+    def close(self, *, raise_if_closed: bool = True) -> None:
+        self.engine.close()
+        super().close(raise_if_closed=raise_if_closed)
+
+
+def make_torchrl_env(
+    env_id: str,
+    *,
+    num_envs: int = 1,
+    seed: int | None = None,
+    device: Any = "cpu",
+    **kwargs: Any,
+) -> JointsTorchRLEnv:
+    """``N`` robots of ``env_id`` as a TorchRL env with ``batch_size=[num_envs]``.
+
+    See :class:`JointsTorchRLEnv` for the keys; extra kwargs are the robot's arguments,
+    ``max_cycles`` and ``nthread``.
+    """
+    return JointsTorchRLEnv(env_id, num_envs=num_envs, seed=seed, device=device, **kwargs)

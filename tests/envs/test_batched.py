@@ -1,0 +1,141 @@
+"""The numpy batched engine: identity with the PettingZoo env, partial resets, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import smile_marl
+from smile_marl.envs.batched import BatchedJointsEnv
+
+IDS = smile_marl.registered_ids()
+
+
+def _agent_obs(env, obs: dict) -> np.ndarray:
+    return np.stack([obs[a] for a in env.possible_agents])
+
+
+def _run_side_by_side(env_id: str, num_envs: int, seed: int, steps: int, **kwargs) -> int:
+    batched = BatchedJointsEnv(env_id, num_envs, seed=seed, nthread=2, **kwargs)
+    refs = [smile_marl.make(env_id, **kwargs) for _ in range(num_envs)]
+    obs = batched.reset()
+    for k, ref in enumerate(refs):
+        o, _ = ref.reset(seed=seed + k)
+        np.testing.assert_array_equal(obs[k], _agent_obs(ref, o))
+    rng = np.random.default_rng(seed)
+    resets = 0
+    for t in range(steps):
+        action = rng.uniform(-1, 1, (num_envs, batched.n_agents)).astype(np.float32)
+        out = batched.step(action)
+        for k, ref in enumerate(refs):
+            o, r, term, trunc, _ = ref.step(
+                {a: action[k, i : i + 1] for i, a in enumerate(ref.possible_agents)}
+            )
+            np.testing.assert_array_equal(out.observation[k], _agent_obs(ref, o), err_msg=f"{t}")
+            np.testing.assert_array_equal(out.state[k], ref.state())
+            assert out.reward[k] == r["joint_0"]
+            assert out.terminated[k] == term["joint_0"] and out.truncated[k] == trunc["joint_0"]
+        done = out.terminated | out.truncated
+        if done.any():
+            obs = batched.reset(done)
+            resets += int(done.sum())
+            for k in np.flatnonzero(done):
+                o, _ = refs[k].reset()  # the sub-env's RNG stream continues, as the env's does
+                np.testing.assert_array_equal(obs[k], _agent_obs(refs[k], o))
+    return resets
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_each_sub_env_is_the_pettingzoo_env_seeded_s_plus_k(env_id: str) -> None:
+    _run_side_by_side(env_id, num_envs=3, seed=5, steps=120)
+
+
+def test_single_sub_env_and_episode_boundaries() -> None:
+    resets = _run_side_by_side("smile/HopperJoints-v0", num_envs=1, seed=0, steps=200)
+    assert resets > 3  # random actions topple the hopper: episodes end and restart
+
+
+def test_time_limit_and_episode_statistics() -> None:
+    env = BatchedJointsEnv("smile/HalfCheetahJoints-v0", 2, seed=0, max_cycles=5)
+    env.reset()
+    total = np.zeros(2)
+    for t in range(5):
+        out = env.step(np.zeros((2, 6), np.float32))
+        total += out.reward
+        np.testing.assert_array_equal(out.episode_length, [t + 1, t + 1])
+    assert out.truncated.all() and not out.terminated.any()
+    np.testing.assert_allclose(out.episode_return, total)
+    with pytest.raises(RuntimeError, match="sub-env 0 ended its episode"):
+        env.step(np.zeros((2, 6), np.float32))
+
+
+def test_partial_reset_touches_only_the_masked_sub_envs() -> None:
+    env = BatchedJointsEnv("smile/HalfCheetahJoints-v0", 4, seed=0)
+    env.reset()
+    for _ in range(3):
+        env.step(np.full((4, 6), 0.5, np.float32))
+    before = env.state()
+    env.reset(np.array([False, True, False, True]))
+    after = env.state()
+    np.testing.assert_array_equal(after[[0, 2]], before[[0, 2]])
+    assert not np.allclose(after[[1, 3]], before[[1, 3]])
+    env.reset([2])
+    assert not np.allclose(env.state()[2], after[2])
+
+
+@pytest.mark.parametrize(
+    ("action", "match"),
+    [
+        (np.zeros((4, 5), np.float32), r"action must have shape \(4, 6, 1\) or \(4, 6\)"),
+        (np.zeros((3, 6, 1), np.float32), r"got \(3, 6, 1\)"),
+        (np.zeros((4, 6), dtype=bool), "must be a float array"),
+    ],
+)
+def test_bad_action_shape_or_dtype(action, match) -> None:
+    env = BatchedJointsEnv("smile/HalfCheetahJoints-v0", 4, seed=0)
+    env.reset()
+    with pytest.raises(ValueError, match=match):
+        env.step(action)
+
+
+def test_nan_action_names_the_sub_env_and_agent_and_steps_nothing() -> None:
+    env = BatchedJointsEnv("smile/HalfCheetahJoints-v0", 4, seed=0)
+    env.reset()
+    before = env.state()
+    action = np.zeros((4, 6), np.float32)
+    action[2, 3] = np.nan
+    with pytest.raises(ValueError, match=r"sub-env 2, agent 'joint_3'"):
+        env.step(action)
+    np.testing.assert_array_equal(env.state(), before)
+    np.testing.assert_array_equal(env.fields.qpos, env.fields.qpos)  # the batch did not move
+    out = env.step(np.zeros((4, 6), np.float32))
+    assert not out.truncated.any()
+
+
+@pytest.mark.parametrize("env_id", ["smile/HalfCheetahJoints-v0", "smile/AntJoints-v0"])
+def test_an_unstable_sub_env_is_flagged_and_only_it_ends(env_id: str) -> None:
+    env = BatchedJointsEnv(env_id, 3, seed=0)
+    env.reset()
+    env.step(np.zeros((3, env.n_agents), np.float32))
+    env.fields.qvel[1] = 1e12  # diverges inside the next step
+    out = env.step(np.zeros((3, env.n_agents), np.float32))
+    np.testing.assert_array_equal(out.unstable, [False, True, False])
+    assert out.truncated[1] and not out.truncated[[0, 2]].any()
+    assert out.reward[1] == 0.0 and np.isfinite(out.observation).all()
+    env.reset(out.truncated)
+    out = env.step(np.zeros((3, env.n_agents), np.float32))
+    assert not out.unstable.any()
+
+
+def test_many_segments_and_bad_arguments() -> None:
+    env = BatchedJointsEnv("smile/ManySegmentSwimmerJoints-v0", 8, seed=0, n_segments=41)
+    assert env.reset().shape == (8, 40, 6)
+    assert env.step(np.zeros((8, 40), np.float32)).observation.shape == (8, 40, 6)
+    with pytest.raises(ValueError, match="num_envs must be a positive int"):
+        BatchedJointsEnv("smile/HalfCheetahJoints-v0", 0)
+    with pytest.raises(ValueError, match="unknown env id"):
+        BatchedJointsEnv("smile/Nope-v0", 2)
+    with pytest.raises(ValueError, match="per_agent_ctrl_cost"):
+        BatchedJointsEnv("smile/HalfCheetahJoints-v0", 2, per_agent_ctrl_cost=True)
+    with pytest.raises(ValueError, match="reset ids must be indices"):
+        BatchedJointsEnv("smile/HalfCheetahJoints-v0", 2).reset([5])

@@ -1,0 +1,186 @@
+"""The batched TorchRL env: specs, identity, partial resets, collectors, transforms, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("torchrl")
+
+import torch  # noqa: E402
+from tensordict import TensorDict  # noqa: E402
+from torchrl.collectors import Collector, MultiSyncCollector  # noqa: E402
+from torchrl.envs import Compose, ObservationNorm, RewardSum, TransformedEnv, VecNorm  # noqa: E402
+from torchrl.envs.utils import check_env_specs  # noqa: E402
+
+import smile_marl  # noqa: E402
+
+pytestmark = pytest.mark.torchrl
+IDS = smile_marl.registered_ids()
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_check_env_specs_and_keys_for_every_robot(env_id: str) -> None:
+    kwargs = {"n_segments": 25} if "ManySegment" in env_id else {}
+    env = smile_marl.make_torchrl_env(env_id, num_envs=3, seed=0, **kwargs)
+    check_env_specs(env)
+    td = env.rollout(4)
+    n, d = len(env.agent_names), env.layout.obs_dim
+    assert td["joint", "observation"].shape == (3, 4, n, d)
+    assert td["joint", "action"].shape == (3, 4, n, 1)
+    assert td["next", "joint", "reward"].shape == (3, 4, n, 1)
+    for key in ("done", "terminated", "truncated"):
+        assert td["next", "joint", key].shape == (3, 4, n, 1)
+        assert td["next", key].shape == (3, 4, 1)
+    assert td["next", "state"].shape == (3, 4, env.layout.state_dim)
+    assert td["next", "episode_length"].dtype == torch.int64
+
+
+@pytest.mark.parametrize("num_envs", [1, 4])
+def test_sub_env_k_is_the_pettingzoo_env_seeded_s_plus_k(num_envs: int) -> None:
+    seed = 11
+    env = smile_marl.make_torchrl_env("smile/Walker2dJoints-v0", num_envs=num_envs, seed=seed)
+    refs = [smile_marl.make("smile/Walker2dJoints-v0") for _ in range(num_envs)]
+    td = env.reset()
+    for k, ref in enumerate(refs):
+        o, _ = ref.reset(seed=seed + k)
+        want = np.stack([o[a] for a in ref.possible_agents])
+        np.testing.assert_array_equal(td["joint", "observation"][k].numpy(), want)
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(10):
+        action = torch.rand(num_envs, 6, 1, generator=gen) * 2 - 1
+        td.set(("joint", "action"), action)
+        out = env.step(td)["next"]
+        for k, ref in enumerate(refs):
+            o, r, *_ = ref.step(
+                {a: action[k, i].numpy() for i, a in enumerate(ref.possible_agents)}
+            )
+            want = np.stack([o[a] for a in ref.possible_agents])
+            np.testing.assert_array_equal(out["joint", "observation"][k].numpy(), want)
+            assert out["joint", "reward"][k, 0, 0].item() == pytest.approx(r["joint_0"], rel=1e-6)
+        if out["done"].any():
+            break
+        td = out
+
+
+def test_partial_reset_with_the_reset_mask() -> None:
+    env = smile_marl.make_torchrl_env("smile/HalfCheetahJoints-v0", num_envs=4, seed=0)
+    td = env.reset()
+    td.set(("joint", "action"), torch.full((4, 6, 1), 0.7))
+    for _ in range(3):
+        td = env.step(td)["next"].set(("joint", "action"), torch.full((4, 6, 1), 0.7))
+    before = td["state"].clone()
+    # As collectors do: the current data, with a "_reset" mask (TorchRL keeps the non-reset
+    # sub-envs' entries from it).
+    mask = torch.tensor([[True], [False], [False], [True]])
+    out = env.reset(td.clone().set("_reset", mask))
+    torch.testing.assert_close(out["state"][1:3], before[1:3])
+    assert not torch.allclose(out["state"][0], before[0])
+    assert out["episode_length"][[0, 3]].eq(0).all() and out["episode_length"][1].item() == 3
+    np.testing.assert_array_equal(env.engine._steps, [0, 3, 3, 0])  # the engine agrees
+    group_mask = torch.zeros(4, 6, 1, dtype=torch.bool)
+    group_mask[2] = True
+    out2 = env.reset(out.clone().set(("joint", "_reset"), group_mask))
+    assert not torch.allclose(out2["state"][2], out["state"][2])
+    torch.testing.assert_close(out2["state"][1], out["state"][1])
+    np.testing.assert_array_equal(env.engine._steps, [0, 3, 0, 0])
+
+
+def test_finished_sub_envs_reset_on_their_own_in_a_rollout() -> None:
+    env = smile_marl.make_torchrl_env("smile/HalfCheetahJoints-v0", num_envs=2, seed=0,
+                                      max_cycles=5)
+    td = env.rollout(12, break_when_any_done=False)
+    lengths = td["next", "episode_length"][0, :, 0].tolist()
+    assert lengths == [1, 2, 3, 4, 5, 1, 2, 3, 4, 5, 1, 2]
+    assert td["next", "truncated"][0, 4].item() and not td["next", "truncated"][0, 5].item()
+
+
+def test_collector_round_trip() -> None:
+    env = smile_marl.make_torchrl_env("smile/HalfCheetahJoints-v0", num_envs=4, seed=0)
+    collector = Collector(env, policy=None, frames_per_batch=64, total_frames=192)
+    batches = list(collector)
+    collector.shutdown()
+    assert len(batches) == 3
+    assert batches[0]["joint", "observation"].shape == (4, 16, 6, 7)
+    assert batches[0]["next", "joint", "reward"].shape == (4, 16, 6, 1)
+
+
+def _make_env():
+    return smile_marl.make_torchrl_env("smile/HopperJoints-v0", num_envs=2, seed=0)
+
+
+def test_multi_sync_collector() -> None:
+    collector = MultiSyncCollector(
+        [_make_env, _make_env], policy=None, frames_per_batch=40, total_frames=80
+    )
+    try:
+        batches = list(collector)
+    finally:
+        collector.shutdown()
+    assert len(batches) == 2
+    assert batches[0]["next", "joint", "reward"].shape[-2:] == (3, 1)
+
+
+def test_transforms_on_the_joint_group() -> None:
+    base = smile_marl.make_torchrl_env("smile/HalfCheetahJoints-v0", num_envs=4, seed=0)
+    env = TransformedEnv(
+        base,
+        Compose(
+            ObservationNorm(in_keys=[("joint", "observation")], loc=0.0, scale=2.0),
+            VecNorm(in_keys=[("joint", "observation")], decay=0.99),
+            RewardSum(
+                in_keys=[("joint", "reward")], out_keys=[("joint", "episode_reward")],
+                reset_keys=["_reset"] * 1,
+            ),
+        ),
+    )
+    check_env_specs(env)
+    td = env.rollout(20)
+    assert td["next", "joint", "episode_reward"].shape == (4, 20, 6, 1)
+    obs = td["next", "joint", "observation"]
+    assert torch.isfinite(obs).all() and obs.abs().mean() < 10
+
+
+@pytest.mark.parametrize(
+    ("action", "match"),
+    [
+        (torch.zeros(4, 5, 1), r"must have shape \(4, 6, 1\)"),
+        (torch.zeros(4, 6, 1, dtype=torch.int64), "must be floating point"),
+    ],
+)
+def test_bad_actions(action, match) -> None:
+    env = smile_marl.make_torchrl_env("smile/HalfCheetahJoints-v0", num_envs=4, seed=0)
+    env.reset()
+    before = env.engine.state()
+    td = TensorDict({("joint", "action"): action}, batch_size=[4])
+    with pytest.raises(ValueError, match=match):
+        env.step(td)
+    np.testing.assert_array_equal(env.engine.state(), before)
+
+
+def test_nan_action_names_sub_env_and_agent_and_nothing_steps() -> None:
+    env = smile_marl.make_torchrl_env("smile/HalfCheetahJoints-v0", num_envs=4, seed=0)
+    td = env.reset()
+    before = env.engine.state()
+    action = torch.zeros(4, 6, 1)
+    action[3, 1, 0] = float("nan")
+    td.set(("joint", "action"), action)
+    with pytest.raises(ValueError, match=r"sub-env 3, agent 'joint_1'"):
+        env.step(td)
+    np.testing.assert_array_equal(env.engine.state(), before)
+
+
+def test_unstable_sub_env_is_flagged_and_reset_alone() -> None:
+    env = smile_marl.make_torchrl_env("smile/HalfCheetahJoints-v0", num_envs=3, seed=0)
+    td = env.reset()
+    td.set(("joint", "action"), torch.zeros(3, 6, 1))
+    env.engine.fields.qvel[0] = 1e12
+    td, td_next = env.step_and_maybe_reset(td)
+    assert td["next", "unstable"][:, 0].tolist() == [True, False, False]
+    assert td["next", "truncated"][:, 0].tolist() == [True, False, False]
+    assert td_next["episode_length"][:, 0].tolist() == [0, 1, 1]  # only sub-env 0 restarted
+
+
+def test_device_argument_moves_outputs() -> None:
+    env = smile_marl.make_torchrl_env("smile/HopperJoints-v0", num_envs=2, seed=0, device="cpu")
+    assert env.rollout(2)["joint", "observation"].device.type == "cpu"
