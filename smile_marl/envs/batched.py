@@ -36,11 +36,9 @@ from smile_marl.envs.joints_env import JointsEnv
 
 __all__ = ["BatchedJointsEnv", "BatchStep"]
 
-_BAD = [
-    int(mujoco.mjtWarning.mjWARN_BADQPOS),
-    int(mujoco.mjtWarning.mjWARN_BADQVEL),
-    int(mujoco.mjtWarning.mjWARN_BADQACC),
-]
+# MuJoCo's bad-qpos, bad-qvel and bad-qacc warnings are consecutive: one slice reads all three.
+_BAD = slice(int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQACC) + 1)
+assert {int(mujoco.mjtWarning.mjWARN_BADQVEL)} < set(range(_BAD.start, _BAD.stop))
 
 
 @dataclass
@@ -122,7 +120,8 @@ class BatchedJointsEnv:
         if self._rne:
             self.fields.cfrc_ext = np.zeros((self.num_envs, self.model.nbody, 6))
             self._scratch = mujoco.MjData(self.model)
-        self._warnings = self._batch.warning  # [N, mjNWARNING, (lastinfo, number)]
+        # [N, mjNWARNING, (lastinfo, number)] → a live [N, 3] view of the bad-state counters
+        self._bad_counts = self._batch.warning[:, _BAD, 1]
         self.ctrl_low, self.ctrl_high = self.decomposition.ctrl_range.T
         self._low32, self._high32 = self.ctrl_low.astype(np.float32), self.ctrl_high.astype(np.float32)
         self._init_qpos, self._init_qvel = t.init_qpos, t.init_qvel
@@ -206,13 +205,14 @@ class BatchedJointsEnv:
             raise ValueError(f"action must be a float array, got dtype {arr.dtype}")
         if arr.dtype.kind != "f":
             arr = arr.astype(np.float64)
-        bad = ~np.isfinite(arr)
-        if bad.any():
-            k, i = (int(v) for v in np.argwhere(bad)[0])
-            raise ValueError(
-                f"non-finite action in sub-env {k}, agent {self.agents[i]!r} "
-                f"({int(bad.sum())} non-finite value(s) in all); nothing was stepped"
-            )
+        if not np.isfinite(np.add.reduce(arr, None)):  # cheap test; then find the culprit
+            bad = ~np.isfinite(arr)
+            if bad.any():  # (a sum of huge finite values can overflow: that is no error)
+                k, i = (int(v) for v in np.argwhere(bad)[0])
+                raise ValueError(
+                    f"non-finite action in sub-env {k}, agent {self.agents[i]!r} "
+                    f"({int(bad.sum())} non-finite value(s) in all); nothing was stepped"
+                )
         return arr
 
     def step(self, action: Any) -> BatchStep:
@@ -229,7 +229,7 @@ class BatchedJointsEnv:
         else:
             a = np.minimum(np.maximum(a, self.ctrl_low), self.ctrl_high)
         model, robot, f = self.model, self.robot, self.fields
-        bad_before = self._warnings[:, _BAD, 1].sum(-1)
+        bad_before = self._bad_counts.sum(-1)
         before = robot.position(model, f)
         f.ctrl[:] = a
         self._batch.step(nstep=self._frame_skip)
@@ -238,10 +238,14 @@ class BatchedJointsEnv:
         after = robot.position(model, f)
         velocity = (after - before) / self.dt
         state = self.layout.state(f)
-        unstable = (self._warnings[:, _BAD, 1].sum(-1) != bad_before) | ~np.isfinite(state).all(-1)
+        unstable = (self._bad_counts.sum(-1) != bad_before) | ~np.isfinite(
+            np.add.reduce(state, -1)  # NaN and Inf propagate into each row's sum
+        )
         reward, _ = robot.reward(velocity, a, f)
         reward = np.asarray(reward, dtype=np.float64)
-        terminated = np.broadcast_to(robot.terminates(f), (self.num_envs,)).copy()
+        terminated = robot.terminates(f)
+        if not isinstance(terminated, np.ndarray):  # a robot that never terminates
+            terminated = np.full(self.num_envs, bool(terminated))
         self._steps += 1
         truncated = self._steps >= self.max_cycles
         if unstable.any():

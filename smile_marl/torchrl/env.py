@@ -70,6 +70,8 @@ class JointsTorchRLEnv(EnvBase):
         self.env_id = env_id
         self._seed_value = seed
         self._make_specs()
+        self._action_shape = self.full_action_spec[GROUP, "action"].shape
+        self._group_batch = torch.Size([num_envs, len(self.engine.agents)])
         self.layout = self.engine.layout
         self.decomposition = self.engine.decomposition
         self.agent_names = list(self.engine.agents)
@@ -167,8 +169,8 @@ class JointsTorchRLEnv(EnvBase):
         action = tensordict.get((GROUP, "action"))
         if not isinstance(action, torch.Tensor):
             raise ValueError(f"{(GROUP, 'action')} must be a tensor, got {type(action).__name__}")
-        spec = self.full_action_spec[GROUP, "action"]
-        if action.shape != spec.shape:
+        if action.shape != self._action_shape:
+            spec = self.full_action_spec[GROUP, "action"]
             raise ValueError(
                 f"{(GROUP, 'action')} must have shape {tuple(spec.shape)} as in {spec}, "
                 f"got {tuple(action.shape)}"
@@ -178,7 +180,7 @@ class JointsTorchRLEnv(EnvBase):
         out = self.engine.step(action.detach().cpu().numpy())
         N, n = self.engine.num_envs, self.engine.n_agents
         reward = torch.from_numpy(out.reward.astype(np.float32)).reshape(N, 1, 1).expand(N, n, 1)
-        td = self._output(
+        return self._output(
             out.observation,
             out.state,
             episode_return=out.episode_return,
@@ -187,9 +189,16 @@ class JointsTorchRLEnv(EnvBase):
             done=torch.from_numpy(out.terminated | out.truncated).reshape(N, 1),
             terminated=torch.from_numpy(out.terminated).reshape(N, 1),
             truncated=torch.from_numpy(out.truncated).reshape(N, 1),
+            reward=reward,
         )
-        td.set((GROUP, "reward"), reward.to(self.device))
-        return td
+
+    def _step_proc_data(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        # EnvBase's version reshapes rewards and fills in missing done keys by walking the specs
+        # (~60 µs a call). _step already writes every reward and done key with its spec's
+        # shape, so there is nothing to complete; with run_type_checks, defer to TorchRL.
+        if self.run_type_checks:
+            return super()._step_proc_data(next_tensordict)
+        return next_tensordict
 
     def _output(
         self,
@@ -202,32 +211,35 @@ class JointsTorchRLEnv(EnvBase):
         done: torch.Tensor,
         terminated: torch.Tensor,
         truncated: torch.Tensor,
+        reward: torch.Tensor | None = None,
     ) -> TensorDictBase:
         N, n = self.engine.num_envs, self.engine.n_agents
 
         def per_agent(x: torch.Tensor) -> torch.Tensor:
             return x.reshape(N, 1, 1).expand(N, n, 1)
 
-        td = TensorDict(
+        group = {
+            "observation": torch.from_numpy(obs),
+            "done": per_agent(done),
+            "terminated": per_agent(terminated),
+            "truncated": per_agent(truncated),
+        }
+        if reward is not None:
+            group["reward"] = reward
+        # Every entry is built here with the spec's shape and dtype (check_env_specs verifies
+        # it), so the unchecked constructor is safe and saves a third of this function's time.
+        td = TensorDict._new_unsafe(
             {
-                GROUP: TensorDict(
-                    {
-                        "observation": torch.from_numpy(obs),
-                        "done": per_agent(done),
-                        "terminated": per_agent(terminated),
-                        "truncated": per_agent(truncated),
-                    },
-                    batch_size=(N, n),
-                ),
+                GROUP: TensorDict._new_unsafe(group, batch_size=self._group_batch),
                 "state": torch.from_numpy(state.astype(np.float32)),
                 "episode_return": torch.from_numpy(episode_return.astype(np.float32)).reshape(N, 1),
-                "episode_length": torch.from_numpy(episode_length.astype(np.int64)).reshape(N, 1),
+                "episode_length": torch.from_numpy(episode_length).reshape(N, 1),
                 "unstable": unstable,
                 "done": done,
                 "terminated": terminated,
                 "truncated": truncated,
             },
-            batch_size=(N,),
+            batch_size=self.batch_size,
         )
         return td if self.device is None or self.device == torch.device("cpu") else td.to(self.device)
 

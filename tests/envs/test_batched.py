@@ -139,3 +139,11 @@ def test_many_segments_and_bad_arguments() -> None:
         BatchedJointsEnv("smile/HalfCheetahJoints-v0", 2, per_agent_ctrl_cost=True)
     with pytest.raises(ValueError, match="reset ids must be indices"):
         BatchedJointsEnv("smile/HalfCheetahJoints-v0", 2).reset([5])
+
+
+def test_huge_but_finite_actions_are_clipped_not_rejected() -> None:
+    env = BatchedJointsEnv("smile/HalfCheetahJoints-v0", 64, seed=0)
+    env.reset()
+    out = env.step(np.full((64, 6), 3e38, np.float32))  # their sum overflows float32
+    np.testing.assert_array_equal(env.fields.ctrl, np.ones((64, 6)))
+    assert np.isfinite(out.reward).all()

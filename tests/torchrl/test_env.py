@@ -184,3 +184,23 @@ def test_unstable_sub_env_is_flagged_and_reset_alone() -> None:
 def test_device_argument_moves_outputs() -> None:
     env = smile_marl.make_torchrl_env("smile/HopperJoints-v0", num_envs=2, seed=0, device="cpu")
     assert env.rollout(2)["joint", "observation"].device.type == "cpu"
+
+
+def test_step_output_is_complete_without_torchrls_generic_completion() -> None:
+    env = smile_marl.make_torchrl_env("smile/AntJoints-v0", num_envs=2, seed=0)
+    td = env.reset()
+    td.set(("joint", "action"), env.full_action_spec["joint", "action"].rand())
+    out = env._step(td)
+    completed = EnvBase_step_proc(env, out.clone())
+    assert set(out.keys(True, True)) == set(completed.keys(True, True))
+    for key in completed.keys(True, True):
+        assert out[key].shape == completed[key].shape, key
+        assert out[key].dtype == completed[key].dtype, key
+    env.run_type_checks = True
+    check_env_specs(env)
+
+
+def EnvBase_step_proc(env, td):
+    from torchrl.envs import EnvBase
+
+    return EnvBase._step_proc_data(env, td)
