@@ -131,6 +131,7 @@ class BatchedJointsEnv:
         self._returns = np.zeros(self.num_envs)
         self._needs_reset = np.ones(self.num_envs, dtype=bool)
         self._state = np.zeros((self.num_envs, self.layout.state_dim))
+        self._pending_position: np.ndarray | None = None
 
     # -- seeding and reset ---------------------------------------------------------------------
     def seed(self, seed: int | None) -> None:
@@ -158,6 +159,8 @@ class BatchedJointsEnv:
                     self._rngs[k], self._init_qpos, self._init_qvel
                 )
             b.forward(idx)
+            if self._pending_position is not None:  # reset after a restore: recompute positions
+                self._pending_position = None
             if self._rne:
                 self._rne_post_constraint(idx)
             self._steps[idx] = 0
@@ -231,6 +234,8 @@ class BatchedJointsEnv:
         model, robot, f = self.model, self.robot, self.fields
         bad_before = self._bad_counts.sum(-1)
         before = robot.position(model, f)
+        if self._pending_position is not None:  # the first step after set_state()
+            before, self._pending_position = self._pending_position, None
         f.ctrl[:] = a
         self._batch.step(nstep=self._frame_skip)
         if self._rne:
@@ -270,6 +275,44 @@ class BatchedJointsEnv:
     def state(self) -> np.ndarray:
         """Each robot's single-robot observation, ``[N, S]`` float64."""
         return self._state.copy()
+
+    # -- checkpoints -----------------------------------------------------------------------------
+    def get_state(self) -> dict[str, Any]:
+        """Everything that determines the future: simulation rows, RNGs, counters (picklable)."""
+        state = {
+            "rows": self._batch.state.copy(),
+            "rngs": [rng.bit_generator.state for rng in self._rngs],
+            "steps": self._steps.copy(),
+            "returns": self._returns.copy(),
+            "needs_reset": self._needs_reset.copy(),
+            "obs_state": self._state.copy(),
+            # The progress position the next step starts from: derived fields (Ant's xpos) lag
+            # one substep behind the state, so recomputing them after a restore would differ.
+            "position": np.copy(self.robot.position(self.model, self.fields)),
+        }
+        if self._rne:
+            state["cfrc_ext"] = self.fields.cfrc_ext.copy()
+        return state
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`get_state`'s snapshot (same env id, ``num_envs`` and arguments)."""
+        rows = np.asarray(state["rows"])
+        if rows.shape != self._batch.state.shape:
+            raise ValueError(
+                f"snapshot has simulation rows {rows.shape}, this env {self._batch.state.shape} "
+                "(another robot or num_envs?)"
+            )
+        self._batch.state[:] = rows
+        self._batch.forward()  # derived fields for the restored states (see "position")
+        self._pending_position = np.copy(state["position"])
+        for rng, s in zip(self._rngs, state["rngs"]):
+            rng.bit_generator.state = s
+        self._steps[:] = state["steps"]
+        self._returns[:] = state["returns"]
+        self._needs_reset[:] = state["needs_reset"]
+        self._state[:] = state["obs_state"]
+        if self._rne:
+            self.fields.cfrc_ext[:] = state["cfrc_ext"]
 
     def close(self) -> None:
         self._batch = None  # type: ignore[assignment]

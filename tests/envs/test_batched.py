@@ -147,3 +147,34 @@ def test_huge_but_finite_actions_are_clipped_not_rejected() -> None:
     out = env.step(np.full((64, 6), 3e38, np.float32))  # their sum overflows float32
     np.testing.assert_array_equal(env.fields.ctrl, np.ones((64, 6)))
     assert np.isfinite(out.reward).all()
+
+
+@pytest.mark.parametrize("env_id", ["smile/HalfCheetahJoints-v0", "smile/AntJoints-v0",
+                                    "smile/HopperJoints-v0"])
+def test_snapshot_and_restore_continue_bit_for_bit(env_id: str) -> None:
+    def run(env, actions):
+        outs = []
+        for a in actions:
+            out = env.step(a)
+            done = out.terminated | out.truncated
+            if done.any():
+                env.reset(done)
+            outs.append((out.state.copy(), out.reward.copy()))
+        return outs
+
+    rng = np.random.default_rng(0)
+    a = BatchedJointsEnv(env_id, 3, seed=1)
+    actions = rng.uniform(-1, 1, (40, 3, a.n_agents)).astype(np.float32)
+    a.reset()
+    run(a, actions[:20])
+    snap = a.get_state()
+    expected = run(a, actions[20:])
+    b = BatchedJointsEnv(env_id, 3, seed=99)  # a different seed: the snapshot overrides it
+    b.reset()
+    b.set_state(snap)
+    got = run(b, actions[20:])
+    for (s1, r1), (s2, r2) in zip(expected, got):
+        np.testing.assert_array_equal(s1, s2)
+        np.testing.assert_array_equal(r1, r2)
+    with pytest.raises(ValueError, match="snapshot has simulation rows"):
+        BatchedJointsEnv(env_id, 2).set_state(snap)
