@@ -217,9 +217,13 @@ def main(argv: list[str] | None = None) -> None:
     ref = med[next(iter(runners))]
     vec = [v for k, v in med.items() if k.startswith("Gymnasium make_vec")]
     best_vec = max(vec) if vec else float("nan")
-    print(f"HalfCheetah env-steps/s, random actions; median of {args.rounds} interleaved rounds "
-          f"({os.cpu_count()} CPUs)")
-    print("| contender | env-steps/s | ratio to mujoco.rollout | ratio to best Gymnasium vector env |")
+    print(
+        f"HalfCheetah env-steps/s, random actions; median of {args.rounds} interleaved rounds "
+        f"({os.cpu_count()} CPUs)"
+    )
+    print(
+        "| contender | env-steps/s | ratio to mujoco.rollout | ratio to best Gymnasium vector env |"
+    )
     print("| --- | --- | --- | --- |")
     for name, v in med.items():
         print(f"| {name} | {v:,.0f} | {v / ref:.2f}× | {v / best_vec:.2f}× |")

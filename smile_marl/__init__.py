@@ -29,4 +29,5 @@ def make_torchrl_env(env_id: str, **kwargs: Any) -> Any:
 
     return _make(env_id, **kwargs)
 
+
 register_envs()

@@ -34,7 +34,7 @@ from mujoco import batch as mj_batch
 import smile_marl.envs.registry as registry
 from smile_marl.envs.joints_env import JointsEnv
 
-__all__ = ["BatchedJointsEnv", "BatchStep"]
+__all__ = ["BatchStep", "BatchedJointsEnv"]
 
 # MuJoCo's bad-qpos, bad-qvel and bad-qacc warnings are consecutive: one slice reads all three.
 _BAD = slice(int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQACC) + 1)
@@ -89,7 +89,11 @@ class BatchedJointsEnv:
         max_cycles: int = 1000,
         **robot_kwargs: Any,
     ) -> None:
-        if not isinstance(num_envs, (int, np.integer)) or isinstance(num_envs, bool) or num_envs < 1:
+        if (
+            not isinstance(num_envs, (int, np.integer))
+            or isinstance(num_envs, bool)
+            or num_envs < 1
+        ):
             raise ValueError(f"num_envs must be a positive int, got {num_envs!r}")
         if "per_agent_ctrl_cost" in robot_kwargs or "render_mode" in robot_kwargs:
             raise ValueError(
@@ -123,7 +127,10 @@ class BatchedJointsEnv:
         # [N, mjNWARNING, (lastinfo, number)] → a live [N, 3] view of the bad-state counters
         self._bad_counts = self._batch.warning[:, _BAD, 1]
         self.ctrl_low, self.ctrl_high = self.decomposition.ctrl_range.T
-        self._low32, self._high32 = self.ctrl_low.astype(np.float32), self.ctrl_high.astype(np.float32)
+        self._low32, self._high32 = (
+            self.ctrl_low.astype(np.float32),
+            self.ctrl_high.astype(np.float32),
+        )
         self._init_qpos, self._init_qvel = t.init_qpos, t.init_qvel
         self._rngs: list[np.random.Generator] = []
         self.seed(seed)
@@ -177,9 +184,11 @@ class BatchedJointsEnv:
             if arr.shape != (self.num_envs,):
                 raise ValueError(f"reset mask must have shape ({self.num_envs},), got {arr.shape}")
             return np.flatnonzero(arr)
-        if arr.ndim != 1 or arr.dtype.kind not in "iu" or (arr.size and (
-            arr.min() < 0 or arr.max() >= self.num_envs
-        )):
+        if (
+            arr.ndim != 1
+            or arr.dtype.kind not in "iu"
+            or (arr.size and (arr.min() < 0 or arr.max() >= self.num_envs))
+        ):
             raise ValueError(f"reset ids must be indices in [0, {self.num_envs}), got {ids!r}")
         return arr.astype(np.int64)
 

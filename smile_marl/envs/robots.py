@@ -272,7 +272,9 @@ class Hopper(_Planar):
         lo, hi = p["healthy_state_range"]
         healthy_state = np.all((lo < state) & (state < hi), axis=-1)
         healthy_z = (p["healthy_z_range"][0] < z) & (z < p["healthy_z_range"][1])
-        healthy_angle = (p["healthy_angle_range"][0] < angle) & (angle < p["healthy_angle_range"][1])
+        healthy_angle = (p["healthy_angle_range"][0] < angle) & (
+            angle < p["healthy_angle_range"][1]
+        )
         return healthy_state & healthy_z & healthy_angle
 
 
@@ -297,7 +299,9 @@ class Walker2d(_Planar):
         p = self.params
         z, angle = f.qpos[..., 1], f.qpos[..., 2]
         healthy_z = (p["healthy_z_range"][0] < z) & (z < p["healthy_z_range"][1])
-        healthy_angle = (p["healthy_angle_range"][0] < angle) & (angle < p["healthy_angle_range"][1])
+        healthy_angle = (p["healthy_angle_range"][0] < angle) & (
+            angle < p["healthy_angle_range"][1]
+        )
         return healthy_z & healthy_angle
 
 

@@ -241,7 +241,9 @@ class JointsTorchRLEnv(EnvBase):
             },
             batch_size=self.batch_size,
         )
-        return td if self.device is None or self.device == torch.device("cpu") else td.to(self.device)
+        return (
+            td if self.device is None or self.device == torch.device("cpu") else td.to(self.device)
+        )
 
     def close(self, *, raise_if_closed: bool = True) -> None:
         self.engine.close()

@@ -149,8 +149,9 @@ def test_huge_but_finite_actions_are_clipped_not_rejected() -> None:
     assert np.isfinite(out.reward).all()
 
 
-@pytest.mark.parametrize("env_id", ["smile/HalfCheetahJoints-v0", "smile/AntJoints-v0",
-                                    "smile/HopperJoints-v0"])
+@pytest.mark.parametrize(
+    "env_id", ["smile/HalfCheetahJoints-v0", "smile/AntJoints-v0", "smile/HopperJoints-v0"]
+)
 def test_snapshot_and_restore_continue_bit_for_bit(env_id: str) -> None:
     def run(env, actions):
         outs = []

@@ -53,7 +53,7 @@ def test_per_agent_ctrl_cost_splits_the_control_cost() -> None:
 @pytest.mark.parametrize("env_id", IDS)
 def test_infos_and_observations_are_snapshots_not_views_of_the_simulation(env_id: str) -> None:
     env = smile_marl.make(env_id)
-    obs, infos = env.reset(seed=0)
+    env.reset(seed=0)
     obs1, _, _, _, infos1 = env.step({a: env.action_space(a).sample() for a in env.agents})
     saved = {k: np.copy(v) for k, v in infos1["joint_0"].items()}
     saved_obs = np.copy(obs1["joint_0"])

@@ -7,13 +7,13 @@ import pytest
 
 pytest.importorskip("torchrl")
 
-import torch  # noqa: E402
-from tensordict import TensorDict  # noqa: E402
-from torchrl.collectors import Collector, MultiSyncCollector  # noqa: E402
-from torchrl.envs import Compose, ObservationNorm, RewardSum, TransformedEnv, VecNorm  # noqa: E402
-from torchrl.envs.utils import check_env_specs  # noqa: E402
+import torch
+from tensordict import TensorDict
+from torchrl.collectors import Collector, MultiSyncCollector
+from torchrl.envs import Compose, ObservationNorm, RewardSum, TransformedEnv, VecNorm
+from torchrl.envs.utils import check_env_specs
 
-import smile_marl  # noqa: E402
+import smile_marl
 
 pytestmark = pytest.mark.torchrl
 IDS = smile_marl.registered_ids()
@@ -87,8 +87,9 @@ def test_partial_reset_with_the_reset_mask() -> None:
 
 
 def test_finished_sub_envs_reset_on_their_own_in_a_rollout() -> None:
-    env = smile_marl.make_torchrl_env("smile/HalfCheetahJoints-v0", num_envs=2, seed=0,
-                                      max_cycles=5)
+    env = smile_marl.make_torchrl_env(
+        "smile/HalfCheetahJoints-v0", num_envs=2, seed=0, max_cycles=5
+    )
     td = env.rollout(12, break_when_any_done=False)
     lengths = td["next", "episode_length"][0, :, 0].tolist()
     assert lengths == [1, 2, 3, 4, 5, 1, 2, 3, 4, 5, 1, 2]
@@ -129,7 +130,8 @@ def test_transforms_on_the_joint_group() -> None:
             ObservationNorm(in_keys=[("joint", "observation")], loc=0.0, scale=2.0),
             VecNorm(in_keys=[("joint", "observation")], decay=0.99),
             RewardSum(
-                in_keys=[("joint", "reward")], out_keys=[("joint", "episode_reward")],
+                in_keys=[("joint", "reward")],
+                out_keys=[("joint", "episode_reward")],
                 reset_keys=["_reset"] * 1,
             ),
         ),
