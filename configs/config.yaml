@@ -1,0 +1,27 @@
+# smile-train: multi-agent PPO on a joint-agent robot with a coordination graph.
+# Stable top-level keys; everything else lives in the groups below (see docs/training.md).
+defaults:
+  - env: halfcheetah      # halfcheetah hopper walker2d swimmer ant humanoid many_swimmer
+  - doi: apodt            # none full physical attention podt apodt
+  - algo: ppo             # collector, loss, optimiser, model, evaluation
+  - logger: csv           # wandb tensorboard csv none (metrics.csv is always written)
+  - _self_
+
+total_frames: 250000      # environment steps (robots x steps), the budget of the run
+seed: 0
+device: auto              # auto | cpu | cuda: where updates run; collection stays on CPU
+run_dir: null             # null: runs/<env>__<doi>__<seed>__<time>
+resume: false             # continue the run in run_dir to total_frames
+
+hydra:
+  run:
+    dir: .
+  output_subdir: null
+  job:
+    chdir: false
+  job_logging:
+    root:
+      level: WARN
+  hydra_logging:
+    root:
+      level: WARN

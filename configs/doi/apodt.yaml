@@ -1,0 +1,14 @@
+# A-PODT (eq. 4-5): attention whose gradient is pulled toward the PODT graph.
+method: apodt
+critic: decentralized
+kwargs:
+  tau: 0.5
+  top_k: 2
+  support: podt           # podt: attend over the PODT links (O(n*k)); dense: all pairs (O(n^2))
+  feature_dim: 16
+  key_dim: 8
+  value_dim: 4
+  hidden: [32]
+  predictor_hidden: [64]
+  ema: 0.1
+predictor_lr: 1.0e-3

@@ -1,0 +1,8 @@
+# ATTENTION (eq. 2-3): dense, learned, per state.
+method: attention
+critic: decentralized
+kwargs:
+  feature_dim: 16
+  key_dim: 8
+  value_dim: 4
+  hidden: [32]

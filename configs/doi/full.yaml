@@ -1,0 +1,4 @@
+# Every joint sees every joint (the centralised input).
+method: full
+critic: decentralized
+kwargs: {}

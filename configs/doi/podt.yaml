@@ -1,0 +1,8 @@
+# PODT: links to the top_k joints each joint predicts worst (running estimate).
+method: podt
+critic: decentralized
+kwargs:
+  top_k: 2
+  hidden: [64]
+  ema: 0.1
+predictor_lr: 1.0e-3

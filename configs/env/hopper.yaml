@@ -1,0 +1,6 @@
+# smile/HopperJoints-v0
+name: hopper
+id: smile/HopperJoints-v0
+gamma: 0.99               # discount (Swimmer needs ~0.9999)
+max_cycles: 1000
+kwargs: {}                 # the robot's Gymnasium v5 arguments

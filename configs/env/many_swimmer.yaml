@@ -1,0 +1,7 @@
+# smile/ManySegmentSwimmerJoints-v0
+name: many_swimmer
+id: smile/ManySegmentSwimmerJoints-v0
+gamma: 0.9999               # discount (Swimmer needs ~0.9999)
+max_cycles: 1000
+kwargs:
+  n_segments: 10

@@ -1,0 +1,6 @@
+# smile/SwimmerJoints-v0
+name: swimmer
+id: smile/SwimmerJoints-v0
+gamma: 0.9999               # discount (Swimmer needs ~0.9999)
+max_cycles: 1000
+kwargs: {}                 # the robot's Gymnasium v5 arguments

@@ -1,0 +1,6 @@
+# smile/Walker2dJoints-v0
+name: walker2d
+id: smile/Walker2dJoints-v0
+gamma: 0.99               # discount (Swimmer needs ~0.9999)
+max_cycles: 1000
+kwargs: {}                 # the robot's Gymnasium v5 arguments

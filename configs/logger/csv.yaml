@@ -1,0 +1,1 @@
+backend: csv              # metrics.csv only (always written)

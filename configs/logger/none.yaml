@@ -1,0 +1,1 @@
+backend: none             # no extra logger (metrics.csv is still written)

@@ -1,0 +1,1 @@
+backend: tensorboard      # event files in <run_dir>/tensorboard

@@ -1,0 +1,205 @@
+"""Validation of a ``smile-train`` config and the one place that derives dependent values.
+
+:func:`derive` turns the composed Hydra config into a :class:`TrainSettings`, raising one
+ValueError that names the key and the allowed values for anything wrong, before any work starts.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+__all__ = ["LOGGERS", "TrainSettings", "derive"]
+
+LOGGERS = ("wandb", "tensorboard", "csv", "none")
+CRITICS = ("decentralized", "centralized")
+ACTIVATIONS = ("tanh", "relu", "elu")
+DEVICES = ("auto", "cpu", "cuda")
+
+
+@dataclass(frozen=True)
+class TrainSettings:
+    """Everything the trainer needs, validated, with the derived values filled in."""
+
+    env_name: str
+    env_id: str
+    env_kwargs: dict[str, Any]
+    max_cycles: int
+    gamma: float
+    method: str
+    doi_kwargs: dict[str, Any]
+    critic: str
+    predictor_lr: float
+    total_frames: int
+    seed: int
+    device: str
+    logger: dict[str, Any]
+    num_envs: int
+    frames_per_batch: int
+    epochs: int
+    minibatch_size: int
+    lr: float
+    anneal_lr: bool
+    max_grad_norm: float
+    clip_epsilon: float
+    entropy_coeff: float
+    critic_coeff: float
+    lmbda: float
+    normalize_advantage: bool
+    normalize_observations: bool
+    scale_rewards: bool
+    hidden: tuple[int, ...]
+    activation: str
+    share_params: bool
+    init_log_std: float
+    eval_episodes: int
+    eval_every: int
+    checkpoint_every: int
+    # derived
+    steps_per_batch: int = field(default=0)
+    iterations: int = field(default=0)
+    minibatches: int = field(default=0)
+
+
+def _fail(key: str, expected: str, got: Any) -> None:
+    raise ValueError(f"config {key}: expected {expected}, got {got!r}")
+
+
+def _int(cfg: Any, key: str, minimum: int = 1) -> int:
+    value = _get(cfg, key)
+    if not isinstance(value, int) or isinstance(value, bool) or value < minimum:
+        _fail(key, f"an int >= {minimum}", value)
+    return int(value)
+
+
+def _num(cfg: Any, key: str, *, low: float = 0.0, high: float = math.inf, open_low=True) -> float:
+    value = _get(cfg, key)
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    ok = ok and (value > low if open_low else value >= low) and value <= high
+    if not ok:
+        bound = f"{'>' if open_low else '>='} {low}" + (f" and <= {high}" if high < math.inf else "")
+        _fail(key, f"a finite number {bound}", value)
+    return float(value)
+
+
+def _get(cfg: Any, key: str) -> Any:
+    node = cfg
+    for part in key.split("."):
+        try:
+            node = node[part]
+        except (KeyError, TypeError, AttributeError):
+            raise ValueError(f"config {key}: missing (is the config group complete?)") from None
+    return node
+
+
+def _choice(cfg: Any, key: str, allowed: tuple[str, ...] | list[str]) -> str:
+    value = _get(cfg, key)
+    if value not in allowed:
+        _fail(key, f"one of {list(allowed)}", value)
+    return str(value)
+
+
+def _plain(value: Any) -> Any:
+    try:
+        from omegaconf import OmegaConf
+
+        if OmegaConf.is_config(value):
+            return OmegaConf.to_container(value, resolve=True)
+    except ImportError:  # pragma: no cover - hydra is part of the torchrl extra
+        pass
+    return value
+
+
+def derive(cfg: Any) -> TrainSettings:
+    """Validate the composed config (a DictConfig or nested dict) and derive dependent values."""
+    import torch
+
+    import smile_marl
+    from smile_marl import coordination
+
+    env_id = _choice(cfg, "env.id", smile_marl.registered_ids())
+    method = _choice(cfg, "doi.method", sorted(coordination.METHODS))
+    device = _choice(cfg, "device", DEVICES)
+    if device == "auto":
+        device = "cuda" if torch.cuda.is_available() else "cpu"
+    elif device == "cuda" and not torch.cuda.is_available():
+        _fail("device", "'auto' or 'cpu' (no CUDA device is available)", "cuda")
+    logger = dict(_plain(_get(cfg, "logger")))
+    if logger.get("backend") not in LOGGERS:
+        _fail("logger", f"one of {list(LOGGERS)}", logger.get("backend"))
+    hidden = _plain(_get(cfg, "algo.model.hidden"))
+    if not isinstance(hidden, (list, tuple)) or not all(
+        isinstance(h, int) and h > 0 for h in hidden
+    ):
+        _fail("algo.model.hidden", "a list of positive ints", hidden)
+
+    num_envs = _int(cfg, "algo.num_envs")
+    frames = _int(cfg, "algo.frames_per_batch")
+    if frames % num_envs:
+        _fail("algo.frames_per_batch", f"a multiple of algo.num_envs={num_envs}", frames)
+    minibatch = _int(cfg, "algo.minibatch_size")
+    if minibatch > frames:
+        _fail("algo.minibatch_size", f"<= algo.frames_per_batch={frames}", minibatch)
+    if frames % minibatch:
+        _fail("algo.minibatch_size", f"a divisor of algo.frames_per_batch={frames}", minibatch)
+    total = _int(cfg, "total_frames")
+    if total < frames:
+        _fail("total_frames", f">= algo.frames_per_batch={frames} (one iteration)", total)
+    seed = _get(cfg, "seed")
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        _fail("seed", "a non-negative int", seed)
+
+    settings = TrainSettings(
+        env_name=str(_get(cfg, "env.name")),
+        env_id=env_id,
+        env_kwargs=dict(_plain(_get(cfg, "env.kwargs")) or {}),
+        max_cycles=_int(cfg, "env.max_cycles"),
+        gamma=_num(cfg, "env.gamma", high=1.0),
+        method=method,
+        doi_kwargs=dict(_plain(_get(cfg, "doi.kwargs")) or {}),
+        critic=_choice(cfg, "doi.critic", CRITICS),
+        predictor_lr=_num(cfg, "doi.predictor_lr") if "predictor_lr" in _get(cfg, "doi") else 1e-3,
+        total_frames=total,
+        seed=int(seed),
+        device=device,
+        logger=logger,
+        num_envs=num_envs,
+        frames_per_batch=frames,
+        epochs=_int(cfg, "algo.epochs"),
+        minibatch_size=minibatch,
+        lr=_num(cfg, "algo.lr"),
+        anneal_lr=bool(_get(cfg, "algo.anneal_lr")),
+        max_grad_norm=_num(cfg, "algo.max_grad_norm"),
+        clip_epsilon=_num(cfg, "algo.clip_epsilon", high=1.0),
+        entropy_coeff=_num(cfg, "algo.entropy_coeff", open_low=False),
+        critic_coeff=_num(cfg, "algo.critic_coeff", open_low=False),
+        lmbda=_num(cfg, "algo.lmbda", high=1.0, open_low=False),
+        normalize_advantage=bool(_get(cfg, "algo.normalize_advantage")),
+        normalize_observations=bool(_get(cfg, "algo.normalize_observations")),
+        scale_rewards=bool(_get(cfg, "algo.scale_rewards")),
+        hidden=tuple(hidden),
+        activation=_choice(cfg, "algo.model.activation", ACTIVATIONS),
+        share_params=bool(_get(cfg, "algo.model.share_params")),
+        init_log_std=_num(cfg, "algo.model.init_log_std", low=-math.inf),
+        eval_episodes=_int(cfg, "algo.eval.episodes"),
+        eval_every=_int(cfg, "algo.eval.every", minimum=0),
+        checkpoint_every=_int(cfg, "algo.checkpoint_every"),
+        steps_per_batch=frames // num_envs,
+        iterations=math.ceil(total / frames),
+        minibatches=frames // minibatch,
+    )
+    # The coordination config is validated by its own dataclass, early: a bad doi.kwargs fails
+    # here, before any env is built.
+    env = smile_marl.make(env_id, **settings.env_kwargs)
+    kwargs = dict(settings.doi_kwargs)
+    if method == "physical":
+        kwargs["adjacency"] = env.decomposition.adjacency
+    coordination.make(
+        method,
+        n_agents=len(env.possible_agents),
+        local_dim=env.layout.local_dim,
+        global_dim=env.layout.global_dim,
+        **kwargs,
+    )
+    return settings

@@ -1,0 +1,449 @@
+"""``smile-train``: multi-agent PPO on a joint-agent robot with a coordination graph (Hydra).
+
+    smile-train                                   # A-PODT on smile/HalfCheetahJoints-v0
+    smile-train env=hopper doi=none seed=3 total_frames=1000000
+    smile-train run_dir=runs/x resume=true        # continue a killed run to total_frames
+    smile-train --cfg job                         # print the composed config
+
+Per iteration: collect ``frames_per_batch`` frames from ``num_envs`` robots with a TorchRL
+``Collector`` over the batched env (observations normalised by running statistics pooled over the robots); scale rewards by
+the running std of the discounted return; GAE; train the PODT predictors (``podt``/``apodt``) one
+epoch; ``epochs`` PPO epochs of minibatches, where A-PODT mixes the attention parameters'
+gradients by eq. 5 after each backward pass; fold the batch into the PODT graph; anneal the
+learning rate; log; checkpoint atomically. At the end: a deterministic evaluation
+(``eval.json``) and a learning curve (``learning_curve.png``).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+import random
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
+
+__all__ = ["CONFIG_DIR", "main", "run"]
+
+
+# -- reward scaling ----------------------------------------------------------------------------
+class RewardScaler:
+    """Divide rewards by the running std of each robot's discounted return (CleanRL's
+    ``NormalizeReward``), with a state dict for checkpoints."""
+
+    def __init__(self, num_envs: int, gamma: float) -> None:
+        self.gamma = gamma
+        self.returns = np.zeros(num_envs)
+        self.count, self.mean, self.m2 = 1e-4, 0.0, 0.0
+
+    def scale(self, reward: np.ndarray, done: np.ndarray) -> np.ndarray:
+        """``reward``, ``done``: ``[N, T]`` (time last); returns the scaled rewards."""
+        seen = np.empty_like(reward)
+        for t in range(reward.shape[1]):
+            self.returns = self.returns * self.gamma + reward[:, t]
+            seen[:, t] = self.returns
+            self.returns[done[:, t]] = 0.0
+        batch = seen.ravel()
+        n, mean, var = batch.size, batch.mean(), batch.var()
+        delta, total = mean - self.mean, self.count + n
+        self.mean += delta * n / total
+        self.m2 += var * n + delta**2 * self.count * n / total
+        self.count = total
+        return reward / math.sqrt(self.m2 / self.count + 1e-8)
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"returns": self.returns.copy(), "count": self.count, "mean": self.mean,
+                "m2": self.m2}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.returns = np.array(state["returns"])
+        self.count, self.mean, self.m2 = state["count"], state["mean"], state["m2"]
+
+
+# -- helpers -----------------------------------------------------------------------------------
+def _carrier(collector: Any) -> Any:
+    carrier = getattr(collector, "_carrier", None)
+    if carrier is None:
+        raise RuntimeError(
+            "this TorchRL Collector keeps no '_carrier' (the data of the step in flight); exact "
+            "resume needs it: use the torchrl version pinned in setup.cfg"
+        )
+    return carrier
+
+
+def _atomic_save(obj: Any, path: Path) -> None:
+    import torch
+
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    with open(tmp, "wb") as f:
+        torch.save(obj, f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _explained_variance(value: Any, target: Any) -> float:
+    var = float(target.var())
+    return float("nan") if var == 0 else 1.0 - float((target - value).var()) / var
+
+
+def _run_dir(cfg: Any, s: Any) -> Path:
+    if cfg.run_dir:
+        return Path(str(cfg.run_dir)).expanduser().resolve()
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    return Path("runs").resolve() / f"{s.env_name}__{s.method}__{s.seed}__{stamp}"
+
+
+def _plot(run_dir: Path) -> None:
+    import csv
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    with open(run_dir / "metrics.csv", newline="") as f:
+        rows = [r for r in csv.DictReader(f) if r["charts/episodic_return"]]
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    if rows:
+        ax.plot([float(r["frames"]) for r in rows],
+                [float(r["charts/episodic_return"]) for r in rows], label="training episodes")
+    ev = run_dir / "eval.json"
+    if ev.exists():
+        e = json.loads(ev.read_text())
+        ax.errorbar([e["frames"]], [e["mean"]], yerr=[e["std"]], fmt="o", label="final eval")
+    ax.set_xlabel("frames")
+    ax.set_ylabel("episodic return")
+    ax.set_title(run_dir.name, fontsize=8)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(run_dir / "learning_curve.png", dpi=120)
+    plt.close(fig)
+
+
+def _progress(it: int, total: int, frames: int, sps: float, ret: float | None) -> None:
+    width = 24
+    done = int(width * it / total)
+    r = "n/a" if ret is None or not math.isfinite(ret) else f"{ret:8.1f}"
+    sys.stderr.write(
+        f"\r[{'#' * done}{'.' * (width - done)}] {it}/{total} frames={frames:,} "
+        f"SPS={sps:,.0f} return={r}"
+    )
+    sys.stderr.flush()
+
+
+# -- the run -----------------------------------------------------------------------------------
+def run(cfg: Any) -> dict[str, Any]:
+    """Train with the composed config ``cfg``; returns the final evaluation summary."""
+    from smile_marl.algos.config import derive
+
+    s = derive(cfg)  # every config error is raised here, before any work starts
+    import torch
+    from omegaconf import OmegaConf
+    from torchrl.collectors import Collector
+    from torchrl.envs import TransformedEnv
+
+    import smile_marl
+    from smile_marl.algos.logging import MetricLogger
+    from smile_marl.algos.normalization import RunningNorm
+    from smile_marl.algos.ppo import build_ppo
+    from smile_marl.coordination import doi_diagnostics
+
+    run_dir = _run_dir(cfg, s)
+    ckpt_path = run_dir / "checkpoint.pt"
+    if cfg.resume:
+        if not ckpt_path.exists():
+            raise ValueError(f"config resume=true: no checkpoint at {ckpt_path}")
+    elif ckpt_path.exists():
+        raise ValueError(
+            f"config run_dir: {run_dir} already holds a run (checkpoint.pt); pass resume=true "
+            "to continue it or choose another run_dir"
+        )
+    run_dir.mkdir(parents=True, exist_ok=True)
+    resolved = OmegaConf.to_container(cfg, resolve=True)
+    if not cfg.resume:
+        OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
+
+    torch.manual_seed(s.seed)
+    np.random.seed(s.seed)
+    random.seed(s.seed)
+    torch.set_num_threads(max(1, torch.get_num_threads()))
+    device = torch.device(s.device)
+
+    def make_env(num_envs: int, seed: int) -> Any:
+        base = smile_marl.make_torchrl_env(
+            s.env_id, num_envs=num_envs, seed=seed, max_cycles=s.max_cycles, **s.env_kwargs
+        )
+        if not s.normalize_observations:
+            return base
+        lay = base.layout
+        shapes = [(len(base.agent_names), lay.obs_dim), (lay.state_dim,)]
+        return TransformedEnv(base, RunningNorm([("joint", "observation"), "state"], shapes))
+
+    env = make_env(s.num_envs, s.seed)
+    base = env.base_env if isinstance(env, TransformedEnv) else env
+    mods = build_ppo(
+        n_agents=len(base.agent_names),
+        local_dim=base.layout.local_dim,
+        global_dim=base.layout.global_dim,
+        state_dim=base.layout.state_dim,
+        action_dim=1,
+        adjacency=torch.as_tensor(base.decomposition.adjacency),
+        s=s,
+    )
+    loss = mods.loss.to(device)
+    coord = mods.coordination
+    has_predictor = hasattr(coord, "predictor_loss")
+    predictor_params = (
+        list(coord.podt.predictor.parameters()) if s.method == "apodt"
+        else list(coord.predictor.parameters()) if has_predictor else []
+    )
+    pred_ids = {id(p) for p in predictor_params}
+    ppo_params = [p for p in loss.parameters() if id(p) not in pred_ids]
+    optim = torch.optim.Adam(ppo_params, lr=s.lr, eps=1e-5)
+    pred_optim = torch.optim.Adam(predictor_params, lr=s.predictor_lr) if has_predictor else None
+    collect_policy = mods.policy if device.type == "cpu" else copy.deepcopy(mods.policy).cpu()
+    collector = Collector(
+        env, collect_policy, frames_per_batch=s.frames_per_batch, total_frames=-1,
+        device="cpu", storing_device="cpu",
+    )
+    scaler = RewardScaler(s.num_envs, s.gamma)
+    perm_gen = torch.Generator().manual_seed(s.seed + 1)
+    logger = MetricLogger(run_dir, s.logger, run_name=run_dir.name, config=resolved,
+                          resume=bool(cfg.resume))
+
+    start_it, frames, elapsed = 0, 0, 0.0
+    if cfg.resume:
+        ck = torch.load(ckpt_path, weights_only=False)
+        mods.policy.load_state_dict(ck["policy"])
+        mods.critic.load_state_dict(ck["critic"])
+        loss.load_state_dict(ck["loss"])
+        optim.load_state_dict(ck["optim"])
+        if pred_optim is not None:
+            pred_optim.load_state_dict(ck["pred_optim"])
+        collector.load_state_dict(ck["collector"])
+        base.engine.set_state(ck["engine"])
+        _carrier(collector).update(ck["carrier"])
+        scaler.load_state_dict(ck["scaler"])
+        torch.set_rng_state(ck["torch_rng"])
+        perm_gen.set_state(ck["perm_rng"])
+        np.random.set_state(ck["numpy_rng"])
+        random.setstate(ck["python_rng"])
+        start_it, frames, elapsed = ck["iteration"], ck["frames"], ck["elapsed"]
+        logger.truncate(start_it)
+        if collect_policy is not mods.policy:
+            collect_policy.load_state_dict(mods.policy.state_dict())
+
+    def checkpoint(iteration: int) -> None:
+        _atomic_save(
+            {
+                "iteration": iteration,
+                "frames": frames,
+                "elapsed": elapsed,
+                "policy": mods.policy.state_dict(),
+                "critic": mods.critic.state_dict(),
+                "loss": loss.state_dict(),
+                "optim": optim.state_dict(),
+                "pred_optim": None if pred_optim is None else pred_optim.state_dict(),
+                "collector": collector.state_dict(),
+                "engine": base.engine.get_state(),
+                "carrier": _carrier(collector).clone(),
+                "scaler": scaler.state_dict(),
+                "torch_rng": torch.get_rng_state(),
+                "perm_rng": perm_gen.get_state(),
+                "numpy_rng": np.random.get_state(),
+                "python_rng": random.getstate(),
+                "env_id": s.env_id,
+                "method": s.method,
+                "config": resolved,
+            },
+            ckpt_path,
+        )
+
+    batches = iter(collector)
+    last_return: float | None = None
+    for it in range(start_it, s.iterations):
+        t0 = time.perf_counter()
+        batch = next(batches)  # [N, T]
+        t_collect = time.perf_counter() - t0
+        frames += batch.numel()
+        done = batch["next", "done"][..., 0]
+        ended = batch["next", "episode_return"][..., 0][done]
+        lengths = batch["next", "episode_length"][..., 0][done]
+        doi_stats = doi_diagnostics(batch["joint", "doi"])
+
+        t1 = time.perf_counter()
+        reward = batch["next", "joint", "reward"]
+        if s.scale_rewards:
+            team = reward[..., 0, 0].numpy().astype(np.float64)
+            scaled = scaler.scale(team, done.numpy())
+            batch["next", "joint", "reward"] = (
+                torch.from_numpy(scaled.astype(np.float32))[..., None, None].expand_as(reward)
+            )
+        batch = batch.to(device)
+        with torch.no_grad():
+            loss.value_estimator(
+                batch, params=loss.critic_network_params,
+                target_params=loss.target_critic_network_params,
+            )
+        ev = _explained_variance(batch["joint", "state_value"], batch["joint", "value_target"])
+        data = batch.reshape(-1)
+        n = data.shape[0]
+        pred_error = float("nan")
+        if has_predictor:
+            errs = []
+            for idx in torch.randperm(n, generator=perm_gen).split(s.minibatch_size):
+                mb = data[idx.to(device)]
+                pred_optim.zero_grad()
+                lp = coord.predictor_loss(mb)
+                lp.backward()
+                pred_optim.step()
+                errs.append(float(lp.detach()))
+            pred_error = float(np.mean(errs))
+        if s.anneal_lr:
+            for group in optim.param_groups:
+                group["lr"] = s.lr * (1.0 - it / s.iterations)
+        stats: dict[str, list[float]] = {k: [] for k in ("obj", "crit", "ent", "kl", "clip", "al")}
+        for _ in range(s.epochs):
+            for idx in torch.randperm(n, generator=perm_gen).split(s.minibatch_size):
+                mb = data[idx.to(device)]
+                out = loss(mb)
+                total = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
+                optim.zero_grad()
+                total.backward()
+                if s.method == "apodt":
+                    stats["al"].append(float(coord.mix_gradients(mb)))
+                torch.nn.utils.clip_grad_norm_(ppo_params, s.max_grad_norm)
+                optim.step()
+                stats["obj"].append(float(out["loss_objective"].detach()))
+                stats["crit"].append(float(out["loss_critic"].detach()))
+                stats["ent"].append(float(out["entropy"].detach()))
+                stats["kl"].append(float(out["kl_approx"].detach()))
+                stats["clip"].append(float(out["clip_fraction"].detach()))
+        if has_predictor:
+            coord.update_doi(data)  # after the update: PPO's ratio used the collecting graph
+        if collect_policy is not mods.policy:
+            collect_policy.load_state_dict(mods.policy.state_dict())
+        t_update = time.perf_counter() - t1
+        elapsed += time.perf_counter() - t0
+
+        if len(ended):
+            last_return = float(ended.float().mean())
+        sps = batch.numel() / (time.perf_counter() - t0)
+        logger.log(
+            {
+                "iteration": it + 1,
+                "frames": frames,
+                "time": round(elapsed, 3),
+                "charts/episodic_return": float(ended.float().mean()) if len(ended) else None,
+                "charts/episodic_length": float(lengths.float().mean()) if len(ended) else None,
+                "charts/episodes": int(len(ended)),
+                "charts/SPS": sps,
+                "charts/learning_rate": optim.param_groups[0]["lr"],
+                "losses/policy_loss": float(np.mean(stats["obj"])),
+                "losses/value_loss": float(np.mean(stats["crit"])),
+                "losses/entropy": float(np.mean(stats["ent"])),
+                "losses/approx_kl": float(np.mean(stats["kl"])),
+                "losses/clipfrac": float(np.mean(stats["clip"])),
+                "losses/explained_variance": ev,
+                "doi/row_entropy": doi_stats["row_entropy"],
+                "doi/off_diagonal_mass": doi_stats["off_diagonal_mass"],
+                "doi/links": doi_stats["links"],
+                "doi/prediction_error": pred_error if has_predictor else None,
+                "doi/alignment_loss": float(np.mean(stats["al"])) if stats["al"] else None,
+                "time/collect": t_collect,
+                "time/update": t_update,
+            }
+        )
+        _progress(it + 1, s.iterations, frames, sps, last_return)
+        if (it + 1) % s.checkpoint_every == 0 or it + 1 == s.iterations:
+            checkpoint(it + 1)
+    sys.stderr.write("\n")
+    collector.shutdown()
+
+    summary = evaluate(mods.policy, env, s, frames=frames)
+    (run_dir / "eval.json").write_text(json.dumps(summary, indent=2))
+    logger.close()
+    _plot(run_dir)
+    print(
+        f"{s.env_id} {s.method} seed={s.seed}: final evaluation return "
+        f"{summary['mean']:.1f} ± {summary['std']:.1f} over {summary['episodes']} episodes "
+        f"({frames:,} frames)\nrun files: {run_dir}"
+    )
+    return summary
+
+
+def evaluate(policy: Any, train_env: Any, s: Any, *, frames: int) -> dict[str, Any]:
+    """Deterministic (mean-action) returns of ``s.eval_episodes`` fresh episodes."""
+    import torch
+    from torchrl.envs import ExplorationType, TransformedEnv, set_exploration_type
+
+    import smile_marl
+
+    base = smile_marl.make_torchrl_env(
+        s.env_id, num_envs=s.eval_episodes, seed=s.seed + 10_000, max_cycles=s.max_cycles,
+        **s.env_kwargs,
+    )
+    env = (
+        TransformedEnv(base, train_env.transform.frozen_copy())
+        if isinstance(train_env, TransformedEnv)
+        else base
+    )
+    policy = copy.deepcopy(policy).cpu()
+    returns = [None] * s.eval_episodes
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        td = env.reset()
+        for _ in range(s.max_cycles):
+            td = policy(td)
+            td, nxt = env.step_and_maybe_reset(td)
+            done = td["next", "done"][:, 0]
+            ret = td["next", "episode_return"][:, 0]
+            for k in torch.nonzero(done).flatten().tolist():
+                if returns[k] is None:
+                    returns[k] = float(ret[k])
+            if all(r is not None for r in returns):
+                break
+            td = nxt
+    vals = np.array(returns, dtype=np.float64)
+    return {
+        "env": s.env_id,
+        "method": s.method,
+        "seed": s.seed,
+        "frames": frames,
+        "episodes": s.eval_episodes,
+        "mean": float(vals.mean()),
+        "std": float(vals.std()),
+        "returns": vals.tolist(),
+    }
+
+
+def main() -> None:
+    """The ``smile-train`` console script (Hydra: ``smile-train key=value …``, ``--help``)."""
+    if not CONFIG_DIR.is_dir():
+        raise SystemExit(
+            f"smile-train: no configs/ folder at {CONFIG_DIR}; install smile_marl from a checkout "
+            "with `pip install -e .` (the configs live beside the package)"
+        )
+    import hydra
+
+    hydra.main(config_path=str(CONFIG_DIR), config_name="config", version_base=None)(_hydra_run)()
+
+
+def _hydra_run(cfg: Any) -> None:
+    try:
+        run(cfg)
+    except ValueError as err:
+        if str(err).startswith("config "):
+            raise SystemExit(f"smile-train: {err}") from None
+        raise
+
+
+if __name__ == "__main__":
+    main()
