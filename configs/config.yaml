@@ -7,7 +7,7 @@ defaults:
   - logger: csv           # wandb tensorboard csv none (metrics.csv is always written)
   - _self_
 
-total_frames: 250000      # environment steps (robots x steps), the budget of the run
+total_frames: 300000      # environment steps (robots x steps): ~4 min on a 2-core CPU
 seed: 0
 device: auto              # auto | cpu | cuda: where updates run; collection stays on CPU
 run_dir: null             # null: runs/<env>__<doi>__<seed>__<time>

@@ -174,7 +174,8 @@ def run(cfg: Any) -> dict[str, Any]:
     torch.manual_seed(s.seed)
     np.random.seed(s.seed)
     random.seed(s.seed)
-    torch.set_num_threads(max(1, torch.get_num_threads()))
+    # Same results run after run (and after resume) on CPU: no nondeterministic kernels.
+    torch.use_deterministic_algorithms(True, warn_only=True)
     device = torch.device(s.device)
 
     def make_env(num_envs: int, seed: int) -> Any:
@@ -212,7 +213,7 @@ def run(cfg: Any) -> dict[str, Any]:
     collect_policy = mods.policy if device.type == "cpu" else copy.deepcopy(mods.policy).cpu()
     collector = Collector(
         env, collect_policy, frames_per_batch=s.frames_per_batch, total_frames=-1,
-        device="cpu", storing_device="cpu",
+        device="cpu", storing_device="cpu", auto_register_policy_transforms=False,
     )
     scaler = RewardScaler(s.num_envs, s.gamma)
     perm_gen = torch.Generator().manual_seed(s.seed + 1)
@@ -229,6 +230,8 @@ def run(cfg: Any) -> dict[str, Any]:
         if pred_optim is not None:
             pred_optim.load_state_dict(ck["pred_optim"])
         collector.load_state_dict(ck["collector"])
+        if ck["transform"] is not None:  # after the collector's own reset touched the stats
+            env.transform.load_state_dict(ck["transform"])
         base.engine.set_state(ck["engine"])
         _carrier(collector).update(ck["carrier"])
         scaler.load_state_dict(ck["scaler"])
@@ -253,6 +256,7 @@ def run(cfg: Any) -> dict[str, Any]:
                 "optim": optim.state_dict(),
                 "pred_optim": None if pred_optim is None else pred_optim.state_dict(),
                 "collector": collector.state_dict(),
+                "transform": env.transform.state_dict() if env is not base else None,
                 "engine": base.engine.get_state(),
                 "carrier": _carrier(collector).clone(),
                 "scaler": scaler.state_dict(),

@@ -1,0 +1,37 @@
+"""Tiny training configs for smoke tests (a few thousand frames)."""
+
+from __future__ import annotations
+
+import pytest
+
+pytest.importorskip("torchrl")
+pytest.importorskip("hydra")
+
+from hydra import compose, initialize_config_dir  # noqa: E402
+
+from smile_marl.algos.train import CONFIG_DIR  # noqa: E402
+
+TINY = [
+    "algo.num_envs=4",
+    "algo.frames_per_batch=512",
+    "algo.minibatch_size=256",
+    "algo.epochs=2",
+    "algo.eval.episodes=2",
+    "algo.checkpoint_every=1",
+    "env.max_cycles=100",
+    "total_frames=1536",
+    "logger=none",
+]
+
+
+@pytest.fixture
+def tiny_cfg(tmp_path):
+    """``tiny_cfg(*overrides)`` → a composed config running in a fresh run dir."""
+
+    def make(*overrides: str, run_dir=None):
+        with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
+            return compose(
+                "config", overrides=[*TINY, f"run_dir={run_dir or tmp_path / 'run'}", *overrides]
+            )
+
+    return make

@@ -1,0 +1,72 @@
+"""The PPO wiring: eq. 5's gradient mixing on a real policy, keys, shared modules."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+import smile_marl
+from smile_marl.algos.config import derive
+from smile_marl.algos.ppo import build_ppo
+
+pytestmark = pytest.mark.torchrl
+
+
+def _setup(tiny_cfg, *overrides):
+    s = derive(tiny_cfg(*overrides))
+    env = smile_marl.make_torchrl_env(s.env_id, num_envs=4, seed=0)
+    mods = build_ppo(n_agents=6, local_dim=2, global_dim=5, state_dim=17, action_dim=1,
+                     adjacency=torch.as_tensor(env.decomposition.adjacency), s=s)
+    with torch.no_grad():
+        batch = env.rollout(16, mods.policy, break_when_any_done=False)
+    mods.loss.value_estimator(batch, params=mods.loss.critic_network_params,
+                              target_params=mods.loss.target_critic_network_params)
+    return s, mods, batch.reshape(-1)
+
+
+def _total(mods, data):
+    out = mods.loss(data)
+    return out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
+
+
+@pytest.mark.parametrize("support", ["dense", "podt"])
+def test_gradient_mixing_on_the_real_policy(tiny_cfg, support: str) -> None:
+    s, mods, data = _setup(tiny_cfg, "doi=apodt", f"doi.kwargs.support={support}",
+                           "doi.kwargs.tau=0.3")
+    coord = mods.coordination
+    theta = coord.attention_parameters()
+    others = [p for p in mods.loss.parameters() if all(p is not t for t in theta)]
+    # The PPO loss's gradient (separately computed) and the alignment gradient.
+    g_pol = torch.autograd.grad(_total(mods, data), theta + others, allow_unused=True)
+    _, w_a = coord.coordinate(data["joint", "observation"])
+    g_ap = torch.autograd.grad(coord.alignment_loss(w_a), theta, allow_unused=True)
+    z = [torch.zeros_like(p) for p in theta + others]
+    g_pol = [z[i] if g is None else g for i, g in enumerate(g_pol)]
+    g_ap = [z[i] if g is None else g for i, g in enumerate(g_ap)]
+    assert any(g.abs().sum() > 0 for g in g_pol[: len(theta)]), "PPO must reach the attention"
+    # The trainer's sequence: backward of the PPO loss, then eq. 5.
+    for p in theta + others:
+        p.grad = None
+    _total(mods, data).backward()
+    coord.mix_gradients(data)
+    for p, gp, ga in zip(theta, g_pol, g_ap):
+        torch.testing.assert_close(p.grad, 0.7 * gp + 0.3 * ga, rtol=1e-5, atol=1e-7)
+    for p, gp in zip(others, g_pol[len(theta) :]):
+        if p.grad is not None:
+            torch.testing.assert_close(p.grad, gp, rtol=1e-5, atol=1e-7)
+
+
+def test_the_loss_uses_the_joint_keys(tiny_cfg) -> None:
+    _, mods, data = _setup(tiny_cfg, "doi=none")
+    keys = mods.loss.tensor_keys
+    assert keys.reward == ("joint", "reward") and keys.action == ("joint", "action")
+    assert keys.value == ("joint", "state_value") and keys.advantage == ("joint", "advantage")
+    assert data["joint", "advantage"].shape == data["joint", "state_value"].shape
+    assert data["joint", "state_value"].shape[-2:] == (6, 1)
+
+
+def test_actor_and_critic_share_one_coordination_module(tiny_cfg) -> None:
+    _, mods, _ = _setup(tiny_cfg, "doi=attention")
+    actor_mods = set(map(id, mods.policy.modules()))
+    critic_mods = set(map(id, mods.critic.modules()))
+    assert id(mods.coordination) in actor_mods & critic_mods

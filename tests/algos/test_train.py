@@ -1,0 +1,134 @@
+"""smile-train: smoke runs of every method, run-dir contents, resume after a kill, the CLI."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from smile_marl.algos import train
+from smile_marl.algos.logging import METRICS
+
+pytestmark = pytest.mark.torchrl
+
+
+def _rows(run_dir: Path) -> list[dict[str, str]]:
+    with open(run_dir / "metrics.csv", newline="") as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.mark.parametrize("doi", ["none", "full", "physical", "attention", "podt", "apodt"])
+def test_every_method_trains_and_writes_its_run_dir(doi: str, tiny_cfg, tmp_path) -> None:
+    cfg = tiny_cfg(f"doi={doi}", "env=hopper")
+    summary = train.run(cfg)
+    run_dir = tmp_path / "run"
+    for name in ("config.yaml", "metrics.csv", "checkpoint.pt", "eval.json", "learning_curve.png"):
+        assert (run_dir / name).exists(), name
+    rows = _rows(run_dir)
+    assert [int(r["iteration"]) for r in rows] == [1, 2, 3]
+    assert [int(r["frames"]) for r in rows] == [512, 1024, 1536]
+    assert list(rows[0]) == list(METRICS)
+    for r in rows:
+        for key in ("charts/SPS", "losses/policy_loss", "losses/value_loss", "losses/approx_kl",
+                    "losses/clipfrac", "losses/entropy", "doi/row_entropy", "doi/links"):
+            assert r[key] != "" and float(r[key]) == float(r[key]), key  # present and not NaN
+    assert any(r["charts/episodic_return"] for r in rows)  # hopper episodes end quickly
+    if doi in ("podt", "apodt"):
+        assert all(float(r["doi/prediction_error"]) > 0 for r in rows)
+    if doi == "apodt":
+        assert all(float(r["doi/alignment_loss"]) >= 0 for r in rows)
+    ev = json.loads((run_dir / "eval.json").read_text())
+    assert ev == summary and len(ev["returns"]) == 2 and ev["frames"] == 1536
+    assert ev["std"] >= 0 and min(ev["returns"]) <= ev["mean"] <= max(ev["returns"])
+
+
+def test_centralized_critic_mappo(tiny_cfg) -> None:
+    summary = train.run(tiny_cfg("doi=none", "doi.critic=centralized"))
+    assert summary["method"] == "none"
+
+
+def test_resume_after_a_kill_equals_an_unbroken_run(tiny_cfg, tmp_path, monkeypatch) -> None:
+    unbroken = train.run(tiny_cfg("doi=apodt", "env=hopper", run_dir=tmp_path / "a"))
+
+    real = train._progress
+
+    def killed_at_third(it, *args, **kwargs):
+        real(it, *args, **kwargs)
+        if it == 3:  # iteration 3 logged, not yet checkpointed: a kill in the middle of it
+            raise KeyboardInterrupt
+
+    cfg_b = tiny_cfg("doi=apodt", "env=hopper", "total_frames=2560", run_dir=tmp_path / "b")
+    cfg_a = tiny_cfg("doi=apodt", "env=hopper", "total_frames=2560", run_dir=tmp_path / "c")
+    unbroken = train.run(cfg_a)
+    monkeypatch.setattr(train, "_progress", killed_at_third)
+    with pytest.raises(KeyboardInterrupt):
+        train.run(cfg_b)
+    assert torch.load(tmp_path / "b" / "checkpoint.pt", weights_only=False)["iteration"] == 2
+    monkeypatch.setattr(train, "_progress", real)
+    resumed = train.run(tiny_cfg("doi=apodt", "env=hopper", "total_frames=2560", "resume=true",
+                                 run_dir=tmp_path / "b"))
+    assert resumed == unbroken  # the final evaluation, to the last digit
+    skip = {"time", "charts/SPS", "time/collect", "time/update"}
+    a, b = _rows(tmp_path / "c"), _rows(tmp_path / "b")
+    assert len(a) == len(b) == 5
+    for ra, rb in zip(a, b):
+        assert {k: v for k, v in ra.items() if k not in skip} == {
+            k: v for k, v in rb.items() if k not in skip
+        }
+
+
+def test_refuses_to_overwrite_and_to_resume_nothing(tiny_cfg, tmp_path) -> None:
+    train.run(tiny_cfg("doi=none", "total_frames=512"))
+    with pytest.raises(ValueError, match="already holds a run"):
+        train.run(tiny_cfg("doi=none", "total_frames=512"))
+    with pytest.raises(ValueError, match="no checkpoint"):
+        train.run(tiny_cfg("doi=none", "resume=true", run_dir=tmp_path / "empty"))
+
+
+def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    exe = Path(sys.executable).with_name("smile-train")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "smile_marl.algos.train"]
+    return subprocess.run([*cmd, *args], cwd=cwd, capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "HYDRA_FULL_ERROR": "0"})
+
+
+def test_cli_help_and_cfg_job_from_outside_the_repository(tmp_path) -> None:
+    out = _cli("--help", cwd=tmp_path)
+    assert out.returncode == 0 and "doi" in out.stdout and "env" in out.stdout
+    out = _cli("--cfg", "job", "doi=podt", "env=walker2d", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert "method: podt" in out.stdout and "smile/Walker2dJoints-v0" in out.stdout
+
+
+def test_module_entry_point(tmp_path) -> None:
+    out = subprocess.run([sys.executable, "-m", "smile_marl.algos.train", "--cfg", "job"],
+                         cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0 and "total_frames" in out.stdout
+
+
+@pytest.mark.parametrize(
+    ("override", "match"),
+    [
+        ("env=cheetah", "Could not find 'env/cheetah'"),
+        ("doi=attn", "Could not find 'doi/attn'"),
+        ("logger=mlflow", "Could not find 'logger/mlflow'"),
+        ("total_frames=-5", "config total_frames: expected an int >= 1"),
+        ("algo.minibatch_size=100000", "config algo.minibatch_size: expected <= algo.frames_per_batch"),
+        ("algo.frames_per_batch=4095", "a multiple of algo.num_envs"),
+        ("doi.kwargs.top_k=99", r"top_k must be an int in \[0, 5\]"),
+        ("device=tpu", r"config device: expected one of \['auto', 'cpu', 'cuda'\]"),
+    ],
+)
+def test_bad_config_is_one_clear_error_before_any_work(override: str, match: str, tmp_path) -> None:
+    out = _cli(override, f"run_dir={tmp_path / 'r'}", cwd=tmp_path)
+    assert out.returncode != 0
+    assert match.replace("\\", "") in out.stderr or __import__("re").search(match, out.stderr), (
+        out.stderr[-2000:]
+    )
+    assert not (tmp_path / "r").exists()  # nothing started
