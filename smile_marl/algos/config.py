@@ -78,7 +78,9 @@ def _num(cfg: Any, key: str, *, low: float = 0.0, high: float = math.inf, open_l
     ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
     ok = ok and (value > low if open_low else value >= low) and value <= high
     if not ok:
-        bound = f"{'>' if open_low else '>='} {low}" + (f" and <= {high}" if high < math.inf else "")
+        bound = f"{'>' if open_low else '>='} {low}" + (
+            f" and <= {high}" if high < math.inf else ""
+        )
         _fail(key, f"a finite number {bound}", value)
     return float(value)
 

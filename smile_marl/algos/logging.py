@@ -46,8 +46,15 @@ METRICS = (
 class MetricLogger:
     """Writes one row per iteration to ``run_dir/metrics.csv`` and to the configured backend."""
 
-    def __init__(self, run_dir: Path, backend: dict[str, Any], *, run_name: str,
-                 config: dict[str, Any], resume: bool) -> None:
+    def __init__(
+        self,
+        run_dir: Path,
+        backend: dict[str, Any],
+        *,
+        run_name: str,
+        config: dict[str, Any],
+        resume: bool,
+    ) -> None:
         self.path = Path(run_dir) / "metrics.csv"
         self.backend = backend.get("backend", "csv")
         if not resume or not self.path.exists():

@@ -30,11 +30,19 @@ class RunningNorm(Transform):
         eps: added to the variance.
     """
 
-    def __init__(self, in_keys: Sequence, shapes: Sequence[Sequence[int]], *, clip: float = 10.0,
-                 eps: float = 1e-8) -> None:
+    def __init__(
+        self,
+        in_keys: Sequence,
+        shapes: Sequence[Sequence[int]],
+        *,
+        clip: float = 10.0,
+        eps: float = 1e-8,
+    ) -> None:
         super().__init__(in_keys=list(in_keys), out_keys=list(in_keys))
         if len(shapes) != len(self.in_keys):
-            raise ValueError(f"need one shape per key: {len(self.in_keys)} keys, {len(shapes)} shapes")
+            raise ValueError(
+                f"need one shape per key: {len(self.in_keys)} keys, {len(shapes)} shapes"
+            )
         self.clip, self.eps, self.frozen = float(clip), float(eps), False
         for i, shape in enumerate(shapes):
             self.register_buffer(f"mean_{i}", torch.zeros(tuple(shape), dtype=torch.float64))
@@ -69,7 +77,9 @@ class RunningNorm(Transform):
             next_tensordict.set(key, self._normalize(i, x))
         return next_tensordict
 
-    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+    def _reset(
+        self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
+    ) -> TensorDictBase:
         return self._call(tensordict_reset)
 
     def frozen_copy(self) -> RunningNorm:

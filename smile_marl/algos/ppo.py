@@ -78,8 +78,9 @@ class CentralValue(nn.Module):
     def __init__(self, state_dim: int, n_agents: int, s: TrainSettings) -> None:
         super().__init__()
         self.n_agents = n_agents
-        self.mlp = AgentMLP(state_dim, 1, hidden=s.hidden, n_agents=None,
-                            activation=_ACTIVATIONS[s.activation])
+        self.mlp = AgentMLP(
+            state_dim, 1, hidden=s.hidden, n_agents=None, activation=_ACTIVATIONS[s.activation]
+        )
 
     def forward(self, state: torch.Tensor) -> torch.Tensor:
         v = self.mlp(state.unsqueeze(-2).unsqueeze(-2)).squeeze(-2)  # [*B, 1, 1]
@@ -95,8 +96,14 @@ class PPOModules:
 
 
 def build_ppo(
-    *, n_agents: int, local_dim: int, global_dim: int, state_dim: int, action_dim: int,
-    adjacency: torch.Tensor | None, s: TrainSettings,
+    *,
+    n_agents: int,
+    local_dim: int,
+    global_dim: int,
+    state_dim: int,
+    action_dim: int,
+    adjacency: torch.Tensor | None,
+    s: TrainSettings,
 ) -> PPOModules:
     """Build the coordination module, the actor, the critic and the PPO loss for ``s``."""
     kwargs = dict(s.doi_kwargs)

@@ -6,12 +6,12 @@
     smile-train --cfg job                         # print the composed config
 
 Per iteration: collect ``frames_per_batch`` frames from ``num_envs`` robots with a TorchRL
-``Collector`` over the batched env (observations normalised by running statistics pooled over the robots); scale rewards by
-the running std of the discounted return; GAE; train the PODT predictors (``podt``/``apodt``) one
-epoch; ``epochs`` PPO epochs of minibatches, where A-PODT mixes the attention parameters'
-gradients by eq. 5 after each backward pass; fold the batch into the PODT graph; anneal the
-learning rate; log; checkpoint atomically. At the end: a deterministic evaluation
-(``eval.json``) and a learning curve (``learning_curve.png``).
+``Collector`` over the batched env (observations normalised by running statistics pooled over
+the robots); scale rewards by the running std of the discounted return; GAE; train the PODT
+predictors (``podt``/``apodt``) one epoch; ``epochs`` PPO epochs of minibatches, where A-PODT
+mixes the attention parameters' gradients by eq. 5 after each backward pass; fold the batch into
+the PODT graph; anneal the learning rate; log; checkpoint atomically. At the end: a
+deterministic evaluation (``eval.json``) and a learning curve (``learning_curve.png``).
 """
 
 from __future__ import annotations
@@ -59,8 +59,12 @@ class RewardScaler:
         return reward / math.sqrt(self.m2 / self.count + 1e-8)
 
     def state_dict(self) -> dict[str, Any]:
-        return {"returns": self.returns.copy(), "count": self.count, "mean": self.mean,
-                "m2": self.m2}
+        return {
+            "returns": self.returns.copy(),
+            "count": self.count,
+            "mean": self.mean,
+            "m2": self.m2,
+        }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.returns = np.array(state["returns"])
@@ -113,8 +117,11 @@ def _plot(run_dir: Path) -> None:
         rows = [r for r in csv.DictReader(f) if r["charts/episodic_return"]]
     fig, ax = plt.subplots(figsize=(6, 3.5))
     if rows:
-        ax.plot([float(r["frames"]) for r in rows],
-                [float(r["charts/episodic_return"]) for r in rows], label="training episodes")
+        ax.plot(
+            [float(r["frames"]) for r in rows],
+            [float(r["charts/episodic_return"]) for r in rows],
+            label="training episodes",
+        )
     ev = run_dir / "eval.json"
     if ev.exists():
         e = json.loads(ev.read_text())
@@ -172,7 +179,7 @@ def run(cfg: Any) -> dict[str, Any]:
         OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
 
     torch.manual_seed(s.seed)
-    np.random.seed(s.seed)
+    np.random.seed(s.seed)  # noqa: NPY002 - for third-party code using the global RNG
     random.seed(s.seed)
     # Same results run after run (and after resume) on CPU: no nondeterministic kernels.
     torch.use_deterministic_algorithms(True, warn_only=True)
@@ -203,8 +210,11 @@ def run(cfg: Any) -> dict[str, Any]:
     coord = mods.coordination
     has_predictor = hasattr(coord, "predictor_loss")
     predictor_params = (
-        list(coord.podt.predictor.parameters()) if s.method == "apodt"
-        else list(coord.predictor.parameters()) if has_predictor else []
+        list(coord.podt.predictor.parameters())
+        if s.method == "apodt"
+        else list(coord.predictor.parameters())
+        if has_predictor
+        else []
     )
     pred_ids = {id(p) for p in predictor_params}
     ppo_params = [p for p in loss.parameters() if id(p) not in pred_ids]
@@ -212,13 +222,19 @@ def run(cfg: Any) -> dict[str, Any]:
     pred_optim = torch.optim.Adam(predictor_params, lr=s.predictor_lr) if has_predictor else None
     collect_policy = mods.policy if device.type == "cpu" else copy.deepcopy(mods.policy).cpu()
     collector = Collector(
-        env, collect_policy, frames_per_batch=s.frames_per_batch, total_frames=-1,
-        device="cpu", storing_device="cpu", auto_register_policy_transforms=False,
+        env,
+        collect_policy,
+        frames_per_batch=s.frames_per_batch,
+        total_frames=-1,
+        device="cpu",
+        storing_device="cpu",
+        auto_register_policy_transforms=False,
     )
     scaler = RewardScaler(s.num_envs, s.gamma)
     perm_gen = torch.Generator().manual_seed(s.seed + 1)
-    logger = MetricLogger(run_dir, s.logger, run_name=run_dir.name, config=resolved,
-                          resume=bool(cfg.resume))
+    logger = MetricLogger(
+        run_dir, s.logger, run_name=run_dir.name, config=resolved, resume=bool(cfg.resume)
+    )
 
     start_it, frames, elapsed = 0, 0, 0.0
     if cfg.resume:
@@ -237,7 +253,7 @@ def run(cfg: Any) -> dict[str, Any]:
         scaler.load_state_dict(ck["scaler"])
         torch.set_rng_state(ck["torch_rng"])
         perm_gen.set_state(ck["perm_rng"])
-        np.random.set_state(ck["numpy_rng"])
+        np.random.set_state(ck["numpy_rng"])  # noqa: NPY002 - restores the global RNG
         random.setstate(ck["python_rng"])
         start_it, frames, elapsed = ck["iteration"], ck["frames"], ck["elapsed"]
         logger.truncate(start_it)
@@ -262,7 +278,7 @@ def run(cfg: Any) -> dict[str, Any]:
                 "scaler": scaler.state_dict(),
                 "torch_rng": torch.get_rng_state(),
                 "perm_rng": perm_gen.get_state(),
-                "numpy_rng": np.random.get_state(),
+                "numpy_rng": np.random.get_state(),  # noqa: NPY002
                 "python_rng": random.getstate(),
                 "env_id": s.env_id,
                 "method": s.method,
@@ -288,13 +304,14 @@ def run(cfg: Any) -> dict[str, Any]:
         if s.scale_rewards:
             team = reward[..., 0, 0].numpy().astype(np.float64)
             scaled = scaler.scale(team, done.numpy())
-            batch["next", "joint", "reward"] = (
-                torch.from_numpy(scaled.astype(np.float32))[..., None, None].expand_as(reward)
-            )
+            batch["next", "joint", "reward"] = torch.from_numpy(scaled.astype(np.float32))[
+                ..., None, None
+            ].expand_as(reward)
         batch = batch.to(device)
         with torch.no_grad():
             loss.value_estimator(
-                batch, params=loss.critic_network_params,
+                batch,
+                params=loss.critic_network_params,
                 target_params=loss.target_critic_network_params,
             )
         ev = _explained_variance(batch["joint", "state_value"], batch["joint", "value_target"])
@@ -348,7 +365,7 @@ def run(cfg: Any) -> dict[str, Any]:
                 "time": round(elapsed, 3),
                 "charts/episodic_return": float(ended.float().mean()) if len(ended) else None,
                 "charts/episodic_length": float(lengths.float().mean()) if len(ended) else None,
-                "charts/episodes": int(len(ended)),
+                "charts/episodes": len(ended),
                 "charts/SPS": sps,
                 "charts/learning_rate": optim.param_groups[0]["lr"],
                 "losses/policy_loss": float(np.mean(stats["obj"])),
@@ -392,7 +409,10 @@ def evaluate(policy: Any, train_env: Any, s: Any, *, frames: int) -> dict[str, A
     import smile_marl
 
     base = smile_marl.make_torchrl_env(
-        s.env_id, num_envs=s.eval_episodes, seed=s.seed + 10_000, max_cycles=s.max_cycles,
+        s.env_id,
+        num_envs=s.eval_episodes,
+        seed=s.seed + 10_000,
+        max_cycles=s.max_cycles,
         **s.env_kwargs,
     )
     env = (

@@ -7,9 +7,9 @@ import pytest
 pytest.importorskip("torchrl")
 pytest.importorskip("hydra")
 
-from hydra import compose, initialize_config_dir  # noqa: E402
+from hydra import compose, initialize_config_dir
 
-from smile_marl.algos.train import CONFIG_DIR  # noqa: E402
+from smile_marl.algos.train import CONFIG_DIR
 
 TINY = [
     "algo.num_envs=4",

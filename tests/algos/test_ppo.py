@@ -15,12 +15,22 @@ pytestmark = pytest.mark.torchrl
 def _setup(tiny_cfg, *overrides):
     s = derive(tiny_cfg(*overrides))
     env = smile_marl.make_torchrl_env(s.env_id, num_envs=4, seed=0)
-    mods = build_ppo(n_agents=6, local_dim=2, global_dim=5, state_dim=17, action_dim=1,
-                     adjacency=torch.as_tensor(env.decomposition.adjacency), s=s)
+    mods = build_ppo(
+        n_agents=6,
+        local_dim=2,
+        global_dim=5,
+        state_dim=17,
+        action_dim=1,
+        adjacency=torch.as_tensor(env.decomposition.adjacency),
+        s=s,
+    )
     with torch.no_grad():
         batch = env.rollout(16, mods.policy, break_when_any_done=False)
-    mods.loss.value_estimator(batch, params=mods.loss.critic_network_params,
-                              target_params=mods.loss.target_critic_network_params)
+    mods.loss.value_estimator(
+        batch,
+        params=mods.loss.critic_network_params,
+        target_params=mods.loss.target_critic_network_params,
+    )
     return s, mods, batch.reshape(-1)
 
 
@@ -31,8 +41,9 @@ def _total(mods, data):
 
 @pytest.mark.parametrize("support", ["dense", "podt"])
 def test_gradient_mixing_on_the_real_policy(tiny_cfg, support: str) -> None:
-    s, mods, data = _setup(tiny_cfg, "doi=apodt", f"doi.kwargs.support={support}",
-                           "doi.kwargs.tau=0.3")
+    _, mods, data = _setup(
+        tiny_cfg, "doi=apodt", f"doi.kwargs.support={support}", "doi.kwargs.tau=0.3"
+    )
     coord = mods.coordination
     theta = coord.attention_parameters()
     others = [p for p in mods.loss.parameters() if all(p is not t for t in theta)]

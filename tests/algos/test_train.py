@@ -35,8 +35,16 @@ def test_every_method_trains_and_writes_its_run_dir(doi: str, tiny_cfg, tmp_path
     assert [int(r["frames"]) for r in rows] == [512, 1024, 1536]
     assert list(rows[0]) == list(METRICS)
     for r in rows:
-        for key in ("charts/SPS", "losses/policy_loss", "losses/value_loss", "losses/approx_kl",
-                    "losses/clipfrac", "losses/entropy", "doi/row_entropy", "doi/links"):
+        for key in (
+            "charts/SPS",
+            "losses/policy_loss",
+            "losses/value_loss",
+            "losses/approx_kl",
+            "losses/clipfrac",
+            "losses/entropy",
+            "doi/row_entropy",
+            "doi/links",
+        ):
             assert r[key] != "" and float(r[key]) == float(r[key]), key  # present and not NaN
     assert any(r["charts/episodic_return"] for r in rows)  # hopper episodes end quickly
     if doi in ("podt", "apodt"):
@@ -71,8 +79,11 @@ def test_resume_after_a_kill_equals_an_unbroken_run(tiny_cfg, tmp_path, monkeypa
         train.run(cfg_b)
     assert torch.load(tmp_path / "b" / "checkpoint.pt", weights_only=False)["iteration"] == 2
     monkeypatch.setattr(train, "_progress", real)
-    resumed = train.run(tiny_cfg("doi=apodt", "env=hopper", "total_frames=2560", "resume=true",
-                                 run_dir=tmp_path / "b"))
+    resumed = train.run(
+        tiny_cfg(
+            "doi=apodt", "env=hopper", "total_frames=2560", "resume=true", run_dir=tmp_path / "b"
+        )
+    )
     assert resumed == unbroken  # the final evaluation, to the last digit
     skip = {"time", "charts/SPS", "time/collect", "time/update"}
     a, b = _rows(tmp_path / "c"), _rows(tmp_path / "b")
@@ -94,8 +105,14 @@ def test_refuses_to_overwrite_and_to_resume_nothing(tiny_cfg, tmp_path) -> None:
 def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
     exe = Path(sys.executable).with_name("smile-train")
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "smile_marl.algos.train"]
-    return subprocess.run([*cmd, *args], cwd=cwd, capture_output=True, text=True, timeout=300,
-                          env={**os.environ, "HYDRA_FULL_ERROR": "0"})
+    return subprocess.run(
+        [*cmd, *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "HYDRA_FULL_ERROR": "0"},
+    )
 
 
 def test_cli_help_and_cfg_job_from_outside_the_repository(tmp_path) -> None:
@@ -107,8 +124,13 @@ def test_cli_help_and_cfg_job_from_outside_the_repository(tmp_path) -> None:
 
 
 def test_module_entry_point(tmp_path) -> None:
-    out = subprocess.run([sys.executable, "-m", "smile_marl.algos.train", "--cfg", "job"],
-                         cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [sys.executable, "-m", "smile_marl.algos.train", "--cfg", "job"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode == 0 and "total_frames" in out.stdout
 
 
@@ -119,7 +141,10 @@ def test_module_entry_point(tmp_path) -> None:
         ("doi=attn", "Could not find 'doi/attn'"),
         ("logger=mlflow", "Could not find 'logger/mlflow'"),
         ("total_frames=-5", "config total_frames: expected an int >= 1"),
-        ("algo.minibatch_size=100000", "config algo.minibatch_size: expected <= algo.frames_per_batch"),
+        (
+            "algo.minibatch_size=100000",
+            "config algo.minibatch_size: expected <= algo.frames_per_batch",
+        ),
         ("algo.frames_per_batch=4095", "a multiple of algo.num_envs"),
         ("doi.kwargs.top_k=99", r"top_k must be an int in \[0, 5\]"),
         ("device=tpu", r"config device: expected one of \['auto', 'cpu', 'cuda'\]"),
