@@ -45,19 +45,31 @@ def reference_fps(iterations: int) -> float:
     obs, act = 17, 6
 
     def mlp(out: int) -> nn.Module:
-        return nn.Sequential(nn.Linear(obs, 64), nn.Tanh(), nn.Linear(64, 64), nn.Tanh(),
-                             nn.Linear(64, out))
+        return nn.Sequential(
+            nn.Linear(obs, 64), nn.Tanh(), nn.Linear(64, 64), nn.Tanh(), nn.Linear(64, out)
+        )
 
     actor = ProbabilisticActor(
-        TensorDictModule(nn.Sequential(mlp(2 * act), NormalParamExtractor()),
-                         in_keys=["observation"], out_keys=["loc", "scale"]),
-        in_keys=["loc", "scale"], distribution_class=TanhNormal,
-        distribution_kwargs={"low": -1.0, "high": 1.0}, return_log_prob=True,
+        TensorDictModule(
+            nn.Sequential(mlp(2 * act), NormalParamExtractor()),
+            in_keys=["observation"],
+            out_keys=["loc", "scale"],
+        ),
+        in_keys=["loc", "scale"],
+        distribution_class=TanhNormal,
+        distribution_kwargs={"low": -1.0, "high": 1.0},
+        return_log_prob=True,
         spec=env.action_spec,
     )
     critic = ValueOperator(mlp(1), in_keys=["observation"])
-    loss = ClipPPOLoss(actor, critic, clip_epsilon=0.2, entropy_coeff=0.0, critic_coeff=0.5,
-                       normalize_advantage=True)
+    loss = ClipPPOLoss(
+        actor,
+        critic,
+        clip_epsilon=0.2,
+        entropy_coeff=0.0,
+        critic_coeff=0.5,
+        normalize_advantage=True,
+    )
     gae = GAE(gamma=0.99, lmbda=0.95, value_network=critic, average_gae=False)
     optim = torch.optim.Adam(loss.parameters(), lr=3e-4)
     collector = Collector(env, actor, frames_per_batch=2048, total_frames=-1)
@@ -93,10 +105,17 @@ def smile_fps(iterations: int, doi: str) -> tuple[float, float, float]:
 
     with tempfile.TemporaryDirectory() as tmp:
         with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
-            cfg = compose("config", overrides=[
-                f"doi={doi}", f"total_frames={(iterations + 1) * 4096}", f"run_dir={tmp}/run",
-                "logger=none", "algo.eval.episodes=1", "env.max_cycles=10",
-            ])
+            cfg = compose(
+                "config",
+                overrides=[
+                    f"doi={doi}",
+                    f"total_frames={(iterations + 1) * 4096}",
+                    f"run_dir={tmp}/run",
+                    "logger=none",
+                    "algo.eval.episodes=1",
+                    "env.max_cycles=10",
+                ],
+            )
         run(cfg)
         with open(Path(tmp) / "run" / "metrics.csv", newline="") as f:
             rows = list(csv.DictReader(f))[1:]  # drop the warm-up iteration
@@ -116,8 +135,10 @@ def main(argv: list[str] | None = None) -> None:
     print("| loop | frames/s | ratio |")
     print("| --- | --- | --- |")
     print(f"| TorchRL single-agent PPO, HalfCheetah-v5 (reference) | {ref:,.0f} | 1.00× |")
-    print(f"| smile-train doi={args.doi}, smile/HalfCheetahJoints-v0 | {fps:,.0f} | "
-          f"{fps / ref:.2f}× |")
+    print(
+        f"| smile-train doi={args.doi}, smile/HalfCheetahJoints-v0 | {fps:,.0f} | "
+        f"{fps / ref:.2f}× |"
+    )
     print(f"\nsmile-train time: {collect:.0%} collection, {update:.0%} update")
 
 
