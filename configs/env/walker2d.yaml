@@ -3,4 +3,5 @@ name: walker2d
 id: smile/Walker2dJoints-v0
 gamma: 0.99               # discount (Swimmer needs ~0.9999)
 max_cycles: 1000
+view: joints              # joints: one agent per joint; robot: one agent for the whole robot (with doi=none: single-agent PPO)
 kwargs: {}                 # the robot's Gymnasium v5 arguments

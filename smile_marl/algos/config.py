@@ -24,6 +24,7 @@ class TrainSettings:
 
     env_name: str
     env_id: str
+    view: str
     env_kwargs: dict[str, Any]
     max_cycles: int
     gamma: float
@@ -152,9 +153,17 @@ def derive(cfg: Any) -> TrainSettings:
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         _fail("seed", "a non-negative int", seed)
 
+    view = _choice(cfg, "env.view", ("joints", "robot"))
+    if view == "robot" and method != "none":
+        _fail(
+            "doi",
+            "none with env.view=robot (one agent for the whole robot: nothing to coordinate)",
+            method,
+        )
     settings = TrainSettings(
         env_name=str(_get(cfg, "env.name")),
         env_id=env_id,
+        view=view,
         env_kwargs=dict(_plain(_get(cfg, "env.kwargs")) or {}),
         max_cycles=_int(cfg, "env.max_cycles"),
         gamma=_num(cfg, "env.gamma", high=1.0),
@@ -197,11 +206,14 @@ def derive(cfg: Any) -> TrainSettings:
     kwargs = dict(settings.doi_kwargs)
     if method == "physical":
         kwargs["adjacency"] = env.decomposition.adjacency
-    coordination.make(
-        method,
-        n_agents=len(env.possible_agents),
-        local_dim=env.layout.local_dim,
-        global_dim=env.layout.global_dim,
-        **kwargs,
-    )
+    try:
+        coordination.make(
+            method,
+            n_agents=len(env.possible_agents),
+            local_dim=env.layout.local_dim,
+            global_dim=env.layout.global_dim,
+            **kwargs,
+        )
+    except ValueError as err:
+        raise ValueError(f"config doi.kwargs: {err}") from None
     return settings

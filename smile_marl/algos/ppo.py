@@ -32,7 +32,6 @@ from smile_marl.coordination.nets import AgentMLP
 
 __all__ = ["PPOModules", "build_ppo"]
 
-G = "joint"
 _ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
 
 
@@ -104,9 +103,15 @@ def build_ppo(
     action_dim: int,
     adjacency: torch.Tensor | None,
     s: TrainSettings,
+    group: str = "joint",
 ) -> PPOModules:
-    """Build the coordination module, the actor, the critic and the PPO loss for ``s``."""
-    kwargs = dict(s.doi_kwargs)
+    """Build the coordination module, the actor, the critic and the PPO loss for ``s``.
+
+    ``group`` is the env's agent group: ``"joint"`` (one agent per joint) or ``"robot"`` (one
+    agent for the whole robot, the single-agent baseline, with ``doi=none``).
+    """
+    G = group
+    kwargs = dict(s.doi_kwargs, group=group)
     if s.method == "physical":
         kwargs["adjacency"] = adjacency
     if s.method in ("podt", "apodt"):

@@ -187,24 +187,31 @@ def run(cfg: Any) -> dict[str, Any]:
 
     def make_env(num_envs: int, seed: int) -> Any:
         base = smile_marl.make_torchrl_env(
-            s.env_id, num_envs=num_envs, seed=seed, max_cycles=s.max_cycles, **s.env_kwargs
+            s.env_id,
+            num_envs=num_envs,
+            seed=seed,
+            max_cycles=s.max_cycles,
+            view=s.view,
+            **s.env_kwargs,
         )
         if not s.normalize_observations:
             return base
-        lay = base.layout
-        shapes = [(len(base.agent_names), lay.obs_dim), (lay.state_dim,)]
-        return TransformedEnv(base, RunningNorm([("joint", "observation"), "state"], shapes))
+        shapes = [(base.n_group_agents, base.agent_obs_dim), (base.layout.state_dim,)]
+        return TransformedEnv(base, RunningNorm([(base.group, "observation"), "state"], shapes))
 
     env = make_env(s.num_envs, s.seed)
     base = env.base_env if isinstance(env, TransformedEnv) else env
+    G = base.group  # "joint", or "robot" for the single-agent baseline
+    joints = s.view == "joints"
     mods = build_ppo(
-        n_agents=len(base.agent_names),
-        local_dim=base.layout.local_dim,
-        global_dim=base.layout.global_dim,
+        n_agents=base.n_group_agents,
+        local_dim=base.layout.local_dim if joints else base.agent_obs_dim,
+        global_dim=base.layout.global_dim if joints else 0,
         state_dim=base.layout.state_dim,
-        action_dim=1,
+        action_dim=base.agent_action_dim,
         adjacency=torch.as_tensor(base.decomposition.adjacency),
         s=s,
+        group=G,
     )
     loss = mods.loss.to(device)
     coord = mods.coordination
@@ -297,14 +304,14 @@ def run(cfg: Any) -> dict[str, Any]:
         done = batch["next", "done"][..., 0]
         ended = batch["next", "episode_return"][..., 0][done]
         lengths = batch["next", "episode_length"][..., 0][done]
-        doi_stats = doi_diagnostics(batch["joint", "doi"])
+        doi_stats = doi_diagnostics(batch[G, "doi"])
 
         t1 = time.perf_counter()
-        reward = batch["next", "joint", "reward"]
+        reward = batch["next", G, "reward"]
         if s.scale_rewards:
             team = reward[..., 0, 0].numpy().astype(np.float64)
             scaled = scaler.scale(team, done.numpy())
-            batch["next", "joint", "reward"] = torch.from_numpy(scaled.astype(np.float32))[
+            batch["next", G, "reward"] = torch.from_numpy(scaled.astype(np.float32))[
                 ..., None, None
             ].expand_as(reward)
         batch = batch.to(device)
@@ -314,7 +321,7 @@ def run(cfg: Any) -> dict[str, Any]:
                 params=loss.critic_network_params,
                 target_params=loss.target_critic_network_params,
             )
-        ev = _explained_variance(batch["joint", "state_value"], batch["joint", "value_target"])
+        ev = _explained_variance(batch[G, "state_value"], batch[G, "value_target"])
         data = batch.reshape(-1)
         n = data.shape[0]
         pred_error = float("nan")
@@ -394,7 +401,7 @@ def run(cfg: Any) -> dict[str, Any]:
     logger.close()
     _plot(run_dir)
     print(
-        f"{s.env_id} {s.method} seed={s.seed}: final evaluation return "
+        f"{s.env_id} {summary['method']} seed={s.seed}: final evaluation return "
         f"{summary['mean']:.1f} ± {summary['std']:.1f} over {summary['episodes']} episodes "
         f"({frames:,} frames)\nrun files: {run_dir}"
     )
@@ -413,6 +420,7 @@ def evaluate(policy: Any, train_env: Any, s: Any, *, frames: int) -> dict[str, A
         num_envs=s.eval_episodes,
         seed=s.seed + 10_000,
         max_cycles=s.max_cycles,
+        view=s.view,
         **s.env_kwargs,
     )
     env = (
@@ -438,7 +446,8 @@ def evaluate(policy: Any, train_env: Any, s: Any, *, frames: int) -> dict[str, A
     vals = np.array(returns, dtype=np.float64)
     return {
         "env": s.env_id,
-        "method": s.method,
+        "method": s.method if s.view == "joints" else "ppo (single agent)",
+        "view": s.view,
         "seed": s.seed,
         "frames": frames,
         "episodes": s.eval_episodes,

@@ -17,8 +17,15 @@ key                                                    shape               dtype
 =====================================================  ==================  ==================
 
 ``episode_return`` and ``episode_length`` count the current episode including this step (read
-them where ``done`` is set for finished episodes). Partial resets follow TorchRL's ``_reset`` masks
-(root or ``("joint", "_reset")``), as collectors send them. Sub-env ``k`` of an env made with
+them where ``done`` is set for finished episodes).
+
+``view="robot"`` shows the same simulation as one agent acting on the whole robot, the
+single-agent baseline on identical dynamics: group ``"robot"`` with one agent ``robot_0``,
+``("robot", "observation")`` ``[N, 1, S]`` (the Gymnasium-v5 observation, float32) and
+``("robot", "action")`` ``[N, 1, nu]`` (every actuator); other keys as above with ``n = 1``.
+
+Partial resets follow TorchRL's ``_reset`` masks (root or ``(group, "_reset")``), as collectors
+send them. Sub-env ``k`` of an env made with
 ``seed=s`` is the PettingZoo env after ``reset(seed=s + k)``.
 """
 
@@ -37,6 +44,7 @@ from smile_marl.envs.batched import BatchedJointsEnv
 __all__ = ["JointsTorchRLEnv", "make_torchrl_env"]
 
 GROUP = "joint"
+VIEWS = {"joints": "joint", "robot": "robot"}  # view → its agent group
 
 
 class JointsTorchRLEnv(EnvBase):
@@ -49,6 +57,8 @@ class JointsTorchRLEnv(EnvBase):
         device: where the output tensors live (the simulation runs on CPU).
         nthread: simulation threads (default: all CPUs).
         max_cycles: steps after which a sub-env is truncated.
+        view: ``"joints"`` (one agent per joint, group ``"joint"``) or ``"robot"`` (one agent
+            for the whole robot, group ``"robot"``).
         **robot_kwargs: the robot's Gymnasium v5 arguments.
     """
 
@@ -61,35 +71,51 @@ class JointsTorchRLEnv(EnvBase):
         device: Any = "cpu",
         nthread: int | None = None,
         max_cycles: int = 1000,
+        view: str = "joints",
         **robot_kwargs: Any,
     ) -> None:
+        if view not in VIEWS:
+            raise ValueError(f"view must be one of {list(VIEWS)}, got {view!r}")
         self.engine = BatchedJointsEnv(
             env_id, num_envs, seed=seed, nthread=nthread, max_cycles=max_cycles, **robot_kwargs
         )
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         self.env_id = env_id
+        self.view = view
         self._seed_value = seed
+        e = self.engine
+        nu = len(e.agents)
+        self.group = VIEWS[view]
+        self.agent_names = list(e.agents) if view == "joints" else ["robot_0"]
+        self.group_map = {self.group: list(self.agent_names)}
+        self._n = len(self.agent_names)
+        self._act_dim = 1 if view == "joints" else nu
+        self._obs_dim = e.layout.obs_dim if view == "joints" else e.layout.state_dim
+        #: agents in the group, each agent's observation and action widths
+        self.n_group_agents, self.agent_obs_dim, self.agent_action_dim = (
+            self._n,
+            self._obs_dim,
+            self._act_dim,
+        )
         self._make_specs()
-        self._action_shape = self.full_action_spec[GROUP, "action"].shape
-        self._group_batch = torch.Size([num_envs, len(self.engine.agents)])
-        self.layout = self.engine.layout
-        self.decomposition = self.engine.decomposition
-        self.agent_names = list(self.engine.agents)
-        self.group_map = {GROUP: list(self.engine.agents)}
+        self._action_shape = self.full_action_spec[self.group, "action"].shape
+        self._group_batch = torch.Size([num_envs, self._n])
+        self.layout = e.layout
+        self.decomposition = e.decomposition
 
     # -- specs ---------------------------------------------------------------------------------
     def _make_specs(self) -> None:
-        e, dev = self.engine, self.device
-        N, n, d, S = e.num_envs, e.n_agents, e.layout.obs_dim, e.layout.state_dim
-        lo = torch.as_tensor(e.ctrl_low, dtype=torch.float32).reshape(n, 1).expand(N, n, 1)
-        hi = torch.as_tensor(e.ctrl_high, dtype=torch.float32).reshape(n, 1).expand(N, n, 1)
+        e, dev, G = self.engine, self.device, self.group
+        N, n, d, S, a = e.num_envs, self._n, self._obs_dim, e.layout.state_dim, self._act_dim
+        lo = torch.as_tensor(e.ctrl_low, dtype=torch.float32).reshape(n, a).expand(N, n, a)
+        hi = torch.as_tensor(e.ctrl_high, dtype=torch.float32).reshape(n, a).expand(N, n, a)
 
         def flag(*shape: int) -> Categorical:
             return Categorical(n=2, shape=torch.Size(shape), dtype=torch.bool, device=dev)
 
         self.full_observation_spec = Composite(
             {
-                GROUP: Composite(
+                G: Composite(
                     {"observation": Unbounded((N, n, d), dtype=torch.float32, device=dev)},
                     shape=(N, n),
                 ),
@@ -102,15 +128,15 @@ class JointsTorchRLEnv(EnvBase):
         )
         self.full_action_spec = Composite(
             {
-                GROUP: Composite(
-                    {"action": Bounded(lo.clone(), hi.clone(), (N, n, 1), device=dev)},
+                G: Composite(
+                    {"action": Bounded(lo.clone(), hi.clone(), (N, n, a), device=dev)},
                     shape=(N, n),
                 )
             },
             shape=(N,),
         )
         self.full_reward_spec = Composite(
-            {GROUP: Composite({"reward": Unbounded((N, n, 1), device=dev)}, shape=(N, n))},
+            {G: Composite({"reward": Unbounded((N, n, 1), device=dev)}, shape=(N, n))},
             shape=(N,),
         )
         self.full_done_spec = Composite(
@@ -118,7 +144,7 @@ class JointsTorchRLEnv(EnvBase):
                 "done": flag(N, 1),
                 "terminated": flag(N, 1),
                 "truncated": flag(N, 1),
-                GROUP: Composite(
+                G: Composite(
                     {
                         "done": flag(N, n, 1),
                         "terminated": flag(N, n, 1),
@@ -142,7 +168,7 @@ class JointsTorchRLEnv(EnvBase):
         root = tensordict.get("_reset", None)
         if root is not None:
             mask = root.reshape(self.engine.num_envs, -1).any(-1)
-        group = tensordict.get((GROUP, "_reset"), None)
+        group = tensordict.get((self.group, "_reset"), None)
         if group is not None:
             g = group.reshape(self.engine.num_envs, -1).any(-1)
             mask = g if mask is None else mask | g
@@ -166,19 +192,19 @@ class JointsTorchRLEnv(EnvBase):
         )
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        action = tensordict.get((GROUP, "action"))
+        key = (self.group, "action")
+        action = tensordict.get(key)
         if not isinstance(action, torch.Tensor):
-            raise ValueError(f"{(GROUP, 'action')} must be a tensor, got {type(action).__name__}")
+            raise ValueError(f"{key} must be a tensor, got {type(action).__name__}")
         if action.shape != self._action_shape:
-            spec = self.full_action_spec[GROUP, "action"]
+            spec = self.full_action_spec[key]
             raise ValueError(
-                f"{(GROUP, 'action')} must have shape {tuple(spec.shape)} as in {spec}, "
-                f"got {tuple(action.shape)}"
+                f"{key} must have shape {tuple(spec.shape)} as in {spec}, got {tuple(action.shape)}"
             )
         if not action.is_floating_point():
-            raise ValueError(f"{(GROUP, 'action')} must be floating point, got {action.dtype}")
-        out = self.engine.step(action.detach().cpu().numpy())
-        N, n = self.engine.num_envs, self.engine.n_agents
+            raise ValueError(f"{key} must be floating point, got {action.dtype}")
+        N, n = self.engine.num_envs, self._n
+        out = self.engine.step(action.detach().cpu().numpy().reshape(N, -1))
         reward = torch.from_numpy(out.reward.astype(np.float32)).reshape(N, 1, 1).expand(N, n, 1)
         return self._output(
             out.observation,
@@ -213,11 +239,13 @@ class JointsTorchRLEnv(EnvBase):
         truncated: torch.Tensor,
         reward: torch.Tensor | None = None,
     ) -> TensorDictBase:
-        N, n = self.engine.num_envs, self.engine.n_agents
+        N, n = self.engine.num_envs, self._n
 
         def per_agent(x: torch.Tensor) -> torch.Tensor:
             return x.reshape(N, 1, 1).expand(N, n, 1)
 
+        if self.view == "robot":  # the whole robot's observation: its Gymnasium-v5 state
+            obs = state.astype(np.float32).reshape(N, 1, -1)
         group = {
             "observation": torch.from_numpy(obs),
             "done": per_agent(done),
@@ -230,7 +258,7 @@ class JointsTorchRLEnv(EnvBase):
         # it), so the unchecked constructor is safe and saves a third of this function's time.
         td = TensorDict._new_unsafe(
             {
-                GROUP: TensorDict._new_unsafe(group, batch_size=self._group_batch),
+                self.group: TensorDict._new_unsafe(group, batch_size=self._group_batch),
                 "state": torch.from_numpy(state.astype(np.float32)),
                 "episode_return": torch.from_numpy(episode_return.astype(np.float32)).reshape(N, 1),
                 "episode_length": torch.from_numpy(episode_length).reshape(N, 1),

@@ -157,3 +157,15 @@ def test_bad_config_is_one_clear_error_before_any_work(override: str, match: str
         out.stderr[-2000:]
     )
     assert not (tmp_path / "r").exists()  # nothing started
+
+
+def test_single_agent_ppo_baseline_in_the_robot_view(tiny_cfg) -> None:
+    summary = train.run(tiny_cfg("env=hopper", "env.view=robot", "doi=none"))
+    assert summary["method"] == "ppo (single agent)" and summary["view"] == "robot"
+
+
+def test_robot_view_refuses_coordination(tiny_cfg) -> None:
+    from smile_marl.algos.config import derive
+
+    with pytest.raises(ValueError, match=r"config doi: expected none with env\.view=robot"):
+        derive(tiny_cfg("env.view=robot", "doi=apodt"))

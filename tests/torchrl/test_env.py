@@ -206,3 +206,31 @@ def EnvBase_step_proc(env, td):
     from torchrl.envs import EnvBase
 
     return EnvBase._step_proc_data(env, td)
+
+
+def test_robot_view_is_gymnasium_v5_as_one_agent() -> None:
+    import gymnasium as gym
+
+    env = smile_marl.make_torchrl_env("smile/HopperJoints-v0", num_envs=2, seed=3, view="robot")
+    assert env.group_map == {"robot": ["robot_0"]}
+    assert env.full_action_spec["robot", "action"].shape == (2, 1, 3)
+    ref = gym.make("Hopper-v5")
+    td = env.reset()
+    obs, _ = ref.reset(seed=3)
+    np.testing.assert_array_equal(td["robot", "observation"][0, 0].numpy(), obs.astype(np.float32))
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(20):
+        action = torch.rand(2, 1, 3, generator=gen) * 2 - 1
+        td.set(("robot", "action"), action)
+        out = env.step(td)["next"]
+        obs, r, term, trunc, _ = ref.step(action[0, 0].numpy())
+        np.testing.assert_array_equal(
+            out["robot", "observation"][0, 0].numpy(), obs.astype(np.float32)
+        )
+        assert out["robot", "reward"][0, 0, 0].item() == pytest.approx(r, rel=1e-6)
+        if term or trunc:
+            break
+        td = out
+    check_env_specs(smile_marl.make_torchrl_env("smile/AntJoints-v0", num_envs=2, view="robot"))
+    with pytest.raises(ValueError, match="view must be one of"):
+        smile_marl.make_torchrl_env("smile/HopperJoints-v0", view="agents")
