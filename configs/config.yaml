@@ -5,6 +5,8 @@ defaults:
   - doi: apodt            # none full physical attention podt apodt
   - algo: ppo             # collector, loss, optimiser, model, evaluation
   - logger: csv           # wandb tensorboard csv none (metrics.csv is always written)
+  - override hydra/job_logging: disabled    # no train.log in the working folder
+  - override hydra/hydra_logging: disabled
   - _self_
 
 total_frames: 300000      # environment steps (robots x steps): ~4 min on a 2-core CPU
@@ -19,9 +21,3 @@ hydra:
   output_subdir: null
   job:
     chdir: false
-  job_logging:
-    root:
-      level: WARN
-  hydra_logging:
-    root:
-      level: WARN

@@ -157,6 +157,7 @@ def test_bad_config_is_one_clear_error_before_any_work(override: str, match: str
         out.stderr[-2000:]
     )
     assert not (tmp_path / "r").exists()  # nothing started
+    assert list(tmp_path.iterdir()) == []  # and nothing (no Hydra log) left in the cwd
 
 
 def test_single_agent_ppo_baseline_in_the_robot_view(tiny_cfg) -> None:
