@@ -157,7 +157,9 @@ def test_bad_config_is_one_clear_error_before_any_work(override: str, match: str
         out.stderr[-2000:]
     )
     assert not (tmp_path / "r").exists()  # nothing started
-    assert list(tmp_path.iterdir()) == []  # and nothing (no Hydra log) left in the cwd
+    # Nothing of ours (no Hydra log) is left in the cwd; MuJoCo itself logs its XML deprecation
+    # warnings (Gymnasium's assets use `settotalmass`) to MUJOCO_LOG.TXT, as it does for anyone.
+    assert [p.name for p in tmp_path.iterdir() if p.name != "MUJOCO_LOG.TXT"] == []
 
 
 def test_single_agent_ppo_baseline_in_the_robot_view(tiny_cfg) -> None:
