@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import warnings
 from collections import defaultdict
 from pathlib import Path
 
@@ -102,7 +103,8 @@ def main(argv: list[str] | None = None) -> None:
         curves = np.array([curve(i["rows"], grid) for i in items])
         if not np.isfinite(curves).any():
             continue
-        with np.errstate(all="ignore"):
+        with warnings.catch_warnings():  # columns past a run's end are all-NaN
+            warnings.simplefilter("ignore", RuntimeWarning)
             mean = np.nanmean(curves, 0)
             lo, hi = np.nanmin(curves, 0), np.nanmax(curves, 0)
         ax.plot(grid, mean, label=f"{method} ({len(items)} seeds)")
