@@ -119,7 +119,7 @@ def smile_fps(iterations: int, doi: str) -> tuple[float, float, float]:
         run(cfg)
         with open(Path(tmp) / "run" / "metrics.csv", newline="") as f:
             rows = list(csv.DictReader(f))[1:]  # drop the warm-up iteration
-    frames = sum(4096 for _ in rows)
+    frames = 4096 * len(rows)
     seconds = sum(float(r["time/collect"]) + float(r["time/update"]) for r in rows)
     collect = sum(float(r["time/collect"]) for r in rows) / seconds
     return frames / seconds, collect, 1 - collect

@@ -215,14 +215,8 @@ def run(cfg: Any) -> dict[str, Any]:
     )
     loss = mods.loss.to(device)
     coord = mods.coordination
-    has_predictor = hasattr(coord, "predictor_loss")
-    predictor_params = (
-        list(coord.podt.predictor.parameters())
-        if s.method == "apodt"
-        else list(coord.predictor.parameters())
-        if has_predictor
-        else []
-    )
+    predictor_params = coord.predictor_parameters()
+    has_predictor = bool(predictor_params)
     pred_ids = {id(p) for p in predictor_params}
     ppo_params = [p for p in loss.parameters() if id(p) not in pred_ids]
     optim = torch.optim.Adam(ppo_params, lr=s.lr, eps=1e-5)

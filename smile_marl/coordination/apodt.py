@@ -123,6 +123,9 @@ class APODT(CoordinationModule):
     def attention_parameters(self) -> list[torch.nn.Parameter]:
         return list(self.attention.parameters())
 
+    def predictor_parameters(self) -> list[torch.nn.Parameter]:
+        return self.podt.predictor_parameters()
+
     def coordinate(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         if self.config.support == "podt":
             return self.attention.coordinate_on(obs, self.podt.neighbors)

@@ -180,6 +180,11 @@ class CoordinationModule(TensorDictModuleBase):
         """Parameters that A-PODT's gradient mixing treats as attention parameters (θ)."""
         return []
 
+    def predictor_parameters(self) -> list[torch.nn.Parameter]:
+        """Parameters trained by the method's own supervised loss (``predictor_loss``), not
+        by the policy gradient; empty for methods without one."""
+        return []
+
     def extra_repr(self) -> str:
         fields = ", ".join(
             f"{f.name}={getattr(self.config, f.name)!r}"

@@ -151,6 +151,9 @@ class PODT(CoordinationModule):
         return torch.cat([(coef * picked).flatten(-2), g], dim=-1), doi
 
     # -- the predictor ------------------------------------------------------------------------
+    def predictor_parameters(self) -> list[torch.nn.Parameter]:
+        return list(self.predictor.parameters())
+
     def _errors(self, td: TensorDictBase) -> torch.Tensor:
         """Normalised squared prediction errors ``[*B, n(i), n(j)]`` (diagonal included)."""
         gk = self.config.group

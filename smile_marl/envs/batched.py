@@ -285,6 +285,10 @@ class BatchedJointsEnv:
         """Each robot's single-robot observation, ``[N, S]`` float64."""
         return self._state.copy()
 
+    def episode_stats(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(return, length)`` of each sub-env's current episode so far, ``[N]`` each."""
+        return self._returns.copy(), self._steps.copy()
+
     # -- checkpoints -----------------------------------------------------------------------------
     def get_state(self) -> dict[str, Any]:
         """Everything that determines the future: simulation rows, RNGs, counters (picklable)."""

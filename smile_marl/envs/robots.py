@@ -56,6 +56,15 @@ def _at(x: np.ndarray, k: int) -> Any:
     return x[k] if x.ndim == 1 else x[..., k].copy()
 
 
+def _xy_info(f: Any) -> dict[str, Any]:
+    """Gymnasium's position info for robots that move in the plane (Swimmer, Ant)."""
+    return {
+        "x_position": _at(f.qpos, 0),
+        "y_position": _at(f.qpos, 1),
+        "distance_from_origin": _norm(f.qpos[..., 0:2]),
+    }
+
+
 def _norm(xy: np.ndarray) -> Any:
     """Gymnasium's ``np.linalg.norm(qpos[0:2], ord=2)``, row by row for a batch."""
     return np.linalg.norm(xy, ord=2) if xy.ndim == 1 else np.linalg.norm(xy, ord=2, axis=-1)
@@ -319,11 +328,7 @@ class Swimmer(Robot):
     }
 
     def position_info(self, model: mujoco.MjModel, f: Any) -> dict[str, Any]:
-        return {
-            "x_position": _at(f.qpos, 0),
-            "y_position": _at(f.qpos, 1),
-            "distance_from_origin": _norm(f.qpos[..., 0:2]),
-        }
+        return _xy_info(f)
 
 
 def many_segment_swimmer_xml(
@@ -459,7 +464,7 @@ class Ant(Robot):
         return self.params["contact_cost_weight"] * _sum_last2(np.square(forces))
 
     def position_info(self, model: mujoco.MjModel, f: Any) -> dict[str, Any]:
-        return Swimmer.position_info(self, model, f)  # type: ignore[arg-type]
+        return _xy_info(f)
 
 
 class Humanoid(Robot):

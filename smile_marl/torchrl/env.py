@@ -178,13 +178,13 @@ class JointsTorchRLEnv(EnvBase):
         mask = self._reset_mask(tensordict)
         obs = self.engine.reset(mask)
         e = self.engine
-        N = e.num_envs
-        false = torch.zeros(N, 1, dtype=torch.bool)
+        false = torch.zeros(e.num_envs, 1, dtype=torch.bool)
+        returns, lengths = e.episode_stats()
         return self._output(
             obs,
             e.state(),
-            episode_return=e._returns,
-            episode_length=e._steps,
+            episode_return=returns,
+            episode_length=lengths,
             unstable=false,
             done=false,
             terminated=false,
