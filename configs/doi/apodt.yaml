@@ -3,7 +3,7 @@ method: apodt
 critic: decentralized
 kwargs:
   tau: 0.5
-  top_k: 2
+  top_k: auto            # links per joint: auto = min(2, n_joints - 1), or an int
   support: podt           # podt: attend over the PODT links (O(n*k)); dense: all pairs (O(n^2))
   feature_dim: 16
   key_dim: 8

@@ -2,7 +2,7 @@
 method: podt
 critic: decentralized
 kwargs:
-  top_k: 2
+  top_k: auto            # links per joint: auto = min(2, n_joints - 1), or an int
   hidden: [64]
   ema: 0.1
 predictor_lr: 1.0e-3

@@ -6,6 +6,7 @@ ValueError that names the key and the allowed values for anything wrong, before 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -203,13 +204,17 @@ def derive(cfg: Any) -> TrainSettings:
     # The coordination config is validated by its own dataclass, early: a bad doi.kwargs fails
     # here, before any env is built.
     env = smile_marl.make(env_id, **settings.env_kwargs)
+    n_agents = len(env.possible_agents)
+    if settings.doi_kwargs.get("top_k") == "auto":  # the configs' default: 2 links, fewer if n ≤ 2
+        resolved = {**settings.doi_kwargs, "top_k": min(2, n_agents - 1)}
+        settings = dataclasses.replace(settings, doi_kwargs=resolved)
     kwargs = dict(settings.doi_kwargs)
     if method == "physical":
         kwargs["adjacency"] = env.decomposition.adjacency
     try:
         coordination.make(
             method,
-            n_agents=len(env.possible_agents),
+            n_agents=n_agents,
             local_dim=env.layout.local_dim,
             global_dim=env.layout.global_dim,
             **kwargs,

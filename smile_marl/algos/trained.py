@@ -1,0 +1,197 @@
+"""A trained ``smile-train`` run, loaded back from its run dir for acting (no training state).
+
+:func:`load_trained` reads ``config.yaml`` and ``checkpoint.pt`` and rebuilds the policy (with its
+coordination module) and the frozen observation normaliser exactly as the trainer built them;
+:meth:`TrainedRun.act` maps one robot's observations to its deterministic (mean) joint actions and
+the DoI matrix the coordination module used::
+
+    run = load_trained("runs/halfcheetah__apodt__0")
+    env = smile_marl.make(run.env_id)
+    obs, _ = env.reset(seed=0)
+    actions, doi = run.act(obs, env.state())   # {agent: (1,)}, [n, n]
+
+Every problem (no checkpoint, a checkpoint of another robot or method, a config that no longer
+validates) is a ValueError naming the file and what was expected, raised before anything is built.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["TrainedRun", "load_trained"]
+
+
+@dataclass
+class TrainedRun:
+    """The acting half of a run: settings, policy, normaliser. Build with :func:`load_trained`."""
+
+    run_dir: Path
+    checkpoint_path: Path
+    settings: Any  # smile_marl.algos.config.TrainSettings
+    policy: Any  # the ProbabilisticActor (coordination module inside)
+    normalizer: Any  # a frozen RunningNorm, or None
+    agents: list[str]
+    group: str
+    frames: int
+
+    @property
+    def env_id(self) -> str:
+        return self.settings.env_id
+
+    @property
+    def method(self) -> str:
+        """The ``doi`` method, or ``"ppo"`` for a single-agent (``env.view=robot``) run."""
+        return self.settings.method if self.settings.view == "joints" else "ppo"
+
+    def act(
+        self, observations: dict[str, np.ndarray], state: np.ndarray
+    ) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        """Deterministic actions for one robot and the DoI matrix ``[n, n]`` behind them.
+
+        ``observations`` is the PettingZoo env's ``{agent: obs}``, ``state`` its ``state()``. For a
+        single-agent run the DoI is ``[[1.0]]`` and there is one action for the whole robot, split
+        back over the joints.
+        """
+        import torch
+        from tensordict import TensorDict
+        from torchrl.envs import ExplorationType, set_exploration_type
+
+        missing = [a for a in self.agents if a not in observations]
+        if missing:
+            raise ValueError(f"observations: missing agent(s) {missing}; expected {self.agents}")
+        st = torch.as_tensor(np.asarray(state, dtype=np.float32))[None]
+        if self.group == "robot":
+            obs = st[:, None, :]
+        else:
+            obs = torch.as_tensor(np.stack([observations[a] for a in self.agents]))[None]
+        td = TensorDict({(self.group, "observation"): obs, "state": st}, batch_size=[1])
+        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+            if self.normalizer is not None:
+                td = self.normalizer._call(td)
+            td = self.policy(td)
+        action = td.get((self.group, "action"))[0].reshape(-1).numpy().astype(np.float32)
+        doi = td.get((self.group, "doi"))[0].numpy().astype(np.float64)
+        return {a: action[i : i + 1] for i, a in enumerate(self.agents)}, doi
+
+
+def load_trained(run_dir: str | Path, *, checkpoint: str | Path | None = None) -> TrainedRun:
+    """Load the policy of the run in ``run_dir`` (its ``checkpoint.pt``, or ``checkpoint``).
+
+    Raises:
+        ValueError: ``run_dir`` is not a run dir (no ``config.yaml`` / no checkpoint), or the
+            checkpoint belongs to another robot or method than the run's config, or does not fit
+            the policy the config builds.
+    """
+    import torch
+    from omegaconf import OmegaConf
+
+    import smile_marl
+    from smile_marl.algos.config import derive
+    from smile_marl.algos.normalization import RunningNorm
+    from smile_marl.algos.ppo import build_ppo
+
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise ValueError(f"run dir {str(run_dir)!r}: not a folder")
+    config_path = run_dir / "config.yaml"
+    if not config_path.is_file():
+        raise ValueError(
+            f"run dir {str(run_dir)!r}: no config.yaml; expected a folder written by smile-train"
+        )
+    ckpt_path = Path(checkpoint) if checkpoint is not None else run_dir / "checkpoint.pt"
+    if not ckpt_path.is_file():
+        raise ValueError(
+            f"run dir {str(run_dir)!r}: no checkpoint at {str(ckpt_path)!r}; train first "
+            "(smile-train run_dir=...) or pass the checkpoint's path"
+        )
+    s = derive(_with_defaults(OmegaConf.load(config_path)))
+    try:
+        ck = torch.load(ckpt_path, map_location="cpu", weights_only=False)
+    except Exception as err:  # noqa: BLE001 - any unreadable file is the same user error
+        raise ValueError(f"checkpoint {str(ckpt_path)!r}: not a smile-train checkpoint ({err})")
+    if not isinstance(ck, dict) or "policy" not in ck:
+        raise ValueError(f"checkpoint {str(ckpt_path)!r}: not a smile-train checkpoint")
+    for key, want in (("env_id", s.env_id), ("method", s.method)):
+        got = ck.get(key)
+        if got != want:
+            raise ValueError(
+                f"checkpoint {str(ckpt_path)!r}: trained with {key} {got!r}, but the run's "
+                f"config.yaml says {want!r}; use the checkpoint of this run"
+            )
+
+    env = smile_marl.make(s.env_id, max_cycles=s.max_cycles, **s.env_kwargs)
+    layout, dec = env.layout, env.decomposition
+    joints = s.view == "joints"
+    n = len(env.possible_agents) if joints else 1
+    action_dim = 1 if joints else len(env.possible_agents)
+    group = "joint" if joints else "robot"
+    mods = build_ppo(
+        n_agents=n,
+        local_dim=layout.local_dim if joints else layout.state_dim,
+        global_dim=layout.global_dim if joints else 0,
+        state_dim=layout.state_dim,
+        action_dim=action_dim,
+        adjacency=torch.as_tensor(dec.adjacency),
+        s=s,
+        group=group,
+    )
+    env.close()
+    try:
+        mods.policy.load_state_dict(ck["policy"])
+    except RuntimeError as err:
+        raise ValueError(
+            f"checkpoint {str(ckpt_path)!r}: its policy does not fit the one config.yaml builds "
+            f"for {s.env_id} with doi={s.method} ({str(err).splitlines()[0]})"
+        ) from None
+    mods.policy.eval()
+    normalizer = None
+    if s.normalize_observations:
+        if ck.get("transform") is None:
+            raise ValueError(
+                f"checkpoint {str(ckpt_path)!r}: no observation statistics, but config.yaml "
+                "trains with normalize_observations=true"
+            )
+        obs_shape = (n, layout.local_dim + layout.global_dim) if joints else (1, layout.state_dim)
+        normalizer = RunningNorm([(group, "observation"), "state"], [obs_shape, (layout.state_dim,)])
+        try:
+            normalizer.load_state_dict(ck["transform"])
+        except RuntimeError as err:
+            raise ValueError(
+                f"checkpoint {str(ckpt_path)!r}: observation statistics of another shape "
+                f"({str(err).splitlines()[0]})"
+            ) from None
+        normalizer.frozen = True
+    return TrainedRun(
+        run_dir=run_dir,
+        checkpoint_path=ckpt_path,
+        settings=s,
+        policy=mods.policy,
+        normalizer=normalizer,
+        agents=list(env.possible_agents),
+        group=group,
+        frames=int(ck.get("frames", 0)),
+    )
+
+
+def _with_defaults(saved: Any) -> Any:
+    """The saved config on top of today's defaults for its env and doi groups, so a run written
+    before a key existed (e.g. ``env.view``) still loads with that key's default."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+    from omegaconf import OmegaConf
+
+    from smile_marl.algos.train import CONFIG_DIR
+
+    if GlobalHydra.instance().is_initialized() or not CONFIG_DIR.is_dir():
+        return saved
+    try:
+        env_name, method = saved.env.name, saved.doi.method
+        with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
+            base = compose("config", overrides=[f"env={env_name}", f"doi={method}"])
+    except Exception:  # noqa: BLE001 - an unknown group is reported by derive() itself
+        return saved
+    return OmegaConf.merge(base, saved)

@@ -1,0 +1,45 @@
+"""Tiny trained runs (one training batch) to explain, made once per test session."""
+
+from __future__ import annotations
+
+import pytest
+
+pytest.importorskip("torchrl")
+pytest.importorskip("hydra")
+
+from hydra import compose, initialize_config_dir
+
+from smile_marl.algos.train import CONFIG_DIR, run
+
+TINY = [
+    "algo.num_envs=2",
+    "algo.frames_per_batch=256",
+    "algo.minibatch_size=128",
+    "algo.epochs=1",
+    "algo.eval.episodes=1",
+    "algo.checkpoint_every=1",
+    "env.max_cycles=60",
+    "total_frames=256",
+    "logger=none",
+]
+
+
+@pytest.fixture(scope="session")
+def trained(tmp_path_factory):
+    """``trained(env, doi, *overrides)`` → the run dir of a one-batch run (cached)."""
+    cache: dict[tuple, object] = {}
+
+    def make(env: str = "halfcheetah", doi: str = "apodt", *overrides: str):
+        key = (env, doi, *overrides)
+        if key not in cache:
+            run_dir = tmp_path_factory.mktemp(f"{env}_{doi}") / "run"
+            with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
+                cfg = compose(
+                    "config",
+                    overrides=[*TINY, f"env={env}", f"doi={doi}", f"run_dir={run_dir}", *overrides],
+                )
+            run(cfg)
+            cache[key] = run_dir
+        return cache[key]
+
+    return make
