@@ -112,7 +112,9 @@ def load_trained(run_dir: str | Path, *, checkpoint: str | Path | None = None) -
     try:
         ck = torch.load(ckpt_path, map_location="cpu", weights_only=False)
     except Exception as err:  # noqa: BLE001 - any unreadable file is the same user error
-        raise ValueError(f"checkpoint {str(ckpt_path)!r}: not a smile-train checkpoint ({err})")
+        raise ValueError(
+            f"checkpoint {str(ckpt_path)!r}: not a smile-train checkpoint ({err})"
+        ) from None
     if not isinstance(ck, dict) or "policy" not in ck:
         raise ValueError(f"checkpoint {str(ckpt_path)!r}: not a smile-train checkpoint")
     for key, want in (("env_id", s.env_id), ("method", s.method)):
@@ -156,7 +158,8 @@ def load_trained(run_dir: str | Path, *, checkpoint: str | Path | None = None) -
                 "trains with normalize_observations=true"
             )
         obs_shape = (n, layout.local_dim + layout.global_dim) if joints else (1, layout.state_dim)
-        normalizer = RunningNorm([(group, "observation"), "state"], [obs_shape, (layout.state_dim,)])
+        keys = [(group, "observation"), "state"]
+        normalizer = RunningNorm(keys, [obs_shape, (layout.state_dim,)])
         try:
             normalizer.load_state_dict(ck["transform"])
         except RuntimeError as err:

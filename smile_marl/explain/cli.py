@@ -115,8 +115,15 @@ def explain(
         }
         try:
             summary = write_report(
-                staging, trace, labels, model=model, view=view, style=style, info=info,
-                gif_steps=gif_steps, stride=stride,
+                staging,
+                trace,
+                labels,
+                model=model,
+                view=view,
+                style=style,
+                info=info,
+                gif_steps=gif_steps,
+                stride=stride,
             )
         finally:
             view.close()
@@ -198,7 +205,8 @@ def _choose_gl() -> None:
             env = {**os.environ, "MUJOCO_GL": backend, _GL_FLAG: "1"}
             if backend == "osmesa":
                 env.setdefault("PYOPENGL_PLATFORM", "osmesa")
-            os.execve(sys.executable, [sys.executable, "-m", "smile_marl.explain", *sys.argv[1:]], env)
+            argv = [sys.executable, "-m", "smile_marl.explain", *sys.argv[1:]]
+            os.execve(sys.executable, argv, env)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -213,7 +221,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="episode k uses seed SEED + k (default 0)")
     p.add_argument("--checkpoint", help="another checkpoint of this run (default: its own)")
     p.add_argument(
-        "--threshold", type=float, default=None,
+        "--threshold",
+        type=float,
+        default=None,
         help="DoI at or above which i -> j is a link (default 1/n, an even share)",
     )
     p.add_argument("--renderer", choices=("auto", "gl", "schematic"), default="auto")

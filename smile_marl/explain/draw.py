@@ -2,8 +2,9 @@
 
 Agent ``i``'s joint sits at pixel ``points[i]``. A bidirectional link is a line in
 ``style.bidirectional``; a one-way link ``i → j`` ("``i`` attends to ``j``") an arrow from ``i``
-to ``j`` in ``style.one_way``; the most-attended joint (or the joints tied for it) is circled in ``style.focus``; every joint
-is a small disc with its agent index. A legend and an optional caption go in the top-left corner.
+to ``j`` in ``style.one_way``; the most-attended joint (or the joints tied for it) is circled in
+``style.focus``; every joint is a small disc with its agent index. A legend and an optional
+caption go in the top-left corner.
 """
 
 from __future__ import annotations

@@ -7,7 +7,8 @@ file                     what
 ``frames/<posture>.png`` those frames one by one
 ``episode.gif``          episode 0 with the overlay (``episode.mp4`` too with an encoder)
 ``doi_heatmaps.png``     the mean DoI matrix per posture
-``doi_over_time.png``    the strongest links' DoI along episode 0, postures shaded
+``doi_over_time.png``    the strongest links' DoI along episode 0 (the GIF's steps), shaded
+                         by posture
 ``summary.json``         mean DoI, most-attended joint and link counts per posture
 =======================  ==============================================================
 """
@@ -129,8 +130,9 @@ class _Renderer:
         mujoco.mj_forward(self.model, self.data)
         image, project = self.view.frame(self.data)
         graph = read_graph(tr.doi[t], self.theta)
-        return overlay(image, project(tr.joint_pos[t]), graph, self.style, caption=caption,
-                       legend=legend)
+        return overlay(
+            image, project(tr.joint_pos[t]), graph, self.style, caption=caption, legend=legend
+        )
 
 
 def _panel(images: dict[str, np.ndarray], title: str, path: Path) -> None:
@@ -175,10 +177,10 @@ def _heatmaps(trace: Trace, labels: np.ndarray, summary: dict, path: Path) -> No
     fig.savefig(path, bbox_inches="tight")
 
 
-def _over_time(trace: Trace, labels: np.ndarray, path: Path, *, top: int = 5) -> None:
+def _over_time(trace: Trace, labels: np.ndarray, path: Path, *, steps: int, top: int = 5) -> None:
     from matplotlib.figure import Figure
 
-    ep = trace.episode == 0
+    ep = np.flatnonzero(trace.episode == 0)[:steps]
     doi, lab = trace.doi[ep], labels[ep]
     n = trace.n_agents
     off = doi.mean(axis=0) * (1 - np.eye(n))
@@ -188,20 +190,26 @@ def _over_time(trace: Trace, labels: np.ndarray, path: Path, *, top: int = 5) ->
     fig = Figure(figsize=(9, 3.4), dpi=120)
     ax = fig.add_subplot(1, 1, 1)
     for label, start, stop in segments(lab, np.zeros(len(lab), dtype=int)):
-        ax.axvspan(t[start], t[stop - 1] + trace.dt, color=_POSTURE_COLOURS[label], alpha=0.15,
-                   lw=0)
+        ax.axvspan(
+            t[start], t[stop - 1] + trace.dt, color=_POSTURE_COLOURS[label], alpha=0.15, lw=0
+        )
     for i, j in links:
         name_i, name_j = trace.joint_names[i], trace.joint_names[j]
         ax.plot(t, doi[:, i, j], lw=1.2, label=f"{i}:{name_i} -> {j}:{name_j}")
     if not links:
-        ax.text(0.5, 0.5, "no links: the DoI matrix is the identity", transform=ax.transAxes,
-                ha="center")
+        ax.text(
+            0.5,
+            0.5,
+            "no links: the DoI matrix is the identity",
+            transform=ax.transAxes,
+            ha="center",
+        )
     from matplotlib.patches import Patch
 
     handles, _ = ax.get_legend_handles_labels()
     handles += [Patch(color=_POSTURE_COLOURS[k], alpha=0.3, label=k) for k in ORDER if k in lab]
     ax.legend(handles=handles, fontsize=7, loc="upper right", ncol=2)
-    ax.set_xlabel("time in episode 0 (s)")
+    ax.set_xlabel(f"time in episode 0 (s), first {len(ep)} steps")
     ax.set_ylabel("DoI w_ij")
     ax.set_title(f"strongest links along episode 0 ({trace.env_id})", fontsize=9)
     fig.tight_layout()
@@ -213,8 +221,11 @@ def _write_video(frames: list[np.ndarray], fps: float, out: Path) -> list[str]:
     notes = []
     images = [Image.fromarray(f) for f in frames]
     images[0].save(
-        out / "episode.gif", save_all=True, append_images=images[1:],
-        duration=int(round(1000 / fps)), loop=0,
+        out / "episode.gif",
+        save_all=True,
+        append_images=images[1:],
+        duration=round(1000 / fps),
+        loop=0,
     )
     import importlib.util
 
@@ -269,9 +280,8 @@ def write_report(
         frames, fps=1.0 / (trace.dt * max(1, stride)), out=out
     )
     _heatmaps(trace, labels, summary, out / "doi_heatmaps.png")
-    _over_time(trace, labels, out / "doi_over_time.png")
-    summary["files"] = sorted(
-        str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()
-    ) + ["summary.json"]
+    _over_time(trace, labels, out / "doi_over_time.png", steps=max(1, gif_steps))
+    written = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
+    summary["files"] = [*written, "summary.json"]
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return summary

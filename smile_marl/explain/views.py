@@ -37,6 +37,7 @@ def robot_size(model: mujoco.MjModel) -> float:
     hi = (data.geom_xpos[own] + model.geom_rbound[own, None]).max(axis=0)
     return float(max((hi - lo).max(), 0.5))
 
+
 Projector = Callable[[np.ndarray], np.ndarray]
 _LONG = (int(mujoco.mjtGeom.mjGEOM_CAPSULE), int(mujoco.mjtGeom.mjGEOM_CYLINDER))
 
@@ -235,7 +236,7 @@ def make_view(
     if kind != "schematic":
         try:
             return GLView(model, width=width, height=height), None
-        except Exception as err:  # noqa: BLE001 - any GL failure means: no GL here
+        except Exception as err:  # any GL failure means: no GL here
             import os
 
             backend = os.environ.get("MUJOCO_GL", "<unset>")

@@ -21,7 +21,11 @@ from smile_marl.explain.trace import record
 
 FAST = {"gif_steps": 12, "stride": 3, "width": 160, "height": 120, "log": lambda *_: None}
 FILES = {
-    "summary.json", "postures.png", "episode.gif", "doi_heatmaps.png", "doi_over_time.png",
+    "summary.json",
+    "postures.png",
+    "episode.gif",
+    "doi_heatmaps.png",
+    "doi_over_time.png",
 }
 ENVS = ["halfcheetah", "hopper", "walker2d", "swimmer", "ant", "humanoid", "many_swimmer"]
 
@@ -70,7 +74,7 @@ def test_overlay_marks_the_projected_joints(trained) -> None:
     img = render(2, None, legend=False)
     _, project = view.frame(_data_at(env.model, tr, 2))
     for x, y in project(tr.joint_pos[2]):
-        px = img[int(round(y)), int(round(x))]
+        px = img[round(y), round(x)]
         assert px[1] > 200 and px[0] < 80, "a joint marker is not at its projected position"
 
 
@@ -133,7 +137,10 @@ def test_every_robot(trained, tmp_path: Path, env_name: str) -> None:
 @pytest.mark.parametrize("doi", ["none", "full", "physical", "attention", "podt"])
 def test_every_doi_method(trained, tmp_path: Path, doi: str) -> None:
     summary = explain(
-        trained("halfcheetah", doi), out=tmp_path / "o", renderer="schematic", max_steps=15,
+        trained("halfcheetah", doi),
+        out=tmp_path / "o",
+        renderer="schematic",
+        max_steps=15,
         **FAST,
     )
     links = summary["overall"]["links"]
@@ -147,8 +154,11 @@ def test_every_doi_method(trained, tmp_path: Path, doi: str) -> None:
 
 def test_single_agent_run_has_no_graph(trained, tmp_path: Path) -> None:
     summary = explain(
-        trained("halfcheetah", "none", "env.view=robot"), out=tmp_path / "o",
-        renderer="schematic", max_steps=10, **FAST,
+        trained("halfcheetah", "none", "env.view=robot"),
+        out=tmp_path / "o",
+        renderer="schematic",
+        max_steps=10,
+        **FAST,
     )
     assert summary["method"] == "ppo"
     assert summary["overall"]["links"]["bidirectional"] == 0
@@ -177,7 +187,7 @@ def test_no_checkpoint(tmp_path: Path, trained) -> None:
     (run_dir / "checkpoint.pt").unlink()
     with pytest.raises(ValueError, match="no checkpoint at"):
         explain(run_dir, out=tmp_path / "o", **FAST)
-    with pytest.raises(ValueError, match="no config.yaml"):
+    with pytest.raises(ValueError, match=r"no config\.yaml"):
         explain(tmp_path, out=tmp_path / "o", **FAST)
     assert not (tmp_path / "o").exists()
 
@@ -189,15 +199,19 @@ def test_checkpoint_of_another_robot(trained, tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="trained with env_id 'smile/HopperJoints-v0'"):
         explain(run_dir, out=tmp_path / "o", **FAST)
     with pytest.raises(ValueError, match="trained with env_id"):
-        explain(trained(), checkpoint=trained("hopper", "podt") / "checkpoint.pt",
-                out=tmp_path / "o", **FAST)
+        explain(
+            trained(),
+            checkpoint=trained("hopper", "podt") / "checkpoint.pt",
+            out=tmp_path / "o",
+            **FAST,
+        )
     assert not (tmp_path / "o").exists()
 
 
 def test_unwritable_output(trained, tmp_path: Path, monkeypatch) -> None:
     blocker = tmp_path / "a_file"
     blocker.write_text("x")
-    with pytest.raises(ValueError, match="--out .*: cannot write there"):
+    with pytest.raises(ValueError, match=r"--out .*: cannot write there"):
         explain(trained(), out=blocker / "sub", **FAST)
     with pytest.raises(ValueError, match="exists and is not a folder"):
         explain(trained(), out=blocker, **FAST)
@@ -253,15 +267,32 @@ def test_console_script_from_another_folder(trained, tmp_path: Path) -> None:
     assert res.returncode == 0 and "--threshold" in res.stdout
     env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}  # chosen by the command
     res = subprocess.run(
-        [exe, str(trained()), "--out", str(tmp_path / "o"), "--max-steps", "8",
-         "--gif-steps", "4", "--width", "160", "--height", "120"],
-        capture_output=True, text=True, cwd=tmp_path, env=env,
+        [
+            exe,
+            str(trained()),
+            "--out",
+            str(tmp_path / "o"),
+            "--max-steps",
+            "8",
+            "--gif-steps",
+            "4",
+            "--width",
+            "160",
+            "--height",
+            "120",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env=env,
     )
     assert res.returncode == 0, res.stderr[-2000:]
     assert "files in" in res.stdout
     assert json.loads((tmp_path / "o" / "summary.json").read_text())["episodes"][0]["length"] == 8
     res = subprocess.run(
-        [exe, str(tmp_path), "--out", str(tmp_path / "x")], capture_output=True, text=True,
+        [exe, str(tmp_path), "--out", str(tmp_path / "x")],
+        capture_output=True,
+        text=True,
         cwd=tmp_path,
     )
     assert res.returncode == 1 and "smile-explain: run dir" in res.stderr

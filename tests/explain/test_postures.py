@@ -43,8 +43,16 @@ def test_rules_on_a_synthetic_jump() -> None:
     vz = [0, 0, 1, 0, -1, -1, 0, 0, 0, 0]
     labels = segment(_trace(rows, vz), "HalfCheetah", landing_steps=3, min_flight_steps=2)
     assert labels.tolist() == [
-        "stance", "stance", "flight", "flight", "flight",
-        "landing", "landing", "landing", "stance", "fallen",
+        "stance",
+        "stance",
+        "flight",
+        "flight",
+        "flight",
+        "landing",
+        "landing",
+        "landing",
+        "stance",
+        "fallen",
     ]
 
 
@@ -69,7 +77,9 @@ def test_swimmers_swim() -> None:
 def test_segments_split_at_label_and_episode() -> None:
     labels = np.array(["a", "a", "b", "b", "b"], dtype=object)
     assert segments(labels, np.array([0, 0, 0, 1, 1])) == [
-        ("a", 0, 2), ("b", 2, 3), ("b", 3, 5),
+        ("a", 0, 2),
+        ("b", 2, 3),
+        ("b", 3, 5),
     ]
 
 
