@@ -1,5 +1,6 @@
 # Multi-agent PPO (TorchRL's IPPOLoss / MAPPOLoss). Values derived from these are computed in
 # smile_marl.algos.config.derive (iterations, minibatches, steps per batch).
+loss: ppo                 # ppo | a2c | reinforce (TorchRL's PPO, A2C and REINFORCE losses)
 num_envs: 16              # robots stepped per call by the batched env
 frames_per_batch: 4096    # frames collected per iteration (a multiple of num_envs)
 epochs: 10                # PPO epochs per batch

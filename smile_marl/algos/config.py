@@ -11,12 +11,13 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["LOGGERS", "TrainSettings", "derive"]
+__all__ = ["LOGGERS", "LOSSES", "TrainSettings", "derive"]
 
 LOGGERS = ("wandb", "tensorboard", "csv", "none")
 CRITICS = ("decentralized", "centralized")
 ACTIVATIONS = ("tanh", "relu", "elu")
 DEVICES = ("auto", "cpu", "cuda")
+LOSSES = ("ppo", "a2c", "reinforce")
 
 
 @dataclass(frozen=True)
@@ -30,6 +31,7 @@ class TrainSettings:
     max_cycles: int
     gamma: float
     method: str
+    loss: str
     doi_kwargs: dict[str, Any]
     critic: str
     predictor_lr: float
@@ -104,6 +106,15 @@ def _choice(cfg: Any, key: str, allowed: tuple[str, ...] | list[str]) -> str:
     return str(value)
 
 
+def _loss(cfg: Any) -> str:
+    """``algo.loss``; configs written before it existed trained with PPO."""
+    try:
+        _get(cfg, "algo.loss")
+    except ValueError:
+        return "ppo"
+    return _choice(cfg, "algo.loss", LOSSES)
+
+
 def _plain(value: Any) -> Any:
     try:
         from omegaconf import OmegaConf
@@ -166,6 +177,7 @@ def derive(cfg: Any) -> TrainSettings:
         env_id=env_id,
         view=view,
         env_kwargs=dict(_plain(_get(cfg, "env.kwargs")) or {}),
+        loss=_loss(cfg),
         max_cycles=_int(cfg, "env.max_cycles"),
         gamma=_num(cfg, "env.gamma", high=1.0),
         method=method,

@@ -11,7 +11,9 @@ Data flow (keys under the ``"joint"`` group; ``n`` agents, batch ``*B``)::
 
 The loss is TorchRL's :class:`~torchrl.objectives.multiagent.IPPOLoss` (decentralized critic) or
 :class:`~torchrl.objectives.multiagent.MAPPOLoss` (centralized), keys remapped with ``set_keys``,
-GAE with the team reward per agent. The actor and the critic share one coordination module.
+GAE with the team reward per agent; ``algo.loss=a2c`` or ``reinforce`` (the paper's baselines)
+swaps in TorchRL's :class:`~torchrl.objectives.A2CLoss` or
+:class:`~torchrl.objectives.ReinforceLoss` on the same modules. The actor and the critic share one coordination module.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequ
 from torch import nn
 from torchrl.modules import ProbabilisticActor
 from torchrl.modules.distributions import IndependentNormal
-from torchrl.objectives import ValueEstimators
+from torchrl.objectives import A2CLoss, ReinforceLoss, ValueEstimators
 from torchrl.objectives.multiagent import IPPOLoss, MAPPOLoss
 
 from smile_marl import coordination
@@ -91,7 +93,7 @@ class PPOModules:
     coordination: coordination.CoordinationModule
     policy: ProbabilisticActor
     critic: TensorDictModuleBase
-    loss: IPPOLoss
+    loss: IPPOLoss | MAPPOLoss | A2CLoss | ReinforceLoss
 
 
 def build_ppo(
@@ -148,15 +150,27 @@ def build_ppo(
             CentralValue(state_dim, n_agents, s), in_keys=["state"], out_keys=[(G, "state_value")]
         )
         loss_cls = MAPPOLoss
-    loss = loss_cls(
-        policy,
-        critic,
-        clip_epsilon=s.clip_epsilon,
-        entropy_coeff=s.entropy_coeff,
-        critic_coeff=s.critic_coeff,
-        loss_critic_type="l2",
-        normalize_advantage=s.normalize_advantage,
-    )
+    if s.loss == "ppo":
+        loss = loss_cls(
+            policy,
+            critic,
+            clip_epsilon=s.clip_epsilon,
+            entropy_coeff=s.entropy_coeff,
+            critic_coeff=s.critic_coeff,
+            loss_critic_type="l2",
+            normalize_advantage=s.normalize_advantage,
+        )
+    elif s.loss == "a2c":  # the paper's actor-critic baseline
+        loss = A2CLoss(
+            policy,
+            critic,
+            entropy_bonus=s.entropy_coeff > 0,
+            entropy_coeff=s.entropy_coeff,
+            critic_coeff=s.critic_coeff,
+            loss_critic_type="l2",
+        )
+    else:  # REINFORCE with a learned baseline: advantages from GAE with lmbda = 1
+        loss = ReinforceLoss(policy, critic, loss_critic_type="l2")
     loss.set_keys(
         reward=(G, "reward"),
         action=(G, "action"),

@@ -72,6 +72,21 @@ class RewardScaler:
 
 
 # -- helpers -----------------------------------------------------------------------------------
+_LOSS_STATS = {
+    "obj": ("loss_objective", "loss_actor"),
+    "crit": ("loss_critic", "loss_value"),
+    "ent": ("entropy",),
+    "kl": ("kl_approx",),
+    "clip": ("clip_fraction",),
+}
+
+
+def _mean(values: list[float]) -> float | None:
+    """The mean, or None (an empty CSV cell) for a statistic the loss does not report."""
+    finite = [v for v in values if not math.isnan(v)]
+    return float(np.mean(finite)) if finite else None
+
+
 def _carrier(collector: Any) -> Any:
     carrier = getattr(collector, "_carrier", None)
     if carrier is None:
@@ -337,18 +352,16 @@ def run(cfg: Any) -> dict[str, Any]:
             for idx in torch.randperm(n, generator=perm_gen).split(s.minibatch_size):
                 mb = data[idx.to(device)]
                 out = loss(mb)
-                total = out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
+                total = sum(v for k, v in out.items() if k.startswith("loss_"))
                 optim.zero_grad()
                 total.backward()
                 if s.method == "apodt":
                     stats["al"].append(float(coord.mix_gradients(mb)))
                 torch.nn.utils.clip_grad_norm_(ppo_params, s.max_grad_norm)
                 optim.step()
-                stats["obj"].append(float(out["loss_objective"].detach()))
-                stats["crit"].append(float(out["loss_critic"].detach()))
-                stats["ent"].append(float(out["entropy"].detach()))
-                stats["kl"].append(float(out["kl_approx"].detach()))
-                stats["clip"].append(float(out["clip_fraction"].detach()))
+                for name, keys in _LOSS_STATS.items():  # PPO, A2C and REINFORCE name them apart
+                    value = next((out[k] for k in keys if k in out.keys()), None)
+                    stats[name].append(float("nan") if value is None else float(value.detach()))
         if has_predictor:
             coord.update_doi(data)  # after the update: PPO's ratio used the collecting graph
         if collect_policy is not mods.policy:
@@ -369,11 +382,11 @@ def run(cfg: Any) -> dict[str, Any]:
                 "charts/episodes": len(ended),
                 "charts/SPS": sps,
                 "charts/learning_rate": optim.param_groups[0]["lr"],
-                "losses/policy_loss": float(np.mean(stats["obj"])),
-                "losses/value_loss": float(np.mean(stats["crit"])),
-                "losses/entropy": float(np.mean(stats["ent"])),
-                "losses/approx_kl": float(np.mean(stats["kl"])),
-                "losses/clipfrac": float(np.mean(stats["clip"])),
+                "losses/policy_loss": _mean(stats["obj"]),
+                "losses/value_loss": _mean(stats["crit"]),
+                "losses/entropy": _mean(stats["ent"]),
+                "losses/approx_kl": _mean(stats["kl"]),
+                "losses/clipfrac": _mean(stats["clip"]),
                 "losses/explained_variance": ev,
                 "doi/row_entropy": doi_stats["row_entropy"],
                 "doi/off_diagonal_mass": doi_stats["off_diagonal_mass"],
@@ -440,7 +453,8 @@ def evaluate(policy: Any, train_env: Any, s: Any, *, frames: int) -> dict[str, A
     vals = np.array(returns, dtype=np.float64)
     return {
         "env": s.env_id,
-        "method": s.method if s.view == "joints" else "ppo (single agent)",
+        "method": s.method if s.view == "joints" else s.loss,  # robot view: ppo, a2c, reinforce
+        "loss": s.loss,
         "view": s.view,
         "seed": s.seed,
         "frames": frames,

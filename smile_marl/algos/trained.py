@@ -44,8 +44,9 @@ class TrainedRun:
 
     @property
     def method(self) -> str:
-        """The ``doi`` method, or ``"ppo"`` for a single-agent (``env.view=robot``) run."""
-        return self.settings.method if self.settings.view == "joints" else "ppo"
+        """The ``doi`` method, or the loss (``"ppo"``, ``"a2c"``, ``"reinforce"``) of a
+        single-agent (``env.view=robot``) run."""
+        return self.settings.method if self.settings.view == "joints" else self.settings.loss
 
     def act(
         self, observations: dict[str, np.ndarray], state: np.ndarray

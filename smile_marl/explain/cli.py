@@ -77,7 +77,7 @@ def explain(
     out = Path(out) if out is not None else Path(run_dir) / "explain"
     staging, created = _staging_folder(out)
     try:
-        notes = _method_notes(run.method)
+        notes = _method_notes(run.method, single_agent=run.group == "robot")
         for note in notes:
             log(f"smile-explain: {note}")
         log(f"smile-explain: rolling out {episodes} episode(s) of {run.env_id} (doi={run.method})")
@@ -94,7 +94,8 @@ def explain(
             notes.append(f"schematic frames (matplotlib): {reason}")
             log(f"smile-explain: {notes[-1]}")
         std = float(trace.doi.std(axis=0).mean())
-        if run.method not in ("none", "ppo", "podt", "full", "physical") and std < 1e-3:
+        learned = run.group == "joint" and run.method in ("attention", "apodt")
+        if learned and std < 1e-3:
             notes.append(
                 f"the DoI barely changes with the state (mean std over steps {std:.2g}): the "
                 "learned graph is close to a fixed one"
@@ -148,9 +149,9 @@ def explain(
     return summary
 
 
-def _method_notes(method: str) -> list[str]:
-    if method in ("none", "ppo"):
-        what = "doi=none" if method == "none" else "a single-agent run"
+def _method_notes(method: str, *, single_agent: bool) -> list[str]:
+    if single_agent or method == "none":
+        what = "a single-agent run" if single_agent else "doi=none"
         return [f"{what}: the agents do not coordinate; the graph is empty (DoI = identity)"]
     return []
 

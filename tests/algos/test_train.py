@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import os
 import subprocess
 import sys
@@ -164,7 +165,7 @@ def test_bad_config_is_one_clear_error_before_any_work(override: str, match: str
 
 def test_single_agent_ppo_baseline_in_the_robot_view(tiny_cfg) -> None:
     summary = train.run(tiny_cfg("env=hopper", "env.view=robot", "doi=none"))
-    assert summary["method"] == "ppo (single agent)" and summary["view"] == "robot"
+    assert summary["method"] == "ppo" and summary["view"] == "robot"
 
 
 def test_robot_view_refuses_coordination(tiny_cfg) -> None:
@@ -172,3 +173,31 @@ def test_robot_view_refuses_coordination(tiny_cfg) -> None:
 
     with pytest.raises(ValueError, match=r"config doi: expected none with env\.view=robot"):
         derive(tiny_cfg("env.view=robot", "doi=apodt"))
+
+
+@pytest.mark.parametrize("algo", ["a2c", "reinforce"])
+def test_a2c_and_reinforce_baselines(tiny_cfg, algo: str) -> None:
+    """The paper's AC and REINFORCE baselines: TorchRL's losses on the single-agent robot view."""
+    cfg = tiny_cfg(
+        "env=hopper",
+        "env.view=robot",
+        "doi=none",
+        f"algo={algo}",
+        "algo.frames_per_batch=256",
+        "algo.minibatch_size=256",
+        "algo.checkpoint_every=1",
+    )
+    summary = train.run(cfg)
+    assert summary["method"] == summary["loss"] == algo
+    rows = list(csv.DictReader(open(Path(cfg.run_dir) / "metrics.csv")))
+    assert len(rows) == 6 and rows[-1]["frames"] == "1536"
+    assert all(float(r["losses/value_loss"]) >= 0 for r in rows)
+    assert all(r["losses/clipfrac"] == "" and r["losses/approx_kl"] == "" for r in rows)
+    assert math.isfinite(float(rows[-1]["losses/policy_loss"]))
+
+
+def test_unknown_loss_is_a_config_error(tiny_cfg) -> None:
+    from smile_marl.algos.config import derive
+
+    with pytest.raises(ValueError, match=r"config algo\.loss: expected one of \['ppo', 'a2c'"):
+        derive(tiny_cfg("algo.loss=sac"))

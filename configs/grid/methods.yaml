@@ -1,0 +1,19 @@
+# Methods of the comparison grid (smile-grid): each is a list of smile-train overrides, plus
+# optional per-robot overrides (the once-tuned settings). Add your own method here, or pass
+# another file with `smile-grid --methods-file`.
+ppo:        # single-agent PPO on the whole robot (Gymnasium v5 dynamics)
+  overrides: [env.view=robot, doi=none]
+a2c:        # the paper's actor-critic ("AC"), TorchRL's A2CLoss
+  overrides: [env.view=robot, doi=none, algo=a2c]
+reinforce:  # REINFORCE with a value baseline, TorchRL's ReinforceLoss
+  overrides: [env.view=robot, doi=none, algo=reinforce]
+ippo:       # one PPO agent per joint, no coordination
+  overrides: [doi=none]
+mappo:      # one PPO agent per joint, centralised critic on the robot state
+  overrides: [doi=none, doi.critic=centralized]
+attention:  # SMILE: dense attention graph
+  overrides: [doi=attention]
+podt:       # SMILE: prediction-error graph
+  overrides: [doi=podt]
+apodt:      # SMILE: attention pulled toward the PODT graph
+  overrides: [doi=apodt]

@@ -1,0 +1,9 @@
+# The paper's comparison: every method on every robot, 1M frames, 3 seeds (5 for apodt, ppo and
+# ippo on HalfCheetah). `smile-grid run` runs it; `smile-grid report` writes docs/results/.
+root: runs/grid
+frames: 1000000
+envs: [halfcheetah, hopper, walker2d, swimmer]
+methods: [ppo, a2c, reinforce, ippo, mappo, attention, podt, apodt]
+seeds: [0, 1, 2]
+extra_seeds:              # env -> method -> more seeds
+  halfcheetah: {apodt: [3, 4], ppo: [3, 4], ippo: [3, 4]}

@@ -1,0 +1,95 @@
+"""``smile-grid``: run, inspect and report the method × robot × seed comparison.
+
+    smile-grid run [--grid FILE] [--envs …] [--methods …] [--seeds …] [--frames N] [--jobs K]
+    smile-grid status [same selection options]
+    smile-grid report [--root runs/grid] [--out docs/results]
+
+``run`` skips finished runs, resumes partial ones and starts the rest, ``--jobs`` at a time; Ctrl-C
+stops them cleanly, and the next ``run`` continues. ``report`` aggregates whatever has finished.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from smile_marl.experiments.grid import (
+    DEFAULT_GRID,
+    DEFAULT_METHODS,
+    load_grid,
+    load_methods,
+    plan,
+    run_grid,
+)
+
+__all__ = ["main"]
+
+
+def _selection(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--grid", default=str(DEFAULT_GRID), help="grid file (default: the paper's)")
+    p.add_argument("--methods-file", default=str(DEFAULT_METHODS), help="methods file")
+    p.add_argument("--root", help="runs folder (default: the grid file's root)")
+    p.add_argument("--envs", nargs="+", help="only these robots")
+    p.add_argument("--methods", nargs="+", help="only these methods")
+    p.add_argument("--seeds", nargs="+", type=int, help="only these seeds (no extra seeds)")
+    p.add_argument("--frames", type=int, help="total_frames of every run")
+
+
+def _plan(args: argparse.Namespace):
+    grid = load_grid(
+        args.grid,
+        root=args.root,
+        envs=args.envs,
+        methods=args.methods,
+        seeds=args.seeds,
+        frames=args.frames,
+    )
+    if args.seeds is not None:
+        grid.extra_seeds = {}
+    return grid, plan(grid, load_methods(args.methods_file))
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(prog="smile-grid", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run the grid (skip done, resume partial)")
+    _selection(run)
+    run.add_argument("--jobs", type=int, default=1, help="runs at a time (default 1)")
+    run.add_argument("--threads", type=int, help="threads per run (default: cores / jobs)")
+    status = sub.add_parser("status", help="list the runs and their state")
+    _selection(status)
+    rep = sub.add_parser("report", help="aggregate finished runs into tables and plots")
+    rep.add_argument("--root", default="runs/grid")
+    rep.add_argument("--out", default="docs/results")
+    rep.add_argument("--methods-file", default=str(DEFAULT_METHODS))
+    args = ap.parse_args(argv)
+    try:
+        if args.command == "report":
+            from smile_marl.experiments.report import collect, write_results
+
+            order = list(load_methods(args.methods_file))
+            text = write_results(collect(args.root), args.out, methods_order=order)
+            print(text)
+            print(f"smile-grid: results in {Path(args.out)}")
+            return
+        grid, runs = _plan(args)
+        if args.command == "status":
+            for r in runs:
+                print(f"{r.state():8s} {r.name}")
+            done = sum(r.state() == "done" for r in runs)
+            print(f"smile-grid: {done}/{len(runs)} done in {grid.root}")
+            return
+        try:
+            outcome = run_grid(runs, jobs=args.jobs, threads=args.threads)
+        except KeyboardInterrupt:
+            raise SystemExit(130) from None
+        failed = [k for k, v in outcome.items() if v != "done"]
+        if failed:
+            raise SystemExit(f"smile-grid: {len(failed)} run(s) failed: {failed}; see their .log")
+        print(f"smile-grid: all {len(outcome)} runs done in {grid.root}")
+    except ValueError as err:
+        raise SystemExit(f"smile-grid: {err}") from None
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,223 @@
+"""The comparison grid: method × robot × seed runs of ``smile-train``, resumable and parallel.
+
+A grid is a YAML file (``configs/grid/paper.yaml``)::
+
+    root: runs/grid            # one run dir per run: <root>/<env>__<method>__<seed>
+    frames: 1000000            # total_frames of every run
+    envs: [halfcheetah, hopper]
+    methods: [ppo, apodt]      # names from the methods file (configs/grid/methods.yaml)
+    seeds: [0, 1, 2]
+    extra_seeds: {halfcheetah: {apodt: [3, 4]}}
+
+and a method is a list of ``smile-train`` overrides (plus optional per-robot overrides) in the
+methods file. :func:`plan` lists the runs with their state: ``done`` (``eval.json`` written for
+the grid's frames), ``partial`` (a checkpoint: resumed with ``resume=true``) or ``new``.
+:func:`run_grid` runs what is not done, ``jobs`` at a time, each a ``smile-train`` process with
+its output in ``<root>/<name>.log``; an interrupted grid (Ctrl-C, a killed machine) loses at most
+the iterations since each run's last checkpoint, and the next ``run_grid`` resumes it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+__all__ = ["Grid", "RunSpec", "load_grid", "load_methods", "plan", "run_grid"]
+
+from smile_marl.algos.train import CONFIG_DIR
+
+DEFAULT_METHODS = CONFIG_DIR / "grid" / "methods.yaml"
+DEFAULT_GRID = CONFIG_DIR / "grid" / "paper.yaml"
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    env: str
+    method: str
+    seed: int
+    frames: int
+    overrides: tuple[str, ...]
+    run_dir: Path
+
+    @property
+    def name(self) -> str:
+        return self.run_dir.name
+
+    def state(self) -> str:
+        """``done``, ``partial`` or ``new``."""
+        ev = self.run_dir / "eval.json"
+        if ev.is_file():
+            try:
+                frames = json.loads(ev.read_text()).get("frames", 0)
+            except (OSError, ValueError):
+                frames = 0
+            if frames >= self.frames:
+                return "done"
+        if (self.run_dir / "checkpoint.pt").is_file():
+            return "partial"
+        return "new"
+
+    def command(self, *, resume: bool) -> list[str]:
+        return [
+            sys.executable,
+            "-m",
+            "smile_marl.algos.train",
+            f"env={self.env}",
+            *self.overrides,
+            f"seed={self.seed}",
+            f"total_frames={self.frames}",
+            f"run_dir={self.run_dir}",
+            f"resume={'true' if resume else 'false'}",
+            "logger=csv",
+        ]
+
+
+@dataclass
+class Grid:
+    root: Path
+    frames: int
+    envs: list[str]
+    methods: list[str]
+    seeds: list[int]
+    extra_seeds: dict[str, dict[str, list[int]]] = field(default_factory=dict)
+
+
+def _load_yaml(path: Path, what: str) -> Any:
+    from omegaconf import OmegaConf
+
+    if not path.is_file():
+        raise ValueError(f"{what} {str(path)!r}: no such file")
+    return OmegaConf.to_container(OmegaConf.load(path), resolve=True)
+
+
+def load_methods(path: str | Path = DEFAULT_METHODS) -> dict[str, dict[str, Any]]:
+    """The methods file: ``{name: {"overrides": [...], "per_env": {env: [...]}}}``."""
+    raw = _load_yaml(Path(path), "methods file")
+    if not isinstance(raw, dict) or not raw:
+        raise ValueError(f"methods file {str(path)!r}: expected a mapping of method names")
+    methods = {}
+    for name, spec in raw.items():
+        if not isinstance(spec, dict) or not isinstance(spec.get("overrides", []), list):
+            raise ValueError(
+                f"methods file {str(path)!r}: method {name!r} needs 'overrides: [key=value, …]'"
+            )
+        per_env = spec.get("per_env") or {}
+        if not isinstance(per_env, dict):
+            raise ValueError(f"methods file: method {name!r}: per_env must map env -> overrides")
+        methods[str(name)] = {"overrides": list(spec.get("overrides", [])), "per_env": per_env}
+    return methods
+
+
+def load_grid(path: str | Path = DEFAULT_GRID, **changes: Any) -> Grid:
+    """Read a grid file; ``changes`` (``envs=``, ``methods=``, ``seeds=``, ``frames=``, ``root=``)
+    replace its entries (the command line's options)."""
+    raw = _load_yaml(Path(path), "grid file")
+    raw.update({k: v for k, v in changes.items() if v is not None})
+    for key in ("root", "frames", "envs", "methods", "seeds"):
+        if key not in raw:
+            raise ValueError(f"grid file {str(path)!r}: missing {key!r}")
+    frames = raw["frames"]
+    if not isinstance(frames, int) or frames < 1:
+        raise ValueError(f"grid frames: expected a positive int, got {frames!r}")
+    return Grid(
+        root=Path(raw["root"]),
+        frames=frames,
+        envs=[str(e) for e in raw["envs"]],
+        methods=[str(m) for m in raw["methods"]],
+        seeds=[int(s) for s in raw["seeds"]],
+        extra_seeds=raw.get("extra_seeds") or {},
+    )
+
+
+def plan(grid: Grid, methods: dict[str, dict[str, Any]]) -> list[RunSpec]:
+    """Every run of ``grid``, seed by seed (all methods' seed 0 first), in a fixed order."""
+    envs_known = sorted(p.stem for p in (CONFIG_DIR / "env").glob("*.yaml"))
+    for env in grid.envs:
+        if env not in envs_known:
+            raise ValueError(f"grid envs: unknown env {env!r}; expected one of {envs_known}")
+    for m in grid.methods:
+        if m not in methods:
+            raise ValueError(
+                f"grid methods: unknown method {m!r}; expected one of {sorted(methods)}"
+            )
+    seeds = sorted(
+        set(grid.seeds)
+        | {s for per in grid.extra_seeds.values() for ss in per.values() for s in ss}
+    )
+    runs = []
+    for seed in seeds:
+        for method in grid.methods:
+            for env in grid.envs:
+                wanted = set(grid.seeds) | set(grid.extra_seeds.get(env, {}).get(method, []))
+                if seed not in wanted:
+                    continue
+                spec = methods[method]
+                overrides = (*spec["overrides"], *spec["per_env"].get(env, []))
+                runs.append(
+                    RunSpec(
+                        env=env,
+                        method=method,
+                        seed=seed,
+                        frames=grid.frames,
+                        overrides=tuple(overrides),
+                        run_dir=grid.root / f"{env}__{method}__{seed}",
+                    )
+                )
+    return runs
+
+
+def run_grid(
+    runs: list[RunSpec], *, jobs: int = 1, threads: int | None = None, log: Any = print
+) -> dict[str, str]:
+    """Run every run that is not done, ``jobs`` at a time; returns ``{name: outcome}``.
+
+    ``threads``: torch/OpenMP threads per run (default: the machine's cores / ``jobs``).
+    """
+    if not isinstance(jobs, int) or jobs < 1:
+        raise ValueError(f"jobs: expected an int >= 1, got {jobs!r}")
+    threads = threads or max(1, (os.cpu_count() or 1) // jobs)
+    todo = [r for r in runs if r.state() != "done"]
+    outcome = {r.name: "done" for r in runs if r.state() == "done"}
+    log(f"smile-grid: {len(runs)} runs, {len(outcome)} done, {len(todo)} to run, {jobs} at a time")
+    env = {**os.environ, "OMP_NUM_THREADS": str(threads), "MKL_NUM_THREADS": str(threads)}
+    running: dict[subprocess.Popen, tuple[RunSpec, Any, float]] = {}
+    try:
+        while todo or running:
+            while todo and len(running) < jobs:
+                spec = todo.pop(0)
+                resume = spec.state() == "partial"
+                spec.run_dir.parent.mkdir(parents=True, exist_ok=True)
+                out = open(spec.run_dir.parent / f"{spec.name}.log", "a")  # noqa: SIM115
+                proc = subprocess.Popen(
+                    spec.command(resume=resume), stdout=out, stderr=subprocess.STDOUT, env=env
+                )
+                running[proc] = (spec, out, time.time())
+                log(f"  start  {spec.name} ({'resume' if resume else 'new'})")
+            time.sleep(0.5)
+            for proc in [p for p in running if p.poll() is not None]:
+                spec, out, t0 = running.pop(proc)
+                out.close()
+                ok = proc.returncode == 0 and spec.state() == "done"
+                outcome[spec.name] = "done" if ok else f"failed (exit {proc.returncode})"
+                minutes = (time.time() - t0) / 60
+                log(f"  {'done ' if ok else 'FAIL '}  {spec.name} ({minutes:.1f} min)")
+    except KeyboardInterrupt:
+        log("smile-grid: interrupted; stopping the running runs (they resume next time)")
+        for proc, (spec, out, _) in running.items():
+            proc.send_signal(signal.SIGTERM)
+        for proc, (spec, out, _) in running.items():
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+            out.close()
+            outcome[spec.name] = "interrupted"
+        raise
+    return outcome

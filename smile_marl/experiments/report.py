@@ -1,0 +1,311 @@
+"""Aggregation of a grid's runs: final returns with bootstrap CIs, curves with bands, costs.
+
+:func:`collect` reads every ``<root>/<env>__<method>__<seed>`` run dir (``eval.json``,
+``metrics.csv``); :func:`write_results` writes into ``out`` (``docs/results/`` by default):
+
+=========================  ===================================================================
+file                       what
+=========================  ===================================================================
+``final_returns.csv``      one row per finished run: ``env, method, seed, frames, return``
+                           (the mean deterministic evaluation return at the end)
+``curves/<run>.csv``       per run: ``frames, episodic_return`` (training episodes) per iteration
+``curves_<env>.png``       training return against frames per method: the mean over seeds and
+                           a 95% bootstrap band of that mean
+``final_returns.png``      the final return per method and robot, with 95% bootstrap CIs
+``summary.md``             the tables: per env × method, seeds, mean and 95% CI of the final
+                           return, the return at fixed frame budgets, frames/s and seconds per
+                           update; paired comparisons of ``apodt`` with the others
+=========================  ===================================================================
+
+Intervals are TorchRL's :func:`~torchrl.collectors.bootstrap_estimate` (percentile bootstrap of the
+mean over seeds, 10,000 resamples, fixed generator); comparisons are
+:func:`~torchrl.collectors.paired_comparison` over the seeds both methods finished (seed ``k`` of
+one paired with seed ``k`` of the other: same env seeds).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["RunResult", "collect", "final_ci", "write_results"]
+
+BUDGETS = (250_000, 500_000, 1_000_000)
+
+
+@dataclass
+class RunResult:
+    env: str
+    method: str
+    seed: int
+    run_dir: Path
+    eval: dict[str, Any] | None
+    frames: np.ndarray  # per iteration
+    returns: np.ndarray  # training episodic return per iteration (NaN: no episode ended)
+    sps: np.ndarray
+    update_s: np.ndarray
+
+    @property
+    def finished(self) -> bool:
+        return self.eval is not None
+
+    def curve_at(self, budgets: np.ndarray) -> np.ndarray:
+        """Training return at each frame budget: the mean of the last 5 logged returns up to it
+        (NaN past the run's end)."""
+        out = np.full(len(budgets), np.nan)
+        ok = np.isfinite(self.returns)
+        for k, b in enumerate(budgets):
+            sel = ok & (self.frames <= b)
+            if sel.any() and self.frames.max() >= b * 0.99:
+                out[k] = float(self.returns[sel][-5:].mean())
+        return out
+
+
+def _float(v: str) -> float:
+    try:
+        return float(v) if v not in ("", None) else math.nan
+    except ValueError:
+        return math.nan
+
+
+def collect(root: str | Path) -> list[RunResult]:
+    """Every run dir under ``root`` named ``<env>__<method>__<seed>``."""
+    results = []
+    root = Path(root)
+    if not root.is_dir():
+        raise ValueError(f"runs root {str(root)!r}: not a folder")
+    for d in sorted(p for p in root.iterdir() if p.is_dir()):
+        parts = d.name.split("__")
+        if len(parts) != 3 or not parts[2].isdigit():
+            continue
+        env, method, seed = parts[0], parts[1], int(parts[2])
+        rows: list[dict[str, str]] = []
+        if (d / "metrics.csv").is_file():
+            with open(d / "metrics.csv", newline="") as f:
+                rows = list(csv.DictReader(f))
+        ev = None
+        if (d / "eval.json").is_file():
+            ev = json.loads((d / "eval.json").read_text())
+
+        def col(name: str, rows: list[dict[str, str]] = rows) -> np.ndarray:
+            return np.array([_float(r.get(name, "")) for r in rows], dtype=np.float64)
+
+        results.append(
+            RunResult(
+                env=env,
+                method=method,
+                seed=seed,
+                run_dir=d,
+                eval=ev,
+                frames=col("frames"),
+                returns=col("charts/episodic_return"),
+                sps=col("charts/SPS"),
+                update_s=col("time/update"),
+            )
+        )
+    return results
+
+
+def final_ci(values: list[float], *, seed: int = 0) -> tuple[float, float, float]:
+    """(mean, 95% CI low, high) of ``values`` over seeds by TorchRL's bootstrap."""
+    import torch
+    from torchrl.collectors import bootstrap_estimate
+
+    if len(values) == 0:
+        return math.nan, math.nan, math.nan
+    if len(values) == 1:
+        return values[0], math.nan, math.nan
+    g = torch.Generator().manual_seed(seed)
+    r = bootstrap_estimate(
+        torch.tensor(values, dtype=torch.float64),
+        statistic="mean",
+        num_resamples=10_000,
+        generator=g,
+    )
+    return float(r["estimate"]), float(r["ci_low"]), float(r["ci_high"])
+
+
+def _paired(first: dict[int, float], second: dict[int, float]) -> dict[str, float] | None:
+    import torch
+    from torchrl.collectors import paired_comparison
+
+    seeds = sorted(set(first) & set(second))
+    if len(seeds) < 2:
+        return None
+    a = torch.tensor([first[s] for s in seeds], dtype=torch.float64)
+    b = torch.tensor([second[s] for s in seeds], dtype=torch.float64)
+    r = paired_comparison(a, b, num_resamples=10_000, generator=torch.Generator().manual_seed(0))
+    return {
+        "seeds": len(seeds),
+        "difference": float(r["estimate"]),
+        "ci_low": float(r["ci_low"]),
+        "ci_high": float(r["ci_high"]),
+        "p_improvement": float(r["probability_of_improvement"]),
+    }
+
+
+def _fmt(x: float, digits: int = 0) -> str:
+    return "–" if not math.isfinite(x) else f"{x:.{digits}f}"
+
+
+def write_results(
+    results: list[RunResult],
+    out: str | Path,
+    *,
+    methods_order: list[str] | None = None,
+    reference: str = "apodt",
+) -> str:
+    """Write the files listed in the module docstring; returns ``summary.md``'s text."""
+    out = Path(out)
+    (out / "curves").mkdir(parents=True, exist_ok=True)
+    finished = [r for r in results if r.finished]
+    with open(out / "final_returns.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["env", "method", "seed", "frames", "return"])
+        for r in sorted(finished, key=lambda r: (r.env, r.method, r.seed)):
+            w.writerow([r.env, r.method, r.seed, r.eval["frames"], f"{r.eval['mean']:.4f}"])
+    for r in results:
+        with open(out / "curves" / f"{r.run_dir.name}.csv", "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["frames", "episodic_return"])
+            for fr, ret in zip(r.frames, r.returns):
+                w.writerow([int(fr), "" if math.isnan(ret) else f"{ret:.4f}"])
+
+    envs = sorted({r.env for r in results})
+    seen = {r.method for r in results}
+    order = [m for m in (methods_order or []) if m in seen] + sorted(
+        seen - set(methods_order or [])
+    )
+    lines = [
+        "| env | method | seeds done | final return: mean [95% CI] | "
+        + " | ".join(f"at {b // 1000}k" for b in BUDGETS)
+        + " | frames/s | s/update |",
+        "| --- | --- | --- | --- | " + " | ".join("---" for _ in BUDGETS) + " | --- | --- |",
+    ]
+    finals: dict[tuple[str, str], dict[int, float]] = {}
+    for env in envs:
+        for m in order:
+            runs = [r for r in results if r.env == env and r.method == m]
+            if not runs:
+                continue
+            done = {r.seed: float(r.eval["mean"]) for r in runs if r.finished}
+            finals[(env, m)] = done
+            mean, lo, hi = final_ci(list(done.values()))
+            at = np.array([r.curve_at(np.array(BUDGETS, dtype=float)) for r in runs])
+            with np.errstate(all="ignore"):
+                budget_means = [np.nanmean(c) if np.isfinite(c).any() else math.nan for c in at.T]
+            sps = np.nanmedian(np.concatenate([r.sps[1:] for r in runs])) if runs else math.nan
+            upd = np.nanmedian(np.concatenate([r.update_s[1:] for r in runs])) if runs else math.nan
+            ci = f"{_fmt(mean)} [{_fmt(lo)}, {_fmt(hi)}]" if done else "–"
+            lines.append(
+                f"| {env} | {m} | {len(done)}/{len(runs)} | {ci} | "
+                + " | ".join(_fmt(x) for x in budget_means)
+                + f" | {_fmt(sps)} | {_fmt(upd, 3)} |"
+            )
+    comp = [
+        f"| env | {reference} − method | seeds | difference [95% CI] | P({reference} > method) |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for env in envs:
+        ref = finals.get((env, reference))
+        if not ref:
+            continue
+        for m in order:
+            if m == reference or (env, m) not in finals:
+                continue
+            p = _paired(ref, finals[(env, m)])
+            if p is None:
+                continue
+            comp.append(
+                f"| {env} | {m} | {p['seeds']} | {p['difference']:.0f} "
+                f"[{p['ci_low']:.0f}, {p['ci_high']:.0f}] | {p['p_improvement']:.2f} |"
+            )
+    text = (
+        "Final return: the mean over seeds of each run's deterministic evaluation at the end "
+        "(5 episodes), with a 95% percentile-bootstrap CI of that mean (TorchRL "
+        "`bootstrap_estimate`, 10,000 resamples); `at Nk`: the training episode return around "
+        "N frames, mean over seeds; frames/s and s/update: medians over iterations.\n\n"
+        + "\n".join(lines)
+        + "\n\nPaired by seed (TorchRL `paired_comparison`):\n\n"
+        + "\n".join(comp)
+        + "\n"
+    )
+    (out / "summary.md").write_text(text)
+    _plots(results, finals, envs, order, out)
+    return text
+
+
+def _plots(results, finals, envs, order, out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    colours = {m: f"C{i % 10}" for i, m in enumerate(order)}
+    for env in envs:
+        fig = Figure(figsize=(7, 4.2), dpi=120)
+        ax = fig.add_subplot(1, 1, 1)
+        top = max((r.frames.max() for r in results if r.env == env and len(r.frames)), default=0)
+        grid = np.linspace(0, max(top, 1), 60)
+        for m in order:
+            runs = [r for r in results if r.env == env and r.method == m and len(r.frames) > 1]
+            if not runs:
+                continue
+            curves = np.array([_interp(r, grid) for r in runs])
+            with np.errstate(all="ignore"):
+                mean = np.nanmean(curves, axis=0)
+            lo, hi = _band(curves)
+            ax.plot(grid, mean, color=colours[m], label=f"{m} ({len(runs)})", lw=1.4)
+            ax.fill_between(grid, lo, hi, color=colours[m], alpha=0.15, lw=0)
+        ax.set_xlabel("frames")
+        ax.set_ylabel("training episode return")
+        ax.set_title(f"{env}: mean over seeds, 95% bootstrap band", fontsize=10)
+        ax.legend(fontsize=7, ncol=2)
+        fig.tight_layout()
+        fig.savefig(out / f"curves_{env}.png")
+
+    fig = Figure(figsize=(3.2 * max(1, len(envs)), 3.6), dpi=120)
+    for k, env in enumerate(envs):
+        ax = fig.add_subplot(1, len(envs), k + 1)
+        names = [m for m in order if finals.get((env, m))]
+        for i, m in enumerate(names):
+            vals = list(finals[(env, m)].values())
+            mean, lo, hi = final_ci(vals)
+            err = None if not math.isfinite(lo) else [[mean - lo], [hi - mean]]
+            ax.bar(i, mean, color=colours[m], yerr=err, capsize=3)
+            ax.scatter([i] * len(vals), vals, s=8, color="k", zorder=3)
+        ax.set_xticks(range(len(names)), names, rotation=60, fontsize=7)
+        ax.set_title(env, fontsize=9)
+    fig.suptitle("final return (mean, 95% CI; dots: seeds)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out / "final_returns.png")
+
+
+def _interp(r: RunResult, grid: np.ndarray) -> np.ndarray:
+    ok = np.isfinite(r.returns)
+    if ok.sum() < 2:
+        return np.full(len(grid), np.nan)
+    x, y = r.frames[ok], r.returns[ok]
+    out = np.interp(grid, x, y)
+    out[(grid > x.max()) | (grid < x.min())] = np.nan
+    return out
+
+
+def _band(curves: np.ndarray, resamples: int = 2000) -> tuple[np.ndarray, np.ndarray]:
+    """Per point, the 95% bootstrap interval of the mean over seeds (NaN-aware)."""
+    rng = np.random.default_rng(0)
+    lo = np.full(curves.shape[1], np.nan)
+    hi = np.full(curves.shape[1], np.nan)
+    for j in range(curves.shape[1]):
+        v = curves[:, j][np.isfinite(curves[:, j])]
+        if len(v) < 2:
+            continue
+        means = v[rng.integers(0, len(v), (resamples, len(v)))].mean(axis=1)
+        lo[j], hi[j] = np.quantile(means, [0.025, 0.975])
+    return lo, hi

@@ -1,0 +1,132 @@
+"""The grid runner: plan, skip, resume after a kill, parallel runs (real tiny smile-train runs)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("torchrl")
+
+from smile_marl.experiments import grid as G
+
+TINY = [
+    "algo.num_envs=2",
+    "algo.frames_per_batch=128",
+    "algo.minibatch_size=64",
+    "algo.epochs=1",
+    "algo.eval.episodes=1",
+    "algo.checkpoint_every=1",
+    "env.max_cycles=50",
+]
+
+
+def _files(tmp_path: Path, frames: int = 512, methods=("ippo", "ppo")) -> tuple[Path, Path]:
+    mfile = tmp_path / "methods.yaml"
+    mfile.write_text(
+        "ippo:\n  overrides: [doi=none, " + ", ".join(TINY) + "]\n"
+        "ppo:\n  overrides: [env.view=robot, doi=none, " + ", ".join(TINY) + "]\n"
+        "  per_env:\n    hopper: [algo.lr=0.001]\n"
+    )
+    gfile = tmp_path / "grid.yaml"
+    gfile.write_text(
+        f"root: {tmp_path / 'runs'}\nframes: {frames}\nenvs: [hopper]\n"
+        f"methods: [{', '.join(methods)}]\nseeds: [0]\nextra_seeds: {{hopper: {{ippo: [1]}}}}\n"
+    )
+    return gfile, mfile
+
+
+def test_plan_order_overrides_and_errors(tmp_path: Path) -> None:
+    gfile, mfile = _files(tmp_path)
+    runs = G.plan(G.load_grid(gfile), G.load_methods(mfile))
+    assert [r.name for r in runs] == ["hopper__ippo__0", "hopper__ppo__0", "hopper__ippo__1"]
+    assert runs[1].overrides[-1] == "algo.lr=0.001"  # per-robot override last
+    assert all(r.state() == "new" for r in runs)
+    cmd = runs[0].command(resume=False)
+    assert "seed=0" in cmd and "total_frames=512" in cmd and "resume=false" in cmd
+    with pytest.raises(ValueError, match="unknown method 'sac'"):
+        G.plan(G.load_grid(gfile, methods=["sac"]), G.load_methods(mfile))
+    with pytest.raises(ValueError, match="unknown env 'cartpole'"):
+        G.plan(G.load_grid(gfile, envs=["cartpole"]), G.load_methods(mfile))
+    with pytest.raises(ValueError, match="grid frames: expected a positive int"):
+        G.load_grid(gfile, frames=0)
+    with pytest.raises(ValueError, match="no such file"):
+        G.load_methods(tmp_path / "nope.yaml")
+
+
+def test_states_skip_done_and_resume_partial(tmp_path: Path) -> None:
+    gfile, mfile = _files(tmp_path)
+    runs = G.plan(G.load_grid(gfile), G.load_methods(mfile))
+    done, partial, new = runs
+    done.run_dir.mkdir(parents=True)
+    (done.run_dir / "eval.json").write_text(json.dumps({"frames": 512, "mean": 1.0}))
+    partial.run_dir.mkdir(parents=True)
+    (partial.run_dir / "checkpoint.pt").write_bytes(b"x")
+    assert [r.state() for r in runs] == ["done", "partial", "new"]
+    (done.run_dir / "eval.json").write_text(json.dumps({"frames": 256, "mean": 1.0}))
+    assert done.state() == "new"  # a shorter budget is not this grid's run
+    assert "resume=true" in partial.command(resume=True)
+
+
+def test_run_kill_and_resume_in_parallel(tmp_path: Path) -> None:
+    """A grid killed mid-run resumes its partial runs, skips finished ones, and completes."""
+    gfile, mfile = _files(tmp_path, frames=1024)
+    cmd = [
+        sys.executable,
+        "-m",
+        "smile_marl.experiments",
+        "run",
+        "--grid",
+        str(gfile),
+        "--methods-file",
+        str(mfile),
+        "--jobs",
+        "2",
+        "--threads",
+        "1",
+    ]
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
+    )
+    runs_root = tmp_path / "runs"
+    deadline = time.time() + 240
+    while time.time() < deadline:  # wait for a first checkpoint, then kill everything
+        if list(runs_root.glob("*/checkpoint.pt")):
+            break
+        time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    runs = G.plan(G.load_grid(gfile), G.load_methods(mfile))
+    states = [r.state() for r in runs]
+    assert "partial" in states and "done" not in states, states
+
+    said: list[str] = []
+    outcome = G.run_grid(runs, jobs=2, threads=1, log=said.append)
+    assert set(outcome.values()) == {"done"}
+    assert any("(resume)" in s for s in said)
+    for r in runs:
+        ev = json.loads((r.run_dir / "eval.json").read_text())
+        assert ev["frames"] == 1024 and ev["seed"] == r.seed
+    said.clear()
+    G.run_grid(runs, jobs=2, log=said.append)  # everything done: nothing started
+    assert not any("start" in s for s in said)
+    assert "3 done, 0 to run" in said[0]
+
+
+def test_failed_run_is_reported(tmp_path: Path) -> None:
+    mfile = tmp_path / "m.yaml"
+    mfile.write_text("broken:\n  overrides: [algo.minibatch_size=100000]\n")
+    gfile = tmp_path / "g.yaml"
+    gfile.write_text(
+        f"root: {tmp_path / 'r'}\nframes: 256\nenvs: [hopper]\nmethods: [broken]\nseeds: [0]\n"
+    )
+    runs = G.plan(G.load_grid(gfile), G.load_methods(mfile))
+    outcome = G.run_grid(runs, log=lambda *_: None)
+    assert outcome["hopper__broken__0"].startswith("failed")
+    assert "config algo.minibatch_size" in (tmp_path / "r" / "hopper__broken__0.log").read_text()

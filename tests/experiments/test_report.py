@@ -1,0 +1,76 @@
+"""Aggregation on synthetic run dirs: the CSV, bootstrap CIs, paired comparisons, plots."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("torchrl")
+
+from smile_marl.experiments.report import collect, final_ci, write_results
+
+
+def _fake_run(root: Path, env: str, method: str, seed: int, final: float, *, done=True) -> None:
+    d = root / f"{env}__{method}__{seed}"
+    d.mkdir(parents=True)
+    frames = np.arange(1, 11) * 100_000
+    with open(d / "metrics.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["iteration", "frames", "charts/episodic_return", "charts/SPS", "time/update"])
+        for i, fr in enumerate(frames if done else frames[:4]):
+            ret = "" if i == 0 else final * fr / frames[-1]
+            w.writerow([i + 1, fr, ret, 1000 + seed, 0.5])
+    if done:
+        ev = {"frames": 1_000_000, "mean": final, "std": 1.0, "returns": [final] * 5}
+        (d / "eval.json").write_text(json.dumps(ev))
+
+
+def test_tables_cis_and_files(tmp_path: Path) -> None:
+    root = tmp_path / "runs"
+    for s, v in enumerate([1000.0, 1200.0, 1400.0]):
+        _fake_run(root, "hopper", "apodt", s, v)
+        _fake_run(root, "hopper", "ppo", s, v - 100)  # apodt wins every pair by 100
+    _fake_run(root, "hopper", "ippo", 0, 500.0)
+    _fake_run(root, "hopper", "ippo", 1, 0.0, done=False)
+    (root / "not_a_run").mkdir()
+    results = collect(root)
+    assert len(results) == 8 and sum(r.finished for r in results) == 7
+    out = tmp_path / "results"
+    text = write_results(results, out, methods_order=["ppo", "ippo", "apodt"])
+
+    rows = list(csv.DictReader(open(out / "final_returns.csv")))
+    assert len(rows) == 7 and set(rows[0]) == {"env", "method", "seed", "frames", "return"}
+    assert {(r["method"], r["seed"]) for r in rows} >= {("ippo", "0"), ("apodt", "2")}
+    assert (
+        float(next(r for r in rows if r["method"] == "apodt" and r["seed"] == "1")["return"])
+        == 1200
+    )
+    assert (out / "curves" / "hopper__ippo__1.csv").is_file()  # unfinished runs keep their curve
+    for name in ("curves_hopper.png", "final_returns.png", "summary.md"):
+        assert (out / name).stat().st_size > 1000 or name == "summary.md"
+
+    mean, lo, hi = final_ci([1000.0, 1200.0, 1400.0])
+    assert mean == pytest.approx(1200.0) and 1000 <= lo < 1200 < hi <= 1400
+    assert "| hopper | apodt | 3/3 | 1200 [" in text
+    assert "| hopper | ippo | 1/2 | 500 [–, –] |" in text
+    # paired by seed: a constant difference of 100, apodt better on every seed
+    assert "| hopper | ppo | 3 | 100 [100, 100] | 1.00 |" in text
+    # the return at fixed budgets comes from the training curve
+    assert "| 1400 |" in text or "1400" in text.split("apodt")[1]
+
+
+def test_ci_edge_cases() -> None:
+    assert all(np.isnan(x) for x in final_ci([]))
+    m, lo, hi = final_ci([5.0])
+    assert m == 5.0 and np.isnan(lo) and np.isnan(hi)
+    m, lo, hi = final_ci([3.0, 3.0, 3.0])
+    assert m == lo == hi == 3.0
+
+
+def test_bad_root(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="runs root .*: not a folder"):
+        collect(tmp_path / "missing")
