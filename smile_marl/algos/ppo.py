@@ -13,7 +13,8 @@ The loss is TorchRL's :class:`~torchrl.objectives.multiagent.IPPOLoss` (decentra
 :class:`~torchrl.objectives.multiagent.MAPPOLoss` (centralized), keys remapped with ``set_keys``,
 GAE with the team reward per agent; ``algo.loss=a2c`` or ``reinforce`` (the paper's baselines)
 swaps in TorchRL's :class:`~torchrl.objectives.A2CLoss` or
-:class:`~torchrl.objectives.ReinforceLoss` on the same modules. The actor and the critic share one coordination module.
+:class:`~torchrl.objectives.ReinforceLoss` on the same modules. The actor and the critic share
+one coordination module.
 """
 
 from __future__ import annotations

@@ -194,7 +194,7 @@ def run_grid(
                 spec = todo.pop(0)
                 resume = spec.state() == "partial"
                 spec.run_dir.parent.mkdir(parents=True, exist_ok=True)
-                out = open(spec.run_dir.parent / f"{spec.name}.log", "a")  # noqa: SIM115
+                out = open(spec.run_dir.parent / f"{spec.name}.log", "a")
                 proc = subprocess.Popen(
                     spec.command(resume=resume), stdout=out, stderr=subprocess.STDOUT, env=env
                 )
@@ -210,7 +210,7 @@ def run_grid(
                 log(f"  {'done ' if ok else 'FAIL '}  {spec.name} ({minutes:.1f} min)")
     except KeyboardInterrupt:
         log("smile-grid: interrupted; stopping the running runs (they resume next time)")
-        for proc, (spec, out, _) in running.items():
+        for proc in running:
             proc.send_signal(signal.SIGTERM)
         for proc, (spec, out, _) in running.items():
             try:

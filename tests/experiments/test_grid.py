@@ -63,7 +63,7 @@ def test_plan_order_overrides_and_errors(tmp_path: Path) -> None:
 def test_states_skip_done_and_resume_partial(tmp_path: Path) -> None:
     gfile, mfile = _files(tmp_path)
     runs = G.plan(G.load_grid(gfile), G.load_methods(mfile))
-    done, partial, new = runs
+    done, partial, _ = runs
     done.run_dir.mkdir(parents=True)
     (done.run_dir / "eval.json").write_text(json.dumps({"frames": 512, "mean": 1.0}))
     partial.run_dir.mkdir(parents=True)

@@ -72,5 +72,5 @@ def test_ci_edge_cases() -> None:
 
 
 def test_bad_root(tmp_path: Path) -> None:
-    with pytest.raises(ValueError, match="runs root .*: not a folder"):
+    with pytest.raises(ValueError, match=r"runs root .*: not a folder"):
         collect(tmp_path / "missing")
