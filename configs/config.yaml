@@ -12,6 +12,7 @@ defaults:
 total_frames: 300000      # environment steps (robots x steps): ~4 min on a 2-core CPU
 seed: 0
 device: auto              # auto | cpu | cuda: where updates run; collection stays on CPU
+threads: auto             # torch and simulation threads: auto = all cores; 1 per run in parallel grids
 run_dir: null             # null: runs/<env>__<doi>__<seed>__<time>
 resume: false             # continue the run in run_dir to total_frames
 

@@ -17,3 +17,7 @@ podt:       # SMILE: prediction-error graph
   overrides: [doi=podt]
 apodt:      # SMILE: attention pulled toward the PODT graph
   overrides: [doi=apodt]
+cem:        # the cross-entropy method on a linear policy
+  overrides: [env.view=robot, doi=none, algo=cem]
+ddpg:       # DDPG, one update per frame (TorchRL's DDPGLoss)
+  overrides: [env.view=robot, doi=none, algo=ddpg]

@@ -3,7 +3,9 @@
 root: runs/grid
 frames: 1000000
 envs: [halfcheetah, hopper, walker2d, swimmer]
-methods: [ppo, a2c, reinforce, ippo, mappo, attention, podt, apodt]
+methods: [ppo, ddpg, a2c, reinforce, cem, ippo, mappo, attention, podt, apodt]
 seeds: [0, 1, 2]
 extra_seeds:              # env -> method -> more seeds
   halfcheetah: {apodt: [3, 4], ppo: [3, 4], ippo: [3, 4]}
+method_frames:            # DDPG: one update per frame costs ~50x PPO's compute per frame on a
+  ddpg: 300000            # 2-core CPU (~150 frames/s); this budget, stated in the results

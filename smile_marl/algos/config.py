@@ -17,7 +17,7 @@ LOGGERS = ("wandb", "tensorboard", "csv", "none")
 CRITICS = ("decentralized", "centralized")
 ACTIVATIONS = ("tanh", "relu", "elu")
 DEVICES = ("auto", "cpu", "cuda")
-LOSSES = ("ppo", "a2c", "reinforce")
+LOSSES = ("ppo", "a2c", "reinforce", "cem", "ddpg")  # algo.loss: the learning rule
 
 
 @dataclass(frozen=True)
@@ -38,6 +38,7 @@ class TrainSettings:
     total_frames: int
     seed: int
     device: str
+    threads: int
     logger: dict[str, Any]
     num_envs: int
     frames_per_batch: int
@@ -106,6 +107,21 @@ def _choice(cfg: Any, key: str, allowed: tuple[str, ...] | list[str]) -> str:
     return str(value)
 
 
+def _threads(cfg: Any) -> int:
+    """``threads``: ``auto`` (all cores) or a positive int; configs without it: ``auto``."""
+    import os
+
+    try:
+        value = _get(cfg, "threads")
+    except ValueError:
+        value = "auto"
+    if value == "auto":
+        return os.cpu_count() or 1
+    if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+        _fail("threads", "'auto' or a positive int", value)
+    return int(value)
+
+
 def _loss(cfg: Any) -> str:
     """``algo.loss``; configs written before it existed trained with PPO."""
     try:
@@ -172,12 +188,17 @@ def derive(cfg: Any) -> TrainSettings:
             "none with env.view=robot (one agent for the whole robot: nothing to coordinate)",
             method,
         )
+    loss = _loss(cfg)
+    threads = _threads(cfg)
+    if loss in ("cem", "ddpg") and view != "robot":
+        _fail("env.view", f"robot with algo={loss} (a baseline for the whole robot)", view)
     settings = TrainSettings(
         env_name=str(_get(cfg, "env.name")),
         env_id=env_id,
         view=view,
         env_kwargs=dict(_plain(_get(cfg, "env.kwargs")) or {}),
-        loss=_loss(cfg),
+        loss=loss,
+        threads=threads,
         max_cycles=_int(cfg, "env.max_cycles"),
         gamma=_num(cfg, "env.gamma", high=1.0),
         method=method,

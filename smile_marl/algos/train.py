@@ -162,21 +162,10 @@ def _progress(it: int, total: int, frames: int, sps: float, ret: float | None) -
 
 
 # -- the run -----------------------------------------------------------------------------------
-def run(cfg: Any) -> dict[str, Any]:
-    """Train with the composed config ``cfg``; returns the final evaluation summary."""
-    from smile_marl.algos.config import derive
-
-    s = derive(cfg)  # every config error is raised here, before any work starts
-    import torch
+def prepare_run_dir(cfg: Any, s: Any) -> tuple[Path, Path, dict[str, Any]]:
+    """The run dir (made), its checkpoint path and the resolved config (saved on a new run);
+    a ValueError for ``resume=true`` without a checkpoint or a new run over an old one."""
     from omegaconf import OmegaConf
-    from torchrl.collectors import Collector
-    from torchrl.envs import TransformedEnv
-
-    import smile_marl
-    from smile_marl.algos.logging import MetricLogger
-    from smile_marl.algos.normalization import RunningNorm
-    from smile_marl.algos.ppo import build_ppo
-    from smile_marl.coordination import doi_diagnostics
 
     run_dir = _run_dir(cfg, s)
     ckpt_path = run_dir / "checkpoint.pt"
@@ -192,7 +181,35 @@ def run(cfg: Any) -> dict[str, Any]:
     resolved = OmegaConf.to_container(cfg, resolve=True)
     if not cfg.resume:
         OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
+    return run_dir, ckpt_path, resolved
 
+
+def run(cfg: Any) -> dict[str, Any]:
+    """Train with the composed config ``cfg``; returns the final evaluation summary."""
+    from smile_marl.algos.config import derive
+
+    s = derive(cfg)  # every config error is raised here, before any work starts
+    if s.loss == "cem":
+        from smile_marl.algos.cem import run_cem
+
+        return run_cem(cfg, s)
+    if s.loss == "ddpg":
+        from smile_marl.algos.ddpg import run_ddpg
+
+        return run_ddpg(cfg, s)
+    import torch
+    from torchrl.collectors import Collector
+    from torchrl.envs import TransformedEnv
+
+    import smile_marl
+    from smile_marl.algos.logging import MetricLogger
+    from smile_marl.algos.normalization import RunningNorm
+    from smile_marl.algos.ppo import build_ppo
+    from smile_marl.coordination import doi_diagnostics
+
+    run_dir, ckpt_path, resolved = prepare_run_dir(cfg, s)
+
+    torch.set_num_threads(s.threads)
     torch.manual_seed(s.seed)
     np.random.seed(s.seed)  # noqa: NPY002 - for third-party code using the global RNG
     random.seed(s.seed)
@@ -207,6 +224,7 @@ def run(cfg: Any) -> dict[str, Any]:
             seed=seed,
             max_cycles=s.max_cycles,
             view=s.view,
+            nthread=s.threads,
             **s.env_kwargs,
         )
         if not s.normalize_observations:
@@ -428,6 +446,7 @@ def evaluate(policy: Any, train_env: Any, s: Any, *, frames: int) -> dict[str, A
         seed=s.seed + 10_000,
         max_cycles=s.max_cycles,
         view=s.view,
+        nthread=s.threads,
         **s.env_kwargs,
     )
     env = (

@@ -5,14 +5,26 @@ running graph ``W_p`` (its rows normalised to sum to 1, the target). The alignme
 
     loss_{a→p} = ‖W_a − W_p‖₂                                            (eq. 4)
 
-(the Frobenius norm per sample, averaged over the batch; ``W_p`` is a constant target), and the
-attention parameters θ receive
+(the Frobenius norm per sample, averaged over the batch), and the attention parameters θ receive
 
     g_θ = (1 − τ) · ∂loss_policy/∂θ + τ · ∂loss_{a→p}/∂θ                  (eq. 5)
 
 while every other parameter (the policy and value heads, the PODT predictors) keeps its plain
 gradient. :meth:`APODT.mix_gradients` performs eq. 5 exactly: call it after
 ``loss_policy.backward()`` and before the optimiser step, with the same observations.
+
+**The target** ``W_p`` (``target=``):
+
+* ``"running"``: PODT's running graph, the same for every sample (rows normalised to sum to 1).
+  With binary PODT weights this is uniform over each agent's links, and the attention is pulled
+  toward a fixed graph.
+* ``"transition"``: PODT's DoI *of this transition*: agent ``i``'s predictors' errors on every
+  agent ``j`` for the sampled ``(s, a, s')``, over the attention's support. Row ``i`` keeps an even
+  share ``1/|S_i|`` on ``i`` itself and splits the rest over ``j ∈ S_i, j ≠ i`` in proportion to
+  ``e_ij``. The attention, which sees only ``s``, then learns to anticipate whose motion agent
+  ``i`` cannot predict in this state: a state-dependent graph, still causal at decision time (the
+  next state is used only in training, as in PODT's own loss). Needs the TensorDict with
+  ``(group, "action")`` and ``("next", group, "observation")``.
 
 Shapes as ATTENTION: ``(joint, observation) [*B, n, L + G] → (joint, enhanced_observation)
 [*B, n, n·m + G]``, ``(joint, doi) [*B, n, n]``.
@@ -54,12 +66,15 @@ class APODTConfig(AttentionConfig):
         support: ``"dense"`` (attention over all ``n`` agents, eq. 2 as written) or ``"podt"``
             (each agent attends only to itself and its current PODT links: ``n·(top_k + 1)``
             pairs instead of ``n²``, O(n·k); ``Att`` is zero off the PODT graph).
+        target: ``"running"`` (PODT's running graph) or ``"transition"`` (each sample's PODT
+            prediction errors); see the module docstring.
         top_k, action_dim, predictor_hidden, ema, weighting: the PODT graph (see
             :class:`~smile_marl.coordination.podt.PODTConfig`).
     """
 
     tau: float = 0.5
     support: str = "dense"
+    target: str = "running"
     top_k: int = 2
     action_dim: int = 1
     predictor_hidden: Sequence[int] = (64,)
@@ -73,6 +88,8 @@ class APODTConfig(AttentionConfig):
         self.predictor_hidden = tuple(self.predictor_hidden)
         if self.support not in ("dense", "podt"):
             raise ValueError(f"support must be 'dense' or 'podt', got {self.support!r}")
+        if self.target not in ("running", "transition"):
+            raise ValueError(f"target must be 'running' or 'transition', got {self.target!r}")
         self.podt_config()  # validates top_k, ema, weighting
 
     def attention_config(self) -> AttentionConfig:
@@ -132,11 +149,30 @@ class APODT(CoordinationModule):
         return self.attention.coordinate(obs)
 
     # -- eq. 4 ---------------------------------------------------------------------------------
-    def alignment_loss(self, w_a: torch.Tensor) -> torch.Tensor:
-        """``mean_B ‖W_a − W_p‖₂`` for attention graphs ``w_a`` ``[*B, n, n]``."""
-        w_p = self.podt.target_graph().to(w_a.dtype).detach()
+    def alignment_loss(self, w_a: torch.Tensor, w_p: torch.Tensor | None = None) -> torch.Tensor:
+        """``mean_B ‖W_a − W_p‖₂`` for attention graphs ``w_a`` ``[*B, n, n]``; ``w_p``: the
+        target (``[n, n]`` or ``[*B, n, n]``; default: PODT's running graph)."""
+        if w_p is None:
+            w_p = self.podt.target_graph()
+        w_p = w_p.to(w_a.dtype).detach()
         diff = (w_a - w_p).flatten(-2)
         return torch.sqrt(diff.square().sum(-1) + 1e-12).mean()
+
+    @torch.no_grad()
+    def transition_target(self, td: TensorDictBase) -> torch.Tensor:
+        """``W_p`` per transition (``target="transition"``): ``[*B, n, n]``, rows sum to 1."""
+        err = self.podt._errors(td)
+        n = self.n_agents
+        if self.config.support == "podt":
+            support = torch.zeros(n, n, dtype=torch.bool, device=err.device)
+            support.scatter_(1, self.podt.neighbors.to(err.device), True)
+        else:
+            support = torch.ones(n, n, dtype=torch.bool, device=err.device)
+        others = support & self.podt.off_diagonal.to(err.device)
+        e = err.masked_fill(~others, 0.0)
+        own = 1.0 / support.sum(-1).to(err.dtype)  # [n]
+        rest = e / e.sum(-1, keepdim=True).clamp_min(1e-12) * (1.0 - own)[:, None]
+        return rest + torch.diag(own)
 
     # -- eq. 5 ---------------------------------------------------------------------------------
     def mix_gradients(
@@ -154,13 +190,23 @@ class APODT(CoordinationModule):
             The alignment loss (detached), for logging.
         """
         tau = self.tau if tau is None else float(tau)
+        w_p = None
+        if self.config.target == "transition":
+            if not isinstance(obs, TensorDictBase):
+                g = self.config.group
+                raise ValueError(
+                    "mix_gradients with target='transition' needs the TensorDict of the "
+                    f"transitions ({(g, 'observation')}, {(g, 'action')}, "
+                    f"{('next', g, 'observation')})"
+                )
+            w_p = self.transition_target(obs)
         if isinstance(obs, TensorDictBase):
             obs = obs.get(self.in_keys[0])
         self.check_observation(obs)
         params = [p for p in self.attention_parameters() if p.requires_grad]
         with torch.enable_grad():
             _, w_a = self.coordinate(obs)
-            loss = self.alignment_loss(w_a)
+            loss = self.alignment_loss(w_a, w_p)
             grads = torch.autograd.grad(loss, params, allow_unused=True)
         for p, g in zip(params, grads):
             g = torch.zeros_like(p) if g is None else g

@@ -8,6 +8,7 @@ A grid is a YAML file (``configs/grid/paper.yaml``)::
     methods: [ppo, apodt]      # names from the methods file (configs/grid/methods.yaml)
     seeds: [0, 1, 2]
     extra_seeds: {halfcheetah: {apodt: [3, 4]}}
+    method_frames: {ddpg: 300000}   # a smaller budget for a method, stated in the results
 
 and a method is a list of ``smile-train`` overrides (plus optional per-robot overrides) in the
 methods file. :func:`plan` lists the runs with their state: ``done`` (``eval.json`` written for
@@ -64,7 +65,7 @@ class RunSpec:
             return "partial"
         return "new"
 
-    def command(self, *, resume: bool) -> list[str]:
+    def command(self, *, resume: bool, threads: int | None = None) -> list[str]:
         return [
             sys.executable,
             "-m",
@@ -76,6 +77,7 @@ class RunSpec:
             f"run_dir={self.run_dir}",
             f"resume={'true' if resume else 'false'}",
             "logger=csv",
+            *([f"threads={threads}"] if threads else []),
         ]
 
 
@@ -87,6 +89,7 @@ class Grid:
     methods: list[str]
     seeds: list[int]
     extra_seeds: dict[str, dict[str, list[int]]] = field(default_factory=dict)
+    method_frames: dict[str, int] = field(default_factory=dict)
 
 
 def _load_yaml(path: Path, what: str) -> Any:
@@ -133,6 +136,7 @@ def load_grid(path: str | Path = DEFAULT_GRID, **changes: Any) -> Grid:
         methods=[str(m) for m in raw["methods"]],
         seeds=[int(s) for s in raw["seeds"]],
         extra_seeds=raw.get("extra_seeds") or {},
+        method_frames={str(k): int(v) for k, v in (raw.get("method_frames") or {}).items()},
     )
 
 
@@ -165,7 +169,7 @@ def plan(grid: Grid, methods: dict[str, dict[str, Any]]) -> list[RunSpec]:
                         env=env,
                         method=method,
                         seed=seed,
-                        frames=grid.frames,
+                        frames=grid.method_frames.get(method, grid.frames),
                         overrides=tuple(overrides),
                         run_dir=grid.root / f"{env}__{method}__{seed}",
                     )
@@ -196,7 +200,10 @@ def run_grid(
                 spec.run_dir.parent.mkdir(parents=True, exist_ok=True)
                 out = open(spec.run_dir.parent / f"{spec.name}.log", "a")
                 proc = subprocess.Popen(
-                    spec.command(resume=resume), stdout=out, stderr=subprocess.STDOUT, env=env
+                    spec.command(resume=resume, threads=threads),
+                    stdout=out,
+                    stderr=subprocess.STDOUT,
+                    env=env,
                 )
                 running[proc] = (spec, out, time.time())
                 log(f"  start  {spec.name} ({'resume' if resume else 'new'})")

@@ -201,3 +201,112 @@ def test_unknown_loss_is_a_config_error(tiny_cfg) -> None:
 
     with pytest.raises(ValueError, match=r"config algo\.loss: expected one of \['ppo', 'a2c'"):
         derive(tiny_cfg("algo.loss=sac"))
+
+
+def _cem_cfg(tiny_cfg, run_dir, **kw):
+    return tiny_cfg(
+        "env=hopper",
+        "env.view=robot",
+        "doi=none",
+        "algo=cem",
+        "algo.cem.population=4",
+        "total_frames=600",
+        *[f"{k}={v}" for k, v in kw.items()],
+        run_dir=run_dir,
+    )
+
+
+def test_cem_baseline_and_exact_resume(tiny_cfg, tmp_path, monkeypatch) -> None:
+    from smile_marl.algos import cem
+
+    full = train.run(_cem_cfg(tiny_cfg, tmp_path / "full"))
+    assert full["method"] == "cem" and full["frames"] >= 600
+    rows = list(csv.DictReader(open(tmp_path / "full" / "metrics.csv")))
+    assert [int(r["iteration"]) for r in rows] == list(range(1, len(rows) + 1))
+    assert all(r["charts/episodes"] == "4" for r in rows)
+
+    real, calls = cem._episodes, {"n": 0}
+
+    def dies_on_third(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt  # a kill after two generations (and their checkpoints)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(cem, "_episodes", dies_on_third)
+    with pytest.raises(KeyboardInterrupt):
+        train.run(_cem_cfg(tiny_cfg, tmp_path / "cut"))
+    monkeypatch.setattr(cem, "_episodes", real)
+    resumed = train.run(_cem_cfg(tiny_cfg, tmp_path / "cut", resume="true"))
+    assert resumed["returns"] == full["returns"] and resumed["frames"] == full["frames"]
+    cut = list(csv.DictReader(open(tmp_path / "cut" / "metrics.csv")))
+    strip = lambda rs: [(r["frames"], r["charts/episodic_return"]) for r in rs]  # noqa: E731
+    assert strip(cut) == strip(rows)
+
+
+def test_cem_config_errors(tiny_cfg, tmp_path) -> None:
+    from smile_marl.algos.config import derive
+
+    with pytest.raises(ValueError, match=r"config env\.view: expected robot with algo=cem"):
+        derive(tiny_cfg("algo=cem", "doi=none"))
+    with pytest.raises(ValueError, match=r"config algo\.cem\.population: expected an int >= 2"):
+        train.run(_cem_cfg(tiny_cfg, tmp_path / "r", **{"algo.cem.population": 1}))
+    assert not (tmp_path / "r").exists()
+
+
+def _ddpg_cfg(tiny_cfg, run_dir, **kw):
+    small = {
+        "algo.ddpg.learning_starts": 100,
+        "algo.ddpg.log_every": 100,
+        "algo.ddpg.batch_size": 32,
+        "algo.ddpg.hidden": "[16]",
+        "algo.ddpg.buffer_size": 1000,
+        "algo.checkpoint_every": 1,
+    }
+    return tiny_cfg(
+        "env=hopper",
+        "env.view=robot",
+        "doi=none",
+        "algo=ddpg",
+        "total_frames=600",
+        "env.max_cycles=100",
+        "threads=1",
+        *[f"{k}={v}" for k, v in {**small, **kw}.items()],
+        run_dir=run_dir,
+    )
+
+
+def test_ddpg_baseline_and_resume(tiny_cfg, tmp_path, monkeypatch) -> None:
+    from smile_marl.algos import ddpg
+
+    full = train.run(_ddpg_cfg(tiny_cfg, tmp_path / "full"))
+    assert full["method"] == "ddpg" and full["frames"] == 600
+    rows = list(csv.DictReader(open(tmp_path / "full" / "metrics.csv")))
+    assert [r["frames"] for r in rows] == ["100", "200", "300", "400", "500", "600"]
+    assert rows[0]["losses/value_loss"] != "" and math.isfinite(
+        float(rows[-1]["losses/value_loss"])
+    )
+
+    real, calls = ddpg._Buffer.add, {"n": 0}
+
+    def dies(self, *args):
+        calls["n"] += 1
+        if calls["n"] == 250:  # mid-run, after the checkpoints at 100 and 200 frames
+            raise KeyboardInterrupt
+        return real(self, *args)
+
+    monkeypatch.setattr(ddpg._Buffer, "add", dies)
+    with pytest.raises(KeyboardInterrupt):
+        train.run(_ddpg_cfg(tiny_cfg, tmp_path / "cut"))
+    monkeypatch.setattr(ddpg._Buffer, "add", real)
+    resumed = train.run(_ddpg_cfg(tiny_cfg, tmp_path / "cut", resume="true"))
+    assert resumed["frames"] == 600
+    assert resumed["returns"] == pytest.approx(full["returns"], rel=1e-5)
+
+
+def test_ddpg_config_errors(tiny_cfg, tmp_path) -> None:
+    with pytest.raises(ValueError, match=r"config algo\.ddpg\.batch_size: expected an int >= 1"):
+        train.run(_ddpg_cfg(tiny_cfg, tmp_path / "r", **{"algo.ddpg.batch_size": 0}))
+    with pytest.raises(ValueError, match=r"config algo\.ddpg\.polyak_tau: expected a number in"):
+        train.run(_ddpg_cfg(tiny_cfg, tmp_path / "r", **{"algo.ddpg.polyak_tau": 2.0}))
+    assert not (tmp_path / "r").exists()

@@ -168,3 +168,84 @@ def test_sparse_support_equals_dense_attention_masked_to_the_podt_graph() -> Non
     torch.testing.assert_close(att, ref)
     torch.testing.assert_close(enhanced, torch.cat([(ref.unsqueeze(-1) * V).flatten(-2), g], -1))
     assert ((att > 0).sum(-1) == 2).all()
+
+
+def _switching(batch: int, generator: torch.Generator) -> TensorDict:
+    """Agent 2 keeps its own state when agent 0's first feature is negative and jumps at random
+    when it is positive: who is unpredictable depends on the state."""
+    obs = torch.randn(batch, N, L + G, generator=generator)
+    act = torch.rand(batch, N, 1, generator=generator) * 2 - 1
+    nxt = obs.clone()
+    noisy = obs[:, 0, 0] > 0
+    nxt[noisy, 2, :L] = 3 * torch.randn(int(noisy.sum()), L, generator=generator)
+    return TensorDict(
+        {
+            ("joint", "observation"): obs,
+            ("joint", "action"): act,
+            ("next", "joint", "observation"): nxt,
+        },
+        batch_size=[batch],
+    )
+
+
+@pytest.mark.parametrize("support", ["dense", "podt"])
+def test_transition_target_rows(support: str) -> None:
+    torch.manual_seed(0)
+    m = coordination.make(
+        "apodt",
+        n_agents=N,
+        local_dim=L,
+        global_dim=G,
+        top_k=2,
+        support=support,
+        target="transition",
+    )
+    td = _switching(64, torch.Generator().manual_seed(1))
+    w_p = m.transition_target(td)
+    assert w_p.shape == (64, N, N)
+    torch.testing.assert_close(w_p.sum(-1), torch.ones(64, N))
+    size = N if support == "dense" else 3
+    torch.testing.assert_close(torch.diagonal(w_p, dim1=-2, dim2=-1), torch.full((64, N), 1 / size))
+    if support == "podt":
+        off = torch.ones(N, N, dtype=torch.bool)
+        off.scatter_(1, m.podt.neighbors, False)
+        assert (w_p[:, off] == 0).all()
+    with pytest.raises(ValueError, match="target='transition' needs the TensorDict"):
+        m.mix_gradients(td["joint", "observation"])
+
+
+def test_transition_target_makes_attention_state_dependent() -> None:
+    """Trained toward per-transition PODT errors, agent 0 attends to agent 2 more in the states
+    where agent 2 is unpredictable; with the running target, the attention cannot tell them."""
+    results = {}
+    for target in ("transition", "running"):
+        torch.manual_seed(0)
+        m = coordination.make(
+            "apodt",
+            n_agents=N,
+            local_dim=L,
+            global_dim=G,
+            top_k=N - 1,
+            target=target,
+            tau=1.0,
+            hidden=(32,),
+        )
+        opt_p = torch.optim.Adam(m.predictor_parameters(), lr=3e-3)
+        opt_a = torch.optim.Adam(m.attention_parameters(), lr=3e-3)
+        gen = torch.Generator().manual_seed(2)
+        for _ in range(150):
+            td = _switching(128, gen)
+            opt_p.zero_grad()
+            m.predictor_loss(td).backward()
+            opt_p.step()
+            m.update_doi(td)
+            opt_a.zero_grad()
+            m.mix_gradients(td)  # tau = 1: the alignment gradient alone
+            opt_a.step()
+        td = _switching(2000, torch.Generator().manual_seed(3))
+        with torch.no_grad():
+            _, w_a = m.coordinate(td["joint", "observation"])
+        noisy = td["joint", "observation"][:, 0, 0] > 0
+        results[target] = float(w_a[noisy, 0, 2].mean() - w_a[~noisy, 0, 2].mean())
+    assert results["transition"] > 0.1, results
+    assert abs(results["running"]) < 0.05, results

@@ -1,0 +1,244 @@
+"""The cross-entropy method (CEM), the paper's gradient-free baseline, on the whole robot.
+
+A linear policy ``a = tanh(W·ŝ + b)`` on the normalised robot state ``ŝ`` (running mean and
+variance of every state visited, as in ARS), with a diagonal Gaussian over ``θ = (W, b)``. Each
+generation samples ``population`` candidates ``θ_k = μ + σ·ε_k``, runs one episode of each, all at
+once, in the batched simulator (sub-env ``k`` plays candidate ``k``), and refits ``μ, σ`` to the
+``elite_fraction`` best, adding ``extra_std`` (decaying linearly to 0) to ``σ`` so the search
+does not collapse early. Frames are the robot steps of the episodes played.
+
+The run dir holds what ``smile-train`` writes for any method (resolved config, ``metrics.csv``,
+atomic checkpoints with exact resume, ``eval.json`` from the mean policy ``μ``, the curve).
+Configured by ``algo=cem`` (``configs/algo/cem.yaml``) with ``env.view=robot doi=none``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = ["CEMSettings", "run_cem"]
+
+
+@dataclass(frozen=True)
+class CEMSettings:
+    population: int
+    elite_fraction: float
+    init_std: float
+    extra_std: float
+
+    @property
+    def elites(self) -> int:
+        return max(1, round(self.population * self.elite_fraction))
+
+
+def cem_settings(cfg: Any) -> CEMSettings:
+    """``algo.cem.*``, validated; a ValueError names the key."""
+    from smile_marl.algos.config import _get
+
+    def num(key: str, low: float, high: float = math.inf) -> float:
+        v = _get(cfg, f"algo.cem.{key}")
+        if not isinstance(v, (int, float)) or isinstance(v, bool) or not low <= v <= high:
+            raise ValueError(
+                f"config algo.cem.{key}: expected a number in [{low}, {high}], got {v!r}"
+            )
+        return float(v)
+
+    pop = _get(cfg, "algo.cem.population")
+    if not isinstance(pop, int) or isinstance(pop, bool) or pop < 2:
+        raise ValueError(f"config algo.cem.population: expected an int >= 2, got {pop!r}")
+    return CEMSettings(
+        population=pop,
+        elite_fraction=num("elite_fraction", 1.0 / pop, 1.0),
+        init_std=num("init_std", 1e-6),
+        extra_std=num("extra_std", 0.0),
+    )
+
+
+class _Policy:
+    """``tanh(W ŝ + b)`` for a batch of parameter vectors ``θ [K, S·A + A]``."""
+
+    def __init__(self, state_dim: int, action_dim: int) -> None:
+        self.S, self.A = state_dim, action_dim
+        self.dim = state_dim * action_dim + action_dim
+
+    def __call__(self, theta: np.ndarray, s: np.ndarray) -> np.ndarray:
+        W = theta[:, : self.S * self.A].reshape(-1, self.A, self.S)
+        b = theta[:, self.S * self.A :]
+        return np.tanh(np.einsum("kas,ks->ka", W, s) + b)
+
+
+class _StateNorm:
+    def __init__(self, dim: int) -> None:
+        self.mean, self.var, self.count = np.zeros(dim), np.ones(dim), 1e-4
+
+    def update(self, x: np.ndarray) -> None:
+        n = x.shape[0]
+        if n == 0:
+            return
+        m, v = x.mean(0), x.var(0)
+        delta, total = m - self.mean, self.count + n
+        self.mean = self.mean + delta * n / total
+        self.var = (self.var * self.count + v * n + delta**2 * self.count * n / total) / total
+        self.count = total
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return np.clip((x - self.mean) / np.sqrt(self.var + 1e-8), -10.0, 10.0)
+
+
+def _episodes(env: Any, policy: _Policy, theta: np.ndarray, norm: _StateNorm, *, learn: bool):
+    """One episode per sub-env with candidate ``theta[k]``; returns (returns, lengths, states)."""
+    K = theta.shape[0]
+    env.reset()
+    state = env.state()
+    alive = np.ones(K, dtype=bool)
+    returns, lengths = np.zeros(K), np.zeros(K, dtype=np.int64)
+    seen = []
+    while alive.any():
+        if learn:
+            seen.append(state[alive])
+        action = policy(theta, norm(state)).astype(np.float64)
+        step = env.step(action)
+        returns[alive] += step.reward[alive]
+        lengths[alive] += 1
+        ended = step.terminated | step.truncated
+        alive &= ~ended
+        if ended.any():
+            env.reset(ended)  # keeps stepping legal; those sub-envs no longer count
+        state = env.state()
+    return returns, lengths, (np.concatenate(seen) if seen else np.zeros((0, state.shape[1])))
+
+
+def run_cem(cfg: Any, s: Any) -> dict[str, Any]:
+    """Train with CEM (``algo.loss=cem``); the run dir as ``smile-train``'s."""
+    from smile_marl.algos.logging import MetricLogger
+    from smile_marl.algos.train import _atomic_save, _plot, _progress, prepare_run_dir
+    from smile_marl.envs.batched import BatchedJointsEnv
+
+    c = cem_settings(cfg)  # before anything is written
+    run_dir, ckpt_path, resolved = prepare_run_dir(cfg, s)
+    env = BatchedJointsEnv(
+        s.env_id,
+        c.population,
+        seed=s.seed,
+        max_cycles=s.max_cycles,
+        nthread=s.threads,
+        **s.env_kwargs,
+    )
+    S, A = env.layout.state_dim, env.n_agents
+    policy = _Policy(S, A)
+    rng = np.random.default_rng(s.seed)
+    mu, sigma = np.zeros(policy.dim), np.full(policy.dim, c.init_std)
+    norm = _StateNorm(S)
+    gen, frames, elapsed = 0, 0, 0.0
+    logger = MetricLogger(
+        run_dir, s.logger, run_name=run_dir.name, config=resolved, resume=bool(cfg.resume)
+    )
+    if cfg.resume:
+        import torch
+
+        ck = torch.load(ckpt_path, weights_only=False)
+        mu, sigma, gen, frames, elapsed = (
+            ck["mu"],
+            ck["sigma"],
+            ck["generation"],
+            ck["frames"],
+            ck["elapsed"],
+        )
+        norm.mean, norm.var, norm.count = ck["norm"]
+        rng.bit_generator.state = ck["rng"]
+        logger.truncate(gen)
+
+    def checkpoint() -> None:
+        _atomic_save(
+            {
+                "generation": gen,
+                "frames": frames,
+                "elapsed": elapsed,
+                "mu": mu,
+                "sigma": sigma,
+                "norm": (norm.mean, norm.var, norm.count),
+                "rng": rng.bit_generator.state,
+                "env_id": s.env_id,
+                "method": s.method,
+                "loss": "cem",
+                "config": resolved,
+            },
+            ckpt_path,
+        )
+
+    last = None
+    while frames < s.total_frames:
+        t0 = time.perf_counter()
+        progress = min(1.0, frames / s.total_frames)
+        std = np.sqrt(sigma**2 + (c.extra_std * (1.0 - progress)) ** 2)
+        theta = mu + std * rng.standard_normal((c.population, policy.dim))
+        env.seed(s.seed + 1 + gen * c.population)  # new initial states every generation
+        returns, lengths, seen = _episodes(env, policy, theta, norm, learn=True)
+        norm.update(seen)
+        elite = theta[np.argsort(-returns)[: c.elites]]
+        mu, sigma = elite.mean(0), elite.std(0)
+        gen += 1
+        frames += int(lengths.sum())
+        dt = time.perf_counter() - t0
+        elapsed += dt
+        last = float(returns.mean())
+        logger.log(
+            {
+                "iteration": gen,
+                "frames": frames,
+                "time": round(elapsed, 3),
+                "charts/episodic_return": last,
+                "charts/episodic_length": float(lengths.mean()),
+                "charts/episodes": c.population,
+                "charts/SPS": lengths.sum() / dt,
+                "time/collect": dt,
+                "time/update": 0.0,
+            }
+        )
+        est = max(gen, math.ceil(s.total_frames / max(1, frames / gen)))
+        _progress(gen, est, frames, lengths.sum() / dt, last)
+        if gen % s.checkpoint_every == 0 or frames >= s.total_frames:
+            checkpoint()
+    sys.stderr.write("\n")
+    env.close()
+
+    eval_env = BatchedJointsEnv(
+        s.env_id,
+        s.eval_episodes,
+        seed=s.seed + 10_000,
+        max_cycles=s.max_cycles,
+        nthread=s.threads,
+        **s.env_kwargs,
+    )
+    rets, _, _ = _episodes(
+        eval_env, policy, np.repeat(mu[None], s.eval_episodes, 0), norm, learn=False
+    )
+    eval_env.close()
+    summary = {
+        "env": s.env_id,
+        "method": "cem",
+        "view": s.view,
+        "loss": "cem",
+        "seed": s.seed,
+        "frames": frames,
+        "episodes": s.eval_episodes,
+        "mean": float(rets.mean()),
+        "std": float(rets.std()),
+        "returns": rets.tolist(),
+    }
+    (run_dir / "eval.json").write_text(json.dumps(summary, indent=2))
+    logger.close()
+    _plot(run_dir)
+    print(
+        f"{s.env_id} cem seed={s.seed}: final evaluation return {summary['mean']:.1f} ± "
+        f"{summary['std']:.1f} over {s.eval_episodes} episodes ({frames:,} frames)\n"
+        f"run files: {run_dir}"
+    )
+    return summary

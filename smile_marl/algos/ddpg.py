@@ -1,0 +1,370 @@
+"""DDPG, the paper's off-policy baseline, on the whole robot, with TorchRL's ``DDPGLoss``.
+
+CleanRL's ``ddpg_continuous_action`` settings by default: 256×256 ReLU actor and critic, Adam
+(lr 3e-4), a replay buffer of up to 1M transitions, batches of 256, γ from the env config, target
+networks by Polyak averaging (τ = 0.005, TorchRL's ``SoftUpdate``), Gaussian exploration noise
+(std 0.1), uniform random actions for the first ``learning_starts`` frames, and **one gradient
+update per frame** (``num_envs`` robots step together and ``num_envs`` updates follow).
+
+The run dir is ``smile-train``'s: resolved config, ``metrics.csv`` (one row per ``log_every``
+frames), atomic checkpoints (networks, optimisers, the replay buffer, RNGs: resume continues the
+run), ``eval.json`` from the deterministic actor, the learning curve. Configured by
+``algo=ddpg`` (``configs/algo/ddpg.yaml``) with ``env.view=robot doi=none``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = ["DDPGSettings", "run_ddpg"]
+
+
+@dataclass(frozen=True)
+class DDPGSettings:
+    num_envs: int
+    buffer_size: int
+    batch_size: int
+    learning_starts: int
+    actor_lr: float
+    critic_lr: float
+    polyak_tau: float
+    exploration_noise: float
+    hidden: tuple[int, ...]
+    log_every: int
+
+
+def ddpg_settings(cfg: Any) -> DDPGSettings:
+    """``algo.ddpg.*``, validated; a ValueError names the key."""
+    from smile_marl.algos.config import _get
+
+    def integer(key: str, low: int) -> int:
+        v = _get(cfg, f"algo.ddpg.{key}")
+        if not isinstance(v, int) or isinstance(v, bool) or v < low:
+            raise ValueError(f"config algo.ddpg.{key}: expected an int >= {low}, got {v!r}")
+        return v
+
+    def num(key: str, low: float, high: float) -> float:
+        v = _get(cfg, f"algo.ddpg.{key}")
+        if not isinstance(v, (int, float)) or isinstance(v, bool) or not low < v <= high:
+            raise ValueError(
+                f"config algo.ddpg.{key}: expected a number in ({low}, {high}], got {v!r}"
+            )
+        return float(v)
+
+    hidden = _get(cfg, "algo.ddpg.hidden")
+    hidden = list(hidden) if hidden is not None else None
+    if not hidden or not all(isinstance(h, int) and h > 0 for h in hidden):
+        raise ValueError(
+            f"config algo.ddpg.hidden: expected a list of positive ints, got {hidden!r}"
+        )
+    return DDPGSettings(
+        num_envs=integer("num_envs", 1),
+        buffer_size=integer("buffer_size", 1),
+        batch_size=integer("batch_size", 1),
+        learning_starts=integer("learning_starts", 0),
+        actor_lr=num("actor_lr", 0.0, 1.0),
+        critic_lr=num("critic_lr", 0.0, 1.0),
+        polyak_tau=num("polyak_tau", 0.0, 1.0),
+        exploration_noise=num("exploration_noise", -1e-12, 10.0),
+        hidden=tuple(hidden),
+        log_every=integer("log_every", 1),
+    )
+
+
+def _mlp(in_dim: int, out_dim: int, hidden: tuple[int, ...]) -> Any:
+    from torch import nn
+
+    layers: list[nn.Module] = []
+    for h in hidden:
+        layers += [nn.Linear(in_dim, h), nn.ReLU()]
+        in_dim = h
+    layers.append(nn.Linear(in_dim, out_dim))
+    return nn.Sequential(*layers)
+
+
+class _Buffer:
+    """A preallocated ring buffer of transitions (torch tensors), sampled uniformly."""
+
+    def __init__(self, capacity: int, S: int, A: int) -> None:
+        import torch
+
+        self.obs = torch.zeros(capacity, S)
+        self.action = torch.zeros(capacity, A)
+        self.reward = torch.zeros(capacity, 1)
+        self.next_obs = torch.zeros(capacity, S)
+        self.terminated = torch.zeros(capacity, 1, dtype=torch.bool)
+        self.capacity, self.size, self.pos = capacity, 0, 0
+
+    def add(self, obs, action, reward, next_obs, terminated) -> None:
+        import torch
+
+        n = obs.shape[0]
+        idx = (torch.arange(n) + self.pos) % self.capacity
+        self.obs[idx], self.action[idx], self.next_obs[idx] = obs, action, next_obs
+        self.reward[idx, 0], self.terminated[idx, 0] = reward, terminated
+        self.pos = (self.pos + n) % self.capacity
+        self.size = min(self.capacity, self.size + n)
+
+    def sample(self, batch: int, generator: Any) -> Any:
+        import torch
+        from tensordict import TensorDict
+
+        i = torch.randint(self.size, (batch,), generator=generator)
+        term = self.terminated[i]
+        return TensorDict(
+            {
+                "observation": self.obs[i],
+                "action": self.action[i],
+                ("next", "observation"): self.next_obs[i],
+                ("next", "reward"): self.reward[i],
+                ("next", "terminated"): term,
+                ("next", "done"): term,  # truncation bootstraps: only termination ends the value
+            },
+            batch_size=[batch],
+        )
+
+    def state_dict(self) -> dict[str, Any]:
+        n = self.size
+        return {
+            "obs": self.obs[:n].clone(),
+            "action": self.action[:n].clone(),
+            "reward": self.reward[:n].clone(),
+            "next_obs": self.next_obs[:n].clone(),
+            "terminated": self.terminated[:n].clone(),
+            "size": n,
+            "pos": self.pos,
+        }
+
+    def load_state_dict(self, st: dict[str, Any]) -> None:
+        n = st["size"]
+        self.obs[:n], self.action[:n], self.reward[:n] = st["obs"], st["action"], st["reward"]
+        self.next_obs[:n], self.terminated[:n] = st["next_obs"], st["terminated"]
+        self.size, self.pos = n, st["pos"]
+
+
+def run_ddpg(cfg: Any, s: Any) -> dict[str, Any]:
+    """Train with DDPG (``algo.loss=ddpg``); the run dir as ``smile-train``'s."""
+    import torch
+    from tensordict.nn import TensorDictModule
+    from torch import nn
+    from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators
+
+    from smile_marl.algos.logging import MetricLogger
+    from smile_marl.algos.train import _atomic_save, _plot, _progress, prepare_run_dir
+    from smile_marl.envs.batched import BatchedJointsEnv
+
+    d = ddpg_settings(cfg)  # before anything is written
+    run_dir, ckpt_path, resolved = prepare_run_dir(cfg, s)
+    torch.set_num_threads(s.threads)
+    torch.manual_seed(s.seed)
+    env = BatchedJointsEnv(
+        s.env_id,
+        d.num_envs,
+        seed=s.seed,
+        max_cycles=s.max_cycles,
+        nthread=s.threads,
+        **s.env_kwargs,
+    )
+    S, A = env.layout.state_dim, env.n_agents
+    low, high = torch.as_tensor(env.ctrl_low).float(), torch.as_tensor(env.ctrl_high).float()
+    scale, bias = (high - low) / 2, (high + low) / 2
+
+    class Actor(nn.Module):
+        def __init__(self) -> None:
+            super().__init__()
+            self.net = _mlp(S, A, d.hidden)
+
+        def forward(self, obs: torch.Tensor) -> torch.Tensor:
+            return torch.tanh(self.net(obs)) * scale + bias
+
+    class Critic(nn.Module):
+        def __init__(self) -> None:
+            super().__init__()
+            self.net = _mlp(S + A, 1, d.hidden)
+
+        def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+            return self.net(torch.cat([obs, action], -1))
+
+    actor_net, critic_net = Actor(), Critic()
+    actor = TensorDictModule(actor_net, in_keys=["observation"], out_keys=["action"])
+    critic = TensorDictModule(
+        critic_net, in_keys=["observation", "action"], out_keys=["state_action_value"]
+    )
+    loss = DDPGLoss(actor, critic, delay_actor=True, delay_value=True, loss_function="l2")
+    loss.make_value_estimator(ValueEstimators.TD0, gamma=s.gamma)
+    target = SoftUpdate(loss, tau=d.polyak_tau)
+    actor_optim = torch.optim.Adam(loss.actor_network_params.values(True, True), lr=d.actor_lr)
+    critic_optim = torch.optim.Adam(loss.value_network_params.values(True, True), lr=d.critic_lr)
+    buffer = _Buffer(min(d.buffer_size, s.total_frames), S, A)
+    gen = torch.Generator().manual_seed(s.seed + 1)
+    rng = np.random.default_rng(s.seed)
+    logger = MetricLogger(
+        run_dir, s.logger, run_name=run_dir.name, config=resolved, resume=bool(cfg.resume)
+    )
+    frames, it, elapsed = 0, 0, 0.0
+    env.reset()
+    if cfg.resume:
+        ck = torch.load(ckpt_path, weights_only=False)
+        loss.load_state_dict(ck["loss"])
+        actor_optim.load_state_dict(ck["actor_optim"])
+        critic_optim.load_state_dict(ck["critic_optim"])
+        buffer.load_state_dict(ck["buffer"])
+        env.set_state(ck["engine"])
+        gen.set_state(ck["torch_gen"])
+        rng.bit_generator.state = ck["numpy_rng"]
+        torch.set_rng_state(ck["torch_rng"])
+        frames, it, elapsed = ck["frames"], ck["iteration"], ck["elapsed"]
+        logger.truncate(it)
+
+    def checkpoint() -> None:
+        _atomic_save(
+            {
+                "iteration": it,
+                "frames": frames,
+                "elapsed": elapsed,
+                "loss": loss.state_dict(),
+                "actor_optim": actor_optim.state_dict(),
+                "critic_optim": critic_optim.state_dict(),
+                "buffer": buffer.state_dict(),
+                "engine": env.get_state(),
+                "torch_gen": gen.get_state(),
+                "numpy_rng": rng.bit_generator.state,
+                "torch_rng": torch.get_rng_state(),
+                "env_id": s.env_id,
+                "method": s.method,
+                "loss_name": "ddpg",
+                "config": resolved,
+            },
+            ckpt_path,
+        )
+
+    ended_returns: list[float] = []
+    ended_lengths: list[int] = []
+    losses: dict[str, list[float]] = {"actor": [], "value": []}
+    t_row = time.perf_counter()
+    frames_row = frames
+    last = None
+    while frames < s.total_frames:
+        obs = torch.as_tensor(env.state(), dtype=torch.float32)
+        if frames < d.learning_starts:
+            action = torch.as_tensor(rng.uniform(env.ctrl_low, env.ctrl_high, (d.num_envs, A)))
+            action = action.float()
+        else:
+            with torch.no_grad():
+                action = actor_net(obs)
+            noise = torch.as_tensor(rng.standard_normal((d.num_envs, A)), dtype=torch.float32)
+            action = torch.clamp(action + noise * d.exploration_noise * scale, low, high)
+        step = env.step(action.numpy().astype(np.float64))
+        next_obs = torch.as_tensor(step.state, dtype=torch.float32)
+        buffer.add(
+            obs,
+            action,
+            torch.as_tensor(step.reward).float(),
+            next_obs,
+            torch.as_tensor(step.terminated),
+        )
+        ended = step.terminated | step.truncated
+        for k in np.flatnonzero(ended):
+            ended_returns.append(float(step.episode_return[k]))
+            ended_lengths.append(int(step.episode_length[k]))
+        if ended.any():
+            env.reset(ended)
+        frames += d.num_envs
+        if frames >= d.learning_starts and buffer.size >= d.batch_size:
+            for _ in range(d.num_envs):  # one update per frame
+                out = loss(buffer.sample(d.batch_size, gen))
+                critic_optim.zero_grad()
+                actor_optim.zero_grad()
+                out["loss_value"].backward()
+                out["loss_actor"].backward()  # before any step: both graphs read the weights
+                critic_optim.step()
+                actor_optim.step()
+                target.step()
+                losses["actor"].append(float(out["loss_actor"].detach()))
+                losses["value"].append(float(out["loss_value"].detach()))
+        if frames - frames_row >= d.log_every or frames >= s.total_frames:
+            dt = time.perf_counter() - t_row
+            elapsed += dt
+            it += 1
+            if ended_returns:
+                last = float(np.mean(ended_returns))
+            logger.log(
+                {
+                    "iteration": it,
+                    "frames": frames,
+                    "time": round(elapsed, 3),
+                    "charts/episodic_return": float(np.mean(ended_returns))
+                    if ended_returns
+                    else None,
+                    "charts/episodic_length": float(np.mean(ended_lengths))
+                    if ended_lengths
+                    else None,
+                    "charts/episodes": len(ended_returns),
+                    "charts/SPS": (frames - frames_row) / dt,
+                    "charts/learning_rate": d.actor_lr,
+                    "losses/policy_loss": float(np.mean(losses["actor"]))
+                    if losses["actor"]
+                    else None,
+                    "losses/value_loss": float(np.mean(losses["value"]))
+                    if losses["value"]
+                    else None,
+                }
+            )
+            est = math.ceil(s.total_frames / d.log_every)
+            _progress(it, est, frames, (frames - frames_row) / dt, last)
+            ended_returns, ended_lengths = [], []
+            losses = {"actor": [], "value": []}
+            if it % s.checkpoint_every == 0 or frames >= s.total_frames:
+                checkpoint()
+            t_row, frames_row = time.perf_counter(), frames
+    sys.stderr.write("\n")
+    env.close()
+
+    eval_env = BatchedJointsEnv(
+        s.env_id,
+        s.eval_episodes,
+        seed=s.seed + 10_000,
+        max_cycles=s.max_cycles,
+        nthread=s.threads,
+        **s.env_kwargs,
+    )
+    eval_env.reset()
+    K = s.eval_episodes
+    alive, rets = np.ones(K, dtype=bool), np.zeros(K)
+    while alive.any():
+        with torch.no_grad():
+            a = actor_net(torch.as_tensor(eval_env.state(), dtype=torch.float32))
+        st = eval_env.step(a.numpy().astype(np.float64))
+        rets[alive] += st.reward[alive]
+        done = st.terminated | st.truncated
+        alive &= ~done
+        if done.any():
+            eval_env.reset(done)
+    eval_env.close()
+    summary = {
+        "env": s.env_id,
+        "method": "ddpg",
+        "view": s.view,
+        "loss": "ddpg",
+        "seed": s.seed,
+        "frames": frames,
+        "episodes": K,
+        "mean": float(rets.mean()),
+        "std": float(rets.std()),
+        "returns": rets.tolist(),
+    }
+    (run_dir / "eval.json").write_text(json.dumps(summary, indent=2))
+    logger.close()
+    _plot(run_dir)
+    print(
+        f"{s.env_id} ddpg seed={s.seed}: final evaluation return {summary['mean']:.1f} ± "
+        f"{summary['std']:.1f} over {K} episodes ({frames:,} frames)\nrun files: {run_dir}"
+    )
+    return summary
