@@ -4,7 +4,7 @@ critic: decentralized
 kwargs:
   tau: 0.5
   top_k: auto            # links per joint: auto = min(2, n_joints - 1), or an int
-  target: running         # running: PODT's running graph; transition: each sample's PODT errors
+  target: transition      # transition: each sample's PODT errors (state-dependent); running: PODT's running graph
   support: podt           # podt: attend over the PODT links (O(n*k)); dense: all pairs (O(n^2))
   feature_dim: 16
   key_dim: 8
