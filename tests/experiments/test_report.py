@@ -50,8 +50,8 @@ def test_tables_cis_and_files(tmp_path: Path) -> None:
         == 1200
     )
     assert (out / "curves" / "hopper__ippo__1.csv").is_file()  # unfinished runs keep their curve
-    for name in ("curves_hopper.png", "final_returns.png", "summary.md"):
-        assert (out / name).stat().st_size > 1000 or name == "summary.md"
+    for name in ("curves_hopper.png", "final_returns.png", "README.md"):
+        assert (out / name).stat().st_size > 1000
 
     mean, lo, hi = final_ci([1000.0, 1200.0, 1400.0])
     assert mean == pytest.approx(1200.0) and 1000 <= lo < 1200 < hi <= 1400
@@ -74,3 +74,17 @@ def test_ci_edge_cases() -> None:
 def test_bad_root(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match=r"runs root .*: not a folder"):
         collect(tmp_path / "missing")
+
+
+def test_reading_survives_regeneration(tmp_path: Path) -> None:
+    root = tmp_path / "runs"
+    _fake_run(root, "hopper", "ppo", 0, 10.0)
+    out = tmp_path / "results"
+    write_results(collect(root), out)
+    md = out / "README.md"
+    md.write_text(md.read_text().replace("(to write)", "PPO wins, frankly."))
+    _fake_run(root, "hopper", "ppo", 1, 20.0)
+    write_results(collect(root), out)
+    text = md.read_text()
+    assert "PPO wins, frankly." in text and "| hopper | ppo | 2/2 |" in text
+    assert "![hopper](curves_hopper.png)" in text
