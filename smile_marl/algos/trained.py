@@ -37,6 +37,8 @@ class TrainedRun:
     agents: list[str]
     group: str
     frames: int
+    coordination: Any = None  # the policy's coordination module and Gaussian head, for act()
+    head: Any = None
 
     @property
     def env_id(self) -> str:
@@ -58,25 +60,50 @@ class TrainedRun:
         back over the joints.
         """
         import torch
+
+        obs, st = self._inputs(observations, state)
+        with torch.no_grad():
+            if self.normalizer is not None:
+                obs, st = self.normalizer._normalize(0, obs), self.normalizer._normalize(1, st)
+            # The policy's deterministic action is its Gaussian's mean: the coordination module
+            # and the head, called directly (the TensorDict path costs ~15x more per step).
+            enhanced, doi = self.coordination.coordinate(obs)
+            loc, _ = self.head(enhanced)
+        return self._outputs(loc, doi)
+
+    def act_reference(
+        self, observations: dict[str, np.ndarray], state: np.ndarray
+    ) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        """:meth:`act` through the full TorchRL policy (TensorDict, exploration type): slower,
+        the same result; kept to check :meth:`act`."""
+        import torch
         from tensordict import TensorDict
         from torchrl.envs import ExplorationType, set_exploration_type
+
+        obs, st = self._inputs(observations, state)
+        td = TensorDict({(self.group, "observation"): obs, "state": st}, batch_size=[1])
+        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+            if self.normalizer is not None:
+                td = self.normalizer._call(td)
+            td = self.policy(td)
+        return self._outputs(td.get((self.group, "action")), td.get((self.group, "doi")))
+
+    def _inputs(self, observations: dict[str, np.ndarray], state: np.ndarray) -> tuple[Any, Any]:
+        import torch
 
         missing = [a for a in self.agents if a not in observations]
         if missing:
             raise ValueError(f"observations: missing agent(s) {missing}; expected {self.agents}")
         st = torch.as_tensor(np.asarray(state, dtype=np.float32))[None]
         if self.group == "robot":
-            obs = st[:, None, :]
-        else:
-            obs = torch.as_tensor(np.stack([observations[a] for a in self.agents]))[None]
-        td = TensorDict({(self.group, "observation"): obs, "state": st}, batch_size=[1])
-        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-            if self.normalizer is not None:
-                td = self.normalizer._call(td)
-            td = self.policy(td)
-        action = td.get((self.group, "action"))[0].reshape(-1).numpy().astype(np.float32)
-        doi = td.get((self.group, "doi"))[0].numpy().astype(np.float64)
-        return {a: action[i : i + 1] for i, a in enumerate(self.agents)}, doi
+            return st[:, None, :], st
+        return torch.as_tensor(np.stack([observations[a] for a in self.agents]))[None], st
+
+    def _outputs(self, action: Any, doi: Any) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        a = action[0].reshape(-1).numpy().astype(np.float32)
+        return {k: a[i : i + 1] for i, k in enumerate(self.agents)}, doi[0].numpy().astype(
+            np.float64
+        )
 
 
 def load_trained(run_dir: str | Path, *, checkpoint: str | Path | None = None) -> TrainedRun:
@@ -178,6 +205,8 @@ def load_trained(run_dir: str | Path, *, checkpoint: str | Path | None = None) -
         agents=list(env.possible_agents),
         group=group,
         frames=int(ck.get("frames", 0)),
+        coordination=mods.coordination,
+        head=mods.policy.module[0].module[1].module,  # TensorDictSequential(coord, LocScale)
     )
 
 
