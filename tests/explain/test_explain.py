@@ -124,11 +124,11 @@ def test_posture_labels_agree_with_contacts(trained) -> None:
 @pytest.mark.parametrize("env_name", ENVS)
 def test_every_robot(trained, tmp_path: Path, env_name: str) -> None:
     out = tmp_path / "out"
-    summary = explain(
-        trained(env_name, "podt"), out=out, renderer="schematic", max_steps=20, **FAST
-    )
-    assert summary["renderer"] == "schematic"
+    summary = explain(trained(env_name, "podt"), out=out, renderer="auto", max_steps=20, **FAST)
+    assert summary["renderer"] in ("gl", "schematic")  # gl where a context can be made
     _not_blank(out / "postures.png")
+    for frame in (out / "frames").iterdir():
+        _not_blank(frame)
     if env_name in ("swimmer", "many_swimmer"):
         assert set(summary["postures"]) == {"swimming"}
     assert summary["notes"] and "PODT" in " ".join(summary["notes"])
