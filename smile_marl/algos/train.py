@@ -16,6 +16,7 @@ deterministic evaluation (``eval.json``) and a learning curve (``learning_curve.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import json
 import math
@@ -369,11 +370,20 @@ def run(cfg: Any) -> dict[str, Any]:
         for _ in range(s.epochs):
             for idx in torch.randperm(n, generator=perm_gen).split(s.minibatch_size):
                 mb = data[idx.to(device)]
-                out = loss(mb)
+                single = s.method == "apodt" and coord.tau < 1.0  # eq. 5 in one backward
+                with coord.capture_attention() if single else contextlib.nullcontext() as cap:
+                    out = loss(mb)
                 total = sum(v for k, v in out.items() if k.startswith("loss_"))
+                single = single and bool(cap)
+                if single:
+                    align = coord.single_pass_alignment(cap[0], mb)
+                    total = total + coord.single_pass_coefficient * align
                 optim.zero_grad()
                 total.backward()
-                if s.method == "apodt":
+                if single:
+                    coord.finish_single_pass()
+                    stats["al"].append(float(align.detach()))
+                elif s.method == "apodt":
                     stats["al"].append(float(coord.mix_gradients(mb)))
                 torch.nn.utils.clip_grad_norm_(ppo_params, s.max_grad_norm)
                 optim.step()

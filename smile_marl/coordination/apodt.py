@@ -43,7 +43,8 @@ Example:
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import contextlib
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import torch
@@ -145,8 +146,53 @@ class APODT(CoordinationModule):
 
     def coordinate(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         if self.config.support == "podt":
-            return self.attention.coordinate_on(obs, self.podt.neighbors)
-        return self.attention.coordinate(obs)
+            out = self.attention.coordinate_on(obs, self.podt.neighbors)
+        else:
+            out = self.attention.coordinate(obs)
+        captured = self.__dict__.get("_captured")
+        if captured is not None and not captured and out[1].requires_grad:
+            captured.append(out[1])
+        return out
+
+    @contextlib.contextmanager
+    def capture_attention(self) -> Iterator[list[torch.Tensor]]:
+        """Within the block, the first ``W_a`` computed with gradients is appended to the
+        yielded list: the policy loss's own attention, for :meth:`single_pass_alignment`."""
+        self.__dict__["_captured"] = captured = []
+        try:
+            yield captured
+        finally:
+            self.__dict__["_captured"] = None
+
+    def alignment_target(self, td: TensorDictBase | None = None) -> torch.Tensor:
+        """``W_p`` as configured: per transition of ``td`` or PODT's running graph."""
+        if self.config.target == "transition":
+            if td is None:
+                raise ValueError("target='transition' needs the transitions' TensorDict")
+            return self.transition_target(td)
+        return self.podt.target_graph()
+
+    def single_pass_alignment(self, w_a: torch.Tensor, td: TensorDictBase) -> torch.Tensor:
+        """Eq. 5 in one backward pass with the policy loss: returns ``loss_{a→p}``; add
+        ``c · loss_{a→p}`` (``c =`` :attr:`single_pass_coefficient` ``= τ / (1 − τ)``) to the
+        policy loss before ``backward()``; then :meth:`finish_single_pass` scales the attention
+        gradients by ``1 − τ``. Together:
+        ``(1 − τ)·∂L_policy/∂θ + τ·∂loss_{a→p}/∂θ`` for attention parameters (eq. 5), plain
+        gradients elsewhere (``loss_{a→p}`` depends only on attention parameters), and one
+        attention pass fewer than :meth:`mix_gradients`. ``w_a``: the policy loss's own
+        attention (:meth:`capture_attention`). Needs ``τ < 1``."""
+        if self.tau >= 1.0:
+            raise ValueError("single_pass_alignment needs tau < 1; use mix_gradients")
+        return self.alignment_loss(w_a, self.alignment_target(td))
+
+    @property
+    def single_pass_coefficient(self) -> float:
+        return self.tau / (1.0 - self.tau)
+
+    def finish_single_pass(self) -> None:
+        for p in self.attention_parameters():
+            if p.grad is not None:
+                p.grad.mul_(1.0 - self.tau)
 
     # -- eq. 4 ---------------------------------------------------------------------------------
     def alignment_loss(self, w_a: torch.Tensor, w_p: torch.Tensor | None = None) -> torch.Tensor:
@@ -190,16 +236,14 @@ class APODT(CoordinationModule):
             The alignment loss (detached), for logging.
         """
         tau = self.tau if tau is None else float(tau)
-        w_p = None
-        if self.config.target == "transition":
-            if not isinstance(obs, TensorDictBase):
-                g = self.config.group
-                raise ValueError(
-                    "mix_gradients with target='transition' needs the TensorDict of the "
-                    f"transitions ({(g, 'observation')}, {(g, 'action')}, "
-                    f"{('next', g, 'observation')})"
-                )
-            w_p = self.transition_target(obs)
+        if self.config.target == "transition" and not isinstance(obs, TensorDictBase):
+            g = self.config.group
+            raise ValueError(
+                "mix_gradients with target='transition' needs the TensorDict of the "
+                f"transitions ({(g, 'observation')}, {(g, 'action')}, "
+                f"{('next', g, 'observation')})"
+            )
+        w_p = self.alignment_target(obs if isinstance(obs, TensorDictBase) else None)
         if isinstance(obs, TensorDictBase):
             obs = obs.get(self.in_keys[0])
         self.check_observation(obs)

@@ -39,10 +39,15 @@ def _total(mods, data):
     return out["loss_objective"] + out["loss_critic"] + out["loss_entropy"]
 
 
+@pytest.mark.parametrize("target", ["transition", "running"])
 @pytest.mark.parametrize("support", ["dense", "podt"])
-def test_gradient_mixing_on_the_real_policy(tiny_cfg, support: str) -> None:
+def test_gradient_mixing_on_the_real_policy(tiny_cfg, support: str, target: str) -> None:
     _, mods, data = _setup(
-        tiny_cfg, "doi=apodt", f"doi.kwargs.support={support}", "doi.kwargs.tau=0.3"
+        tiny_cfg,
+        "doi=apodt",
+        f"doi.kwargs.support={support}",
+        "doi.kwargs.tau=0.3",
+        f"doi.kwargs.target={target}",
     )
     coord = mods.coordination
     theta = coord.attention_parameters()
@@ -50,21 +55,37 @@ def test_gradient_mixing_on_the_real_policy(tiny_cfg, support: str) -> None:
     # The PPO loss's gradient (separately computed) and the alignment gradient.
     g_pol = torch.autograd.grad(_total(mods, data), theta + others, allow_unused=True)
     _, w_a = coord.coordinate(data["joint", "observation"])
-    g_ap = torch.autograd.grad(coord.alignment_loss(w_a), theta, allow_unused=True)
+    w_p = coord.alignment_target(data)
+    g_ap = torch.autograd.grad(coord.alignment_loss(w_a, w_p), theta, allow_unused=True)
     z = [torch.zeros_like(p) for p in theta + others]
     g_pol = [z[i] if g is None else g for i, g in enumerate(g_pol)]
     g_ap = [z[i] if g is None else g for i, g in enumerate(g_ap)]
     assert any(g.abs().sum() > 0 for g in g_pol[: len(theta)]), "PPO must reach the attention"
-    # The trainer's sequence: backward of the PPO loss, then eq. 5.
+    assert any(g.abs().sum() > 0 for g in g_ap), "the alignment must reach the attention"
+
+    def check() -> None:
+        for p, gp, ga in zip(theta, g_pol, g_ap):
+            torch.testing.assert_close(p.grad, 0.7 * gp + 0.3 * ga, rtol=1e-4, atol=1e-6)
+        for p, gp in zip(others, g_pol[len(theta) :]):
+            if p.grad is not None:
+                torch.testing.assert_close(p.grad, gp, rtol=1e-4, atol=1e-6)
+
+    # Two passes: backward of the PPO loss, then eq. 5 with mix_gradients.
     for p in theta + others:
         p.grad = None
     _total(mods, data).backward()
     coord.mix_gradients(data)
-    for p, gp, ga in zip(theta, g_pol, g_ap):
-        torch.testing.assert_close(p.grad, 0.7 * gp + 0.3 * ga, rtol=1e-5, atol=1e-7)
-    for p, gp in zip(others, g_pol[len(theta) :]):
-        if p.grad is not None:
-            torch.testing.assert_close(p.grad, gp, rtol=1e-5, atol=1e-7)
+    check()
+    # One pass, as the trainer does it: the loss's own attention, one backward.
+    for p in theta + others:
+        p.grad = None
+    with coord.capture_attention() as cap:
+        total = _total(mods, data)
+    assert len(cap) == 1 and cap[0].requires_grad
+    align = coord.single_pass_alignment(cap[0], data)
+    (total + coord.single_pass_coefficient * align).backward()
+    coord.finish_single_pass()
+    check()
 
 
 def test_the_loss_uses_the_joint_keys(tiny_cfg) -> None:

@@ -1,0 +1,86 @@
+"""Cost of one A-PODT minibatch update: eq. 5 in two passes (mix_gradients) against one pass
+(the loss's own attention, one backward), side by side on the same minibatch.
+
+    python benchmarks/apodt_update.py [--minibatch 512] [--rounds 7]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import torch
+from hydra import compose, initialize_config_dir
+
+import smile_marl
+from smile_marl.algos.config import derive
+from smile_marl.algos.ppo import build_ppo
+from smile_marl.algos.train import CONFIG_DIR
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--minibatch", type=int, default=512)
+    ap.add_argument("--rounds", type=int, default=7)
+    ap.add_argument("--reps", type=int, default=10)
+    args = ap.parse_args()
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
+        s = derive(compose("config", overrides=["doi=apodt"]))
+    torch.set_num_threads(s.threads)
+    env = smile_marl.make_torchrl_env(s.env_id, num_envs=args.minibatch // 16, seed=0)
+    mods = build_ppo(
+        n_agents=env.n_group_agents,
+        local_dim=env.layout.local_dim,
+        global_dim=env.layout.global_dim,
+        state_dim=env.layout.state_dim,
+        action_dim=1,
+        adjacency=torch.as_tensor(env.decomposition.adjacency),
+        s=s,
+    )
+    with torch.no_grad():
+        data = env.rollout(16, mods.policy, break_when_any_done=False)
+        mods.loss.value_estimator(
+            data,
+            params=mods.loss.critic_network_params,
+            target_params=mods.loss.target_critic_network_params,
+        )
+    mb = data.reshape(-1)
+    coord, loss = mods.coordination, mods.loss
+
+    def total(out):
+        return sum(v for k, v in out.items() if k.startswith("loss_"))
+
+    def two_pass():
+        loss.zero_grad()
+        total(loss(mb)).backward()
+        coord.mix_gradients(mb)
+
+    def one_pass():
+        loss.zero_grad()
+        with coord.capture_attention() as cap:
+            t = total(loss(mb))
+        (t + coord.single_pass_coefficient * coord.single_pass_alignment(cap[0], mb)).backward()
+        coord.finish_single_pass()
+
+    times = {"two passes (mix_gradients)": [], "one pass": []}
+    for f in (two_pass, one_pass):
+        f()  # warm up
+    for _ in range(args.rounds):
+        for name, f in zip(times, (two_pass, one_pass)):
+            t0 = time.perf_counter()
+            for _ in range(args.reps):
+                f()
+            times[name].append((time.perf_counter() - t0) / args.reps * 1e3)
+    base = statistics.median(times["two passes (mix_gradients)"])
+    print(
+        f"A-PODT minibatch update, HalfCheetah, minibatch {mb.numel()}, target={s.doi_kwargs['target']}, "
+        f"{s.threads} threads; median of {args.rounds} rounds"
+    )
+    print("| procedure | ms per minibatch update | ratio |\n| --- | --- | --- |")
+    for name, v in times.items():
+        print(f"| {name} | {statistics.median(v):.1f} | {statistics.median(v) / base:.2f}× |")
+
+
+if __name__ == "__main__":
+    main()
