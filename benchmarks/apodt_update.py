@@ -74,8 +74,8 @@ def main() -> None:
             times[name].append((time.perf_counter() - t0) / args.reps * 1e3)
     base = statistics.median(times["two passes (mix_gradients)"])
     print(
-        f"A-PODT minibatch update, HalfCheetah, minibatch {mb.numel()}, target={s.doi_kwargs['target']}, "
-        f"{s.threads} threads; median of {args.rounds} rounds"
+        f"A-PODT minibatch update, HalfCheetah, minibatch {mb.numel()}, "
+        f"target={s.doi_kwargs['target']}, {s.threads} threads; median of {args.rounds} rounds"
     )
     print("| procedure | ms per minibatch update | ratio |\n| --- | --- | --- |")
     for name, v in times.items():
