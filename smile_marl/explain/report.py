@@ -234,8 +234,10 @@ def _write_video(frames: list[np.ndarray], fps: float, out: Path) -> list[str]:
     try:
         import imageio.v3 as iio
 
-        even = [f[: f.shape[0] // 2 * 2, : f.shape[1] // 2 * 2] for f in frames]  # yuv420p
-        iio.imwrite(out / "episode.mp4", np.stack(even), fps=fps, codec="libx264")
+        h, w = frames[0].shape[:2]
+        ph, pw = -h % 16, -w % 16  # H.264 macro blocks: pad with the edge, no resampling
+        padded = np.stack([np.pad(f, ((0, ph), (0, pw), (0, 0)), mode="edge") for f in frames])
+        iio.imwrite(out / "episode.mp4", padded, fps=fps, codec="libx264")
     except Exception as err:  # noqa: BLE001 - a broken encoder must not cost the report
         (out / "episode.mp4").unlink(missing_ok=True)
         notes.append(f"no episode.mp4: the video encoder failed ({type(err).__name__}: {err})")

@@ -64,6 +64,17 @@ def test_files_pictures_and_summary(trained, tmp_path: Path) -> None:
         assert p["links"]["bidirectional"] == len(p["links"]["bidirectional_pairs"])
 
 
+def test_mp4_where_an_encoder_is_installed(tmp_path: Path) -> None:
+    pytest.importorskip("imageio_ffmpeg")  # in the test extra
+    import imageio.v3 as iio
+
+    frames = [np.full((121, 161, 3), 40 * k, dtype=np.uint8) for k in range(6)]
+    assert report._write_video(frames, 10.0, tmp_path) == []
+    video = iio.imread(tmp_path / "episode.mp4")
+    assert video.shape[0] == 6 and video.shape[1] >= 121 and video.shape[2] >= 161
+    assert Image.open(tmp_path / "episode.gif").n_frames == 6
+
+
 def test_overlay_marks_the_projected_joints(trained) -> None:
     """The drawn joint markers land where the schematic draws the joints."""
     run = load_trained(trained("halfcheetah", "apodt"))
