@@ -3,7 +3,7 @@
 root: runs/grid
 frames: 1000000
 envs: [halfcheetah, hopper, walker2d, swimmer]
-methods: [ppo, ddpg, a2c, reinforce, cem, ippo, mappo, attention, podt, apodt]
+methods: [ppo, ippo, apodt, mappo, podt, cem, a2c, reinforce, attention, ddpg]  # cheap first
 seeds: [0, 1, 2]
 extra_seeds:              # env -> method -> more seeds
   halfcheetah: {apodt: [3, 4], ppo: [3, 4], ippo: [3, 4]}
