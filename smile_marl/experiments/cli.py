@@ -83,7 +83,7 @@ def main(argv: list[str] | None = None) -> None:
             outcome = run_grid(runs, jobs=args.jobs, threads=args.threads)
         except KeyboardInterrupt:
             raise SystemExit(130) from None
-        failed = [k for k, v in outcome.items() if v != "done"]
+        failed = [k for k, v in outcome.items() if v not in ("done", "running elsewhere")]
         if failed:
             raise SystemExit(f"smile-grid: {len(failed)} run(s) failed: {failed}; see their .log")
         print(f"smile-grid: all {len(outcome)} runs done in {grid.root}")

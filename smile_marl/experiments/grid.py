@@ -15,7 +15,8 @@ methods file. :func:`plan` lists the runs with their state: ``done`` (``eval.jso
 the grid's frames), ``partial`` (a checkpoint: resumed with ``resume=true``) or ``new``.
 :func:`run_grid` runs what is not done, ``jobs`` at a time, each a ``smile-train`` process with
 its output in ``<root>/<name>.log``; an interrupted grid (Ctrl-C, a killed machine) loses at most
-the iterations since each run's last checkpoint, and the next ``run_grid`` resumes it.
+the iterations since each run's last checkpoint, and the next ``run_grid`` resumes it. A run
+another live ``smile-grid`` is running (its ``.<run>.lock`` names a live process) is skipped.
 """
 
 from __future__ import annotations
@@ -50,6 +51,26 @@ class RunSpec:
     @property
     def name(self) -> str:
         return self.run_dir.name
+
+    @property
+    def lock(self) -> Path:
+        return self.run_dir.parent / f".{self.name}.lock"
+
+    def running_elsewhere(self) -> bool:
+        """Another live ``smile-grid`` process runs this run (its lock file names a live pid)."""
+        try:
+            pid = int(self.lock.read_text().strip())
+        except (OSError, ValueError):
+            return False
+        if pid == os.getpid():
+            return False
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False  # a stale lock from a killed grid
+        except PermissionError:
+            return True
+        return True
 
     def state(self) -> str:
         """``done``, ``partial`` or ``new``."""
@@ -196,8 +217,13 @@ def run_grid(
         while todo or running:
             while todo and len(running) < jobs:
                 spec = todo.pop(0)
+                if spec.running_elsewhere():
+                    outcome[spec.name] = "running elsewhere"
+                    log(f"  skip   {spec.name} (another smile-grid is running it)")
+                    continue
                 resume = spec.state() == "partial"
                 spec.run_dir.parent.mkdir(parents=True, exist_ok=True)
+                spec.lock.write_text(str(os.getpid()))
                 out = open(spec.run_dir.parent / f"{spec.name}.log", "a")
                 proc = subprocess.Popen(
                     spec.command(resume=resume, threads=threads),
@@ -211,6 +237,7 @@ def run_grid(
             for proc in [p for p in running if p.poll() is not None]:
                 spec, out, t0 = running.pop(proc)
                 out.close()
+                spec.lock.unlink(missing_ok=True)
                 ok = proc.returncode == 0 and spec.state() == "done"
                 outcome[spec.name] = "done" if ok else f"failed (exit {proc.returncode})"
                 minutes = (time.time() - t0) / 60
@@ -225,6 +252,7 @@ def run_grid(
             except subprocess.TimeoutExpired:
                 proc.kill()
             out.close()
+            spec.lock.unlink(missing_ok=True)
             outcome[spec.name] = "interrupted"
         raise
     return outcome

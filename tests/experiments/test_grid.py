@@ -130,3 +130,21 @@ def test_failed_run_is_reported(tmp_path: Path) -> None:
     outcome = G.run_grid(runs, log=lambda *_: None)
     assert outcome["hopper__broken__0"].startswith("failed")
     assert "config algo.minibatch_size" in (tmp_path / "r" / "hopper__broken__0.log").read_text()
+
+
+def test_a_run_locked_by_a_live_grid_is_skipped(tmp_path: Path) -> None:
+    gfile, mfile = _files(tmp_path)
+    runs = G.plan(G.load_grid(gfile), G.load_methods(mfile))
+    runs[0].run_dir.parent.mkdir(parents=True)
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        runs[0].lock.write_text(str(sleeper.pid))
+        assert runs[0].running_elsewhere()
+        said: list[str] = []
+        outcome = G.run_grid(runs[:1], log=said.append)
+        assert outcome == {runs[0].name: "running elsewhere"}
+        assert not runs[0].run_dir.exists()
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+    assert not runs[0].running_elsewhere()  # a dead pid: a stale lock, ignored
