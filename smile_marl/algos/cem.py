@@ -14,7 +14,6 @@ Configured by ``algo=cem`` (``configs/algo/cem.yaml``) with ``env.view=robot doi
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
@@ -22,6 +21,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from smile_marl.algos.episodes import batched_env, finish_run, play_episodes, summary
 
 __all__ = ["CEMSettings", "run_cem"]
 
@@ -92,45 +93,19 @@ class _StateNorm:
         return np.clip((x - self.mean) / np.sqrt(self.var + 1e-8), -10.0, 10.0)
 
 
-def _episodes(env: Any, policy: _Policy, theta: np.ndarray, norm: _StateNorm, *, learn: bool):
-    """One episode per sub-env with candidate ``theta[k]``; returns (returns, lengths, states)."""
-    K = theta.shape[0]
-    env.reset()
-    state = env.state()
-    alive = np.ones(K, dtype=bool)
-    returns, lengths = np.zeros(K), np.zeros(K, dtype=np.int64)
-    seen = []
-    while alive.any():
-        if learn:
-            seen.append(state[alive])
-        action = policy(theta, norm(state)).astype(np.float64)
-        step = env.step(action)
-        returns[alive] += step.reward[alive]
-        lengths[alive] += 1
-        ended = step.terminated | step.truncated
-        alive &= ~ended
-        if ended.any():
-            env.reset(ended)  # keeps stepping legal; those sub-envs no longer count
-        state = env.state()
-    return returns, lengths, (np.concatenate(seen) if seen else np.zeros((0, state.shape[1])))
+def _episodes(env: Any, policy: _Policy, theta: np.ndarray, norm: _StateNorm):
+    """One episode per sub-env with candidate ``theta[k]``: (returns, lengths, states)."""
+    return play_episodes(env, lambda state: policy(theta, norm(state)))
 
 
 def run_cem(cfg: Any, s: Any) -> dict[str, Any]:
     """Train with CEM (``algo.loss=cem``); the run dir as ``smile-train``'s."""
     from smile_marl.algos.logging import MetricLogger
-    from smile_marl.algos.train import _atomic_save, _plot, _progress, prepare_run_dir
-    from smile_marl.envs.batched import BatchedJointsEnv
+    from smile_marl.algos.train import _atomic_save, _progress, prepare_run_dir
 
     c = cem_settings(cfg)  # before anything is written
     run_dir, ckpt_path, resolved = prepare_run_dir(cfg, s)
-    env = BatchedJointsEnv(
-        s.env_id,
-        c.population,
-        seed=s.seed,
-        max_cycles=s.max_cycles,
-        nthread=s.threads,
-        **s.env_kwargs,
-    )
+    env = batched_env(s, c.population, seed=s.seed)
     S, A = env.layout.state_dim, env.n_agents
     policy = _Policy(S, A)
     rng = np.random.default_rng(s.seed)
@@ -180,7 +155,7 @@ def run_cem(cfg: Any, s: Any) -> dict[str, Any]:
         std = np.sqrt(sigma**2 + (c.extra_std * (1.0 - progress)) ** 2)
         theta = mu + std * rng.standard_normal((c.population, policy.dim))
         env.seed(s.seed + 1 + gen * c.population)  # new initial states every generation
-        returns, lengths, seen = _episodes(env, policy, theta, norm, learn=True)
+        returns, lengths, seen = _episodes(env, policy, theta, norm)
         norm.update(seen)
         elite = theta[np.argsort(-returns)[: c.elites]]
         mu, sigma = elite.mean(0), elite.std(0)
@@ -209,36 +184,7 @@ def run_cem(cfg: Any, s: Any) -> dict[str, Any]:
     sys.stderr.write("\n")
     env.close()
 
-    eval_env = BatchedJointsEnv(
-        s.env_id,
-        s.eval_episodes,
-        seed=s.seed + 10_000,
-        max_cycles=s.max_cycles,
-        nthread=s.threads,
-        **s.env_kwargs,
-    )
-    rets, _, _ = _episodes(
-        eval_env, policy, np.repeat(mu[None], s.eval_episodes, 0), norm, learn=False
-    )
+    eval_env = batched_env(s, s.eval_episodes, seed=s.seed + 10_000)
+    rets, _, _ = _episodes(eval_env, policy, np.repeat(mu[None], s.eval_episodes, 0), norm)
     eval_env.close()
-    summary = {
-        "env": s.env_id,
-        "method": "cem",
-        "view": s.view,
-        "loss": "cem",
-        "seed": s.seed,
-        "frames": frames,
-        "episodes": s.eval_episodes,
-        "mean": float(rets.mean()),
-        "std": float(rets.std()),
-        "returns": rets.tolist(),
-    }
-    (run_dir / "eval.json").write_text(json.dumps(summary, indent=2))
-    logger.close()
-    _plot(run_dir)
-    print(
-        f"{s.env_id} cem seed={s.seed}: final evaluation return {summary['mean']:.1f} ± "
-        f"{summary['std']:.1f} over {s.eval_episodes} episodes ({frames:,} frames)\n"
-        f"run files: {run_dir}"
-    )
-    return summary
+    return finish_run(run_dir, summary(s, "cem", rets, frames=frames), logger)

@@ -14,7 +14,6 @@ run), ``eval.json`` from the deterministic actor, the learning curve. Configured
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
@@ -156,22 +155,15 @@ def run_ddpg(cfg: Any, s: Any) -> dict[str, Any]:
     from torch import nn
     from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators
 
+    from smile_marl.algos.episodes import batched_env, finish_run, play_episodes, summary
     from smile_marl.algos.logging import MetricLogger
-    from smile_marl.algos.train import _atomic_save, _plot, _progress, prepare_run_dir
-    from smile_marl.envs.batched import BatchedJointsEnv
+    from smile_marl.algos.train import _atomic_save, _progress, prepare_run_dir
 
     d = ddpg_settings(cfg)  # before anything is written
     run_dir, ckpt_path, resolved = prepare_run_dir(cfg, s)
     torch.set_num_threads(s.threads)
     torch.manual_seed(s.seed)
-    env = BatchedJointsEnv(
-        s.env_id,
-        d.num_envs,
-        seed=s.seed,
-        max_cycles=s.max_cycles,
-        nthread=s.threads,
-        **s.env_kwargs,
-    )
+    env = batched_env(s, d.num_envs, seed=s.seed)
     S, A = env.layout.state_dim, env.n_agents
     low, high = torch.as_tensor(env.ctrl_low).float(), torch.as_tensor(env.ctrl_high).float()
     scale, bias = (high - low) / 2, (high + low) / 2
@@ -327,44 +319,12 @@ def run_ddpg(cfg: Any, s: Any) -> dict[str, Any]:
     sys.stderr.write("\n")
     env.close()
 
-    eval_env = BatchedJointsEnv(
-        s.env_id,
-        s.eval_episodes,
-        seed=s.seed + 10_000,
-        max_cycles=s.max_cycles,
-        nthread=s.threads,
-        **s.env_kwargs,
-    )
-    eval_env.reset()
-    K = s.eval_episodes
-    alive, rets = np.ones(K, dtype=bool), np.zeros(K)
-    while alive.any():
+    eval_env = batched_env(s, s.eval_episodes, seed=s.seed + 10_000)
+
+    def act(state: np.ndarray) -> np.ndarray:
         with torch.no_grad():
-            a = actor_net(torch.as_tensor(eval_env.state(), dtype=torch.float32))
-        st = eval_env.step(a.numpy().astype(np.float64))
-        rets[alive] += st.reward[alive]
-        done = st.terminated | st.truncated
-        alive &= ~done
-        if done.any():
-            eval_env.reset(done)
+            return actor_net(torch.as_tensor(state, dtype=torch.float32)).numpy()
+
+    rets, _, _ = play_episodes(eval_env, act)
     eval_env.close()
-    summary = {
-        "env": s.env_id,
-        "method": "ddpg",
-        "view": s.view,
-        "loss": "ddpg",
-        "seed": s.seed,
-        "frames": frames,
-        "episodes": K,
-        "mean": float(rets.mean()),
-        "std": float(rets.std()),
-        "returns": rets.tolist(),
-    }
-    (run_dir / "eval.json").write_text(json.dumps(summary, indent=2))
-    logger.close()
-    _plot(run_dir)
-    print(
-        f"{s.env_id} ddpg seed={s.seed}: final evaluation return {summary['mean']:.1f} ± "
-        f"{summary['std']:.1f} over {K} episodes ({frames:,} frames)\nrun files: {run_dir}"
-    )
-    return summary
+    return finish_run(run_dir, summary(s, "ddpg", rets, frames=frames), logger)

@@ -431,16 +431,9 @@ def run(cfg: Any) -> dict[str, Any]:
     sys.stderr.write("\n")
     collector.shutdown()
 
-    summary = evaluate(mods.policy, env, s, frames=frames)
-    (run_dir / "eval.json").write_text(json.dumps(summary, indent=2))
-    logger.close()
-    _plot(run_dir)
-    print(
-        f"{s.env_id} {summary['method']} seed={s.seed}: final evaluation return "
-        f"{summary['mean']:.1f} ± {summary['std']:.1f} over {summary['episodes']} episodes "
-        f"({frames:,} frames)\nrun files: {run_dir}"
-    )
-    return summary
+    from smile_marl.algos.episodes import finish_run
+
+    return finish_run(run_dir, evaluate(mods.policy, env, s, frames=frames), logger)
 
 
 def evaluate(policy: Any, train_env: Any, s: Any, *, frames: int) -> dict[str, Any]:
@@ -479,19 +472,10 @@ def evaluate(policy: Any, train_env: Any, s: Any, *, frames: int) -> dict[str, A
             if all(r is not None for r in returns):
                 break
             td = nxt
-    vals = np.array(returns, dtype=np.float64)
-    return {
-        "env": s.env_id,
-        "method": s.method if s.view == "joints" else s.loss,  # robot view: ppo, a2c, reinforce
-        "loss": s.loss,
-        "view": s.view,
-        "seed": s.seed,
-        "frames": frames,
-        "episodes": s.eval_episodes,
-        "mean": float(vals.mean()),
-        "std": float(vals.std()),
-        "returns": vals.tolist(),
-    }
+    from smile_marl.algos.episodes import summary
+
+    method = s.method if s.view == "joints" else s.loss  # robot view: ppo, a2c, reinforce
+    return summary(s, method, returns, frames=frames)
 
 
 def main() -> None:
