@@ -225,7 +225,7 @@ def _parser() -> argparse.ArgumentParser:
         "--threshold",
         type=float,
         default=None,
-        help="DoI at or above which i -> j is a link (default 1/n, an even share)",
+        help="DoI at or above which i -> j is a link (default: an even share of the row's support)",
     )
     p.add_argument("--renderer", choices=("auto", "gl", "schematic"), default="auto")
     p.add_argument("--gif-steps", type=int, default=300, help="steps of episode 0 in the GIF")

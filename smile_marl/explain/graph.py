@@ -1,9 +1,12 @@
 """Reading a DoI matrix as a graph: links, their direction, and the most-attended joint.
 
 Row ``i`` of the DoI matrix ``W`` ``[n, n]`` is how much agent ``i`` needs every agent ``j``.
-With a threshold ``θ`` (default ``1/n``: more than an even share of a row that sums to 1):
+With a threshold ``θ_i`` per row (default: ``1 / |S_i|``, an even share of the agents row ``i``
+weighs at all, ``S_i = {j : W[i, j] > 0}``; that is ``1/n`` for dense attention and
+``1/(k + 1)`` for attention over ``k`` PODT links), or one ``θ`` for all rows:
 
-* ``i → j`` is a **link** when ``i ≠ j`` and ``W[i, j] ≥ θ`` ("``i`` attends to ``j``");
+* ``i → j`` is a **link** when ``i ≠ j`` and ``W[i, j] ≥ θ_i`` ("``i`` attends to ``j``" more
+  than an even share);
 * a link is **bidirectional** when ``j → i`` is a link too, else **one-way**;
 * the **most-attended** joint is ``argmax_j Σ_{i≠j} W[i, j]``, defined only when some
   off-diagonal weight is positive; joints within 0.1 % of that maximum are reported as tied
@@ -18,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Graph", "GraphStyle", "read_graph"]
+__all__ = ["Graph", "GraphStyle", "read_graph", "row_thresholds"]
 
 
 @dataclass(frozen=True)
@@ -26,7 +29,7 @@ class GraphStyle:
     """How the graph is read and drawn.
 
     Attributes:
-        threshold: the link threshold ``θ``; ``None``: ``1/n``.
+        threshold: the link threshold ``θ`` for every row; ``None``: ``1/|S_i|`` per row.
         bidirectional: colour of a link in both directions (RGB hex).
         one_way: colour of a one-way link's arrow.
         focus: colour of the circle around the most-attended joint.
@@ -49,8 +52,14 @@ class GraphStyle:
             if not _is_hex(value):
                 raise ValueError(f"{name} colour: expected '#rrggbb', got {value!r}")
 
-    def theta(self, n: int) -> float:
-        return float(self.threshold) if self.threshold is not None else 1.0 / n
+    def theta(self) -> float | None:
+        """The fixed threshold, or None for the per-row default."""
+        return float(self.threshold) if self.threshold is not None else None
+
+    def describe(self) -> str:
+        if self.threshold is not None:
+            return f"DoI >= {self.threshold:.3g}"
+        return "DoI >= an even share of the row's support"
 
 
 def _is_hex(value: object) -> bool:
@@ -82,14 +91,21 @@ class Graph:
         return not self.bidirectional and not self.one_way
 
 
-def read_graph(doi: np.ndarray, threshold: float) -> Graph:
-    """The :class:`Graph` of ``doi`` ``[n, n]`` at ``threshold``."""
+def row_thresholds(doi: np.ndarray) -> np.ndarray:
+    """The default ``θ_i = 1 / |{j : W[i, j] > 0}|`` per row of ``doi`` ``[n, n]``."""
+    support = (np.asarray(doi) > 1e-6).sum(axis=-1)
+    return 1.0 / np.maximum(support, 1)
+
+
+def read_graph(doi: np.ndarray, threshold: float | None = None) -> Graph:
+    """The :class:`Graph` of ``doi`` ``[n, n]`` at ``threshold`` (None: per row, see above)."""
     w = np.asarray(doi, dtype=np.float64)
     if w.ndim != 2 or w.shape[0] != w.shape[1]:
         raise ValueError(f"doi: expected a square [n, n] matrix, got shape {w.shape}")
     n = w.shape[0]
     off = w * (1.0 - np.eye(n))
-    link = (off >= threshold - 1e-9) & (off > 0)
+    theta = row_thresholds(w)[:, None] if threshold is None else float(threshold)
+    link = (off >= theta - 1e-9) & (off > 0)
     both = [(i, j) for i in range(n) for j in range(i + 1, n) if link[i, j] and link[j, i]]
     one = [(i, j) for i in range(n) for j in range(n) if link[i, j] and not link[j, i]]
     received = off.sum(axis=0)

@@ -58,7 +58,7 @@ def _graph_json(g: Graph, agents: list[str]) -> dict[str, Any]:
     }
 
 
-def _stats(trace: Trace, mask: np.ndarray, theta: float) -> dict[str, Any]:
+def _stats(trace: Trace, mask: np.ndarray, theta: float | None) -> dict[str, Any]:
     doi = trace.doi[mask]
     mean = doi.mean(axis=0)
     g = read_graph(mean, theta)
@@ -89,7 +89,7 @@ def summarize(
     trace: Trace, labels: np.ndarray, style: GraphStyle, *, info: dict[str, Any]
 ) -> dict[str, Any]:
     """The JSON summary (see the module docstring); ``info`` adds run-level fields first."""
-    theta = style.theta(trace.n_agents)
+    theta = style.theta()
     reps = representative_steps(labels, trace.episode)
     postures = {}
     for label in ORDER:
@@ -104,7 +104,7 @@ def summarize(
     return {
         **info,
         "env": trace.env_id,
-        "threshold": theta,
+        "threshold": theta if theta is not None else "auto: 1/|support| per row",
         "style": asdict(style),
         "agents": [{"agent": a, "joint": j} for a, j in zip(trace.agents, trace.joint_names)],
         "episodes": [
@@ -122,7 +122,7 @@ class _Renderer:
     def __init__(self, view: Any, model: mujoco.MjModel, trace: Trace, style: GraphStyle):
         self.view, self.model, self.trace, self.style = view, model, trace, style
         self.data = mujoco.MjData(model)
-        self.theta = style.theta(trace.n_agents)
+        self.theta = style.theta()
 
     def __call__(self, t: int, caption: str | None, *, legend: bool = True) -> np.ndarray:
         tr = self.trace
@@ -270,7 +270,7 @@ def write_report(
     _panel(
         images,
         f"{trace.env_id}, doi={method}: the coordination graph per posture "
-        f"(links: DoI >= {style.theta(trace.n_agents):.3g})",
+        f"(links: {style.describe()})",
         out / "postures.png",
     )
     ep0 = np.flatnonzero(trace.episode == 0)[: max(1, gif_steps)][:: max(1, stride)]

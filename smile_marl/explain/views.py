@@ -56,7 +56,7 @@ class GLView:
     Args:
         model: the robot's model, for drawing only (its floor planes are enlarged).
         width, height: image size in pixels.
-        distance: camera distance (default: 2.2 × :func:`robot_size`).
+        distance: camera distance (default: 1.7 × :func:`robot_size`).
         elevation, azimuth: camera angles in degrees (azimuth 90: looking along +y, x to the
             right, the usual side view of the planar robots).
     """
@@ -92,7 +92,7 @@ class GLView:
         cam = mujoco.MjvCamera()
         cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
         cam.trackbodyid = 1
-        cam.distance = float(distance) if distance else 2.2 * robot_size(model)
+        cam.distance = float(distance) if distance else 1.7 * robot_size(model)
         cam.elevation, cam.azimuth = float(elevation), float(azimuth)
         self.camera = cam
 

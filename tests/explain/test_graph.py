@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from smile_marl.explain.graph import GraphStyle, read_graph
+from smile_marl.explain.graph import GraphStyle, read_graph, row_thresholds
 
 
 def test_bidirectional_and_one_way_links() -> None:
@@ -25,12 +25,28 @@ def test_bidirectional_and_one_way_links() -> None:
 
 def test_threshold_is_inclusive_and_default_is_an_even_share() -> None:
     w = np.full((4, 4), 0.25)  # "full": every agent weighs every agent evenly
-    style = GraphStyle()
-    assert style.theta(4) == 0.25
-    g = read_graph(w, style.theta(4))
+    assert GraphStyle().theta() is None  # the per-row default
+    np.testing.assert_allclose(row_thresholds(w), 0.25)
+    g = read_graph(w)
     assert len(g.bidirectional) == 6 and not g.one_way
     assert g.tied == [0, 1, 2, 3]  # a tie is reported, not broken silently
     assert read_graph(w, 0.26).empty
+
+
+def test_default_threshold_is_an_even_share_of_each_rows_support() -> None:
+    # sparse attention: each row weighs itself and two others (k = 2); 1/3 is an even share
+    w = np.array(
+        [
+            [0.30, 0.40, 0.30, 0.00],
+            [0.20, 0.30, 0.00, 0.50],
+            [0.00, 0.00, 1.00, 0.00],  # only itself: no link
+            [0.25, 0.25, 0.25, 0.25],  # dense row: 1/4
+        ]
+    )
+    np.testing.assert_allclose(row_thresholds(w), [1 / 3, 1 / 3, 1.0, 0.25])
+    g = read_graph(w)
+    assert g.one_way == [(0, 1), (3, 0), (3, 2)] and g.bidirectional == [(1, 3)]
+    assert g.one_way != read_graph(w, 0.2).one_way  # a fixed threshold reads other links
 
 
 def test_identity_is_an_empty_graph_without_focus() -> None:
