@@ -29,6 +29,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -151,6 +152,13 @@ def _paired(first: dict[int, float], second: dict[int, float]) -> dict[str, floa
     }
 
 
+def _nan_stat(fn, values: np.ndarray, **kw) -> Any:
+    """``np.nanmean``/``np.nanmedian`` without the warning for all-NaN input (it gives NaN)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return fn(values, **kw)
+
+
 def _fmt(x: float, digits: int = 0) -> str:
     return "–" if not math.isfinite(x) else f"{x:.{digits}f}"
 
@@ -199,10 +207,9 @@ def write_results(
             finals[(env, m)] = done
             mean, lo, hi = final_ci(list(done.values()))
             at = np.array([r.curve_at(np.array(BUDGETS, dtype=float)) for r in runs])
-            with np.errstate(all="ignore"):
-                budget_means = [np.nanmean(c) if np.isfinite(c).any() else math.nan for c in at.T]
-            sps = np.nanmedian(np.concatenate([r.sps[1:] for r in runs])) if runs else math.nan
-            upd = np.nanmedian(np.concatenate([r.update_s[1:] for r in runs])) if runs else math.nan
+            budget_means = [_nan_stat(np.nanmean, c) for c in at.T]
+            sps = _nan_stat(np.nanmedian, np.concatenate([r.sps[1:] for r in runs]))
+            upd = _nan_stat(np.nanmedian, np.concatenate([r.update_s[1:] for r in runs]))
             ci = f"{_fmt(mean)} [{_fmt(lo)}, {_fmt(hi)}]" if done else "–"
             lines.append(
                 f"| {env} | {m} | {len(done)}/{len(runs)} | {ci} | "
@@ -272,8 +279,7 @@ def _plots(results, finals, envs, order, out: Path) -> None:
             if not runs:
                 continue
             curves = np.array([_interp(r, grid) for r in runs])
-            with np.errstate(all="ignore"):
-                mean = np.nanmean(curves, axis=0)
+            mean = _nan_stat(np.nanmean, curves, axis=0)
             lo, hi = _band(curves)
             ax.plot(grid, mean, color=colours[m], label=f"{m} ({len(runs)})", lw=1.4)
             ax.fill_between(grid, lo, hi, color=colours[m], alpha=0.15, lw=0)
