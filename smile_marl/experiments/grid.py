@@ -1,11 +1,11 @@
 """The comparison grid: method × robot × seed runs of ``smile-train``, resumable and parallel.
 
-A grid is a YAML file (``configs/grid/paper.yaml``)::
+A grid is a YAML file (``configs/grid/paper.yml``)::
 
     root: runs/grid            # one run dir per run: <root>/<env>__<method>__<seed>
     frames: 1000000            # total_frames of every run
     envs: [halfcheetah, hopper]
-    methods: [ppo, apodt]      # names from the methods file (configs/grid/methods.yaml)
+    methods: [ppo, apodt]      # names from the methods file (configs/grid/methods.yml)
     seeds: [0, 1, 2]
     extra_seeds: {halfcheetah: {apodt: [3, 4]}}
     method_frames: {ddpg: 300000}   # a smaller budget for a method, stated in the results
@@ -35,8 +35,8 @@ __all__ = ["Grid", "RunSpec", "load_grid", "load_methods", "plan", "run_grid"]
 
 from smile_marl.algos.train import CONFIG_DIR
 
-DEFAULT_METHODS = CONFIG_DIR / "grid" / "methods.yaml"
-DEFAULT_GRID = CONFIG_DIR / "grid" / "paper.yaml"
+DEFAULT_METHODS = CONFIG_DIR / "grid" / "methods.yml"
+DEFAULT_GRID = CONFIG_DIR / "grid" / "paper.yml"
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ TINY = [
 
 
 def _files(tmp_path: Path, frames: int = 512, methods=("ippo", "ppo")) -> tuple[Path, Path]:
-    mfile = tmp_path / "methods.yaml"
+    mfile = tmp_path / "methods.yml"
     mfile.write_text(
         "ippo:\n  overrides: [doi=none, " + ", ".join(TINY) + "]\n"
         "ppo:\n  overrides: [env.view=robot, doi=none, " + ", ".join(TINY) + "]\n"

@@ -1,5 +1,6 @@
 # The paper's comparison: every method on every robot, 1M frames, 3 seeds (5 for apodt, ppo and
 # ippo on HalfCheetah). `smile-grid run` runs it; `smile-grid report` writes docs/results/.
+# (.yml, not .yaml: these are smile-grid files, not Hydra config groups of smile-train)
 root: runs/grid
 frames: 1000000
 envs: [halfcheetah, hopper, walker2d, swimmer]
