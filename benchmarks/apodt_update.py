@@ -1,5 +1,6 @@
 """Cost of one A-PODT minibatch update: eq. 5 in two passes (mix_gradients) against one pass
-(the loss's own attention, one backward), side by side on the same minibatch.
+(the loss's own attention, one backward), and one pass with the actor's and the critic's shared
+coordination forward (``shared_forward``), side by side on the same minibatch.
 
     python benchmarks/apodt_update.py [--minibatch 512] [--rounds 7]
 """
@@ -63,11 +64,16 @@ def main() -> None:
         (t + coord.single_pass_coefficient * coord.single_pass_alignment(cap[0], mb)).backward()
         coord.finish_single_pass()
 
-    times = {"two passes (mix_gradients)": [], "one pass": []}
-    for f in (two_pass, one_pass):
+    def one_pass_shared():
+        with coord.shared_forward():
+            one_pass()
+
+    procs = (two_pass, one_pass, one_pass_shared)
+    times = {"two passes (mix_gradients)": [], "one pass": [], "one pass, shared forward": []}
+    for f in procs:
         f()  # warm up
     for _ in range(args.rounds):
-        for name, f in zip(times, (two_pass, one_pass)):
+        for name, f in zip(times, procs):
             t0 = time.perf_counter()
             for _ in range(args.reps):
                 f()

@@ -371,7 +371,8 @@ def run(cfg: Any) -> dict[str, Any]:
             for idx in torch.randperm(n, generator=perm_gen).split(s.minibatch_size):
                 mb = data[idx.to(device)]
                 single = s.method == "apodt" and coord.tau < 1.0  # eq. 5 in one backward
-                with coord.capture_attention() if single else contextlib.nullcontext() as cap:
+                capture = coord.capture_attention() if single else contextlib.nullcontext()
+                with coord.shared_forward(), capture as cap:  # actor and critic: one pass
                     out = loss(mb)
                 total = sum(v for k, v in out.items() if k.startswith("loss_"))
                 single = single and bool(cap)

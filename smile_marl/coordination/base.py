@@ -40,8 +40,10 @@ Adding your own method::
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -171,10 +173,29 @@ class CoordinationModule(TensorDictModuleBase):
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         obs = tensordict.get(self.in_keys[0])
         self.check_observation(obs)
-        enhanced, doi = self.coordinate(obs)
+        cache = self.__dict__.get("_shared_cache")
+        key = (id(obs), obs._version)
+        if cache is not None and cache.get("key") == key and cache["obs"] is obs:
+            enhanced, doi = cache["out"]
+        else:
+            enhanced, doi = self.coordinate(obs)
+            if cache is not None:
+                cache.update(key=key, obs=obs, out=(enhanced, doi))
         tensordict.set(self.out_keys[0], enhanced)
         tensordict.set(self.out_keys[1], doi)
         return tensordict
+
+    @contextlib.contextmanager
+    def shared_forward(self) -> Iterator[None]:
+        """Within the block, calls on the very same observation tensor reuse the first call's
+        output (and its autograd graph): the actor and the critic of one loss evaluation, which
+        share this module, then run it once. Gradients are unchanged; the second forward pass and
+        its backward pass are saved."""
+        self.__dict__["_shared_cache"] = {}
+        try:
+            yield
+        finally:
+            self.__dict__["_shared_cache"] = None
 
     def attention_parameters(self) -> list[torch.nn.Parameter]:
         """Parameters that A-PODT's gradient mixing treats as attention parameters (θ)."""

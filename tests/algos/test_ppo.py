@@ -102,3 +102,37 @@ def test_actor_and_critic_share_one_coordination_module(tiny_cfg) -> None:
     actor_mods = set(map(id, mods.policy.modules()))
     critic_mods = set(map(id, mods.critic.modules()))
     assert id(mods.coordination) in actor_mods & critic_mods
+
+
+@pytest.mark.parametrize("doi", ["apodt", "attention", "podt", "none"])
+def test_shared_forward_saves_a_pass_and_changes_no_gradient(tiny_cfg, doi: str, monkeypatch):
+    _, mods, data = _setup(tiny_cfg, f"doi={doi}")
+    coord, params = mods.coordination, list(mods.loss.parameters())
+    calls = {"n": 0}
+    real = coord.coordinate
+
+    def counting(obs):
+        calls["n"] += 1
+        return real(obs)
+
+    monkeypatch.setattr(coord, "coordinate", counting)
+
+    def grads(shared: bool):
+        for p in params:
+            p.grad = None
+        calls["n"] = 0
+        with coord.shared_forward() if shared else torch.enable_grad():
+            _total(mods, data).backward()
+        return [p.grad for p in params], calls["n"]
+
+    plain, n_plain = grads(False)
+    shared, n_shared = grads(True)
+    assert n_plain == 2 and n_shared == 1  # the actor's and the critic's pass, then one
+    for a, b in zip(plain, shared):
+        assert (a is None) == (b is None)
+        if a is not None:
+            torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-8)
+    # outside the block nothing is cached
+    calls["n"] = 0
+    _total(mods, data)
+    assert calls["n"] == 2
