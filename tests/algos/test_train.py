@@ -186,11 +186,12 @@ def test_a2c_and_reinforce_baselines(tiny_cfg, algo: str) -> None:
         "algo.frames_per_batch=256",
         "algo.minibatch_size=256",
         "algo.checkpoint_every=1",
+        "total_frames=3072",  # a few thousand frames
     )
     summary = train.run(cfg)
     assert summary["method"] == summary["loss"] == algo
     rows = list(csv.DictReader(open(Path(cfg.run_dir) / "metrics.csv")))
-    assert len(rows) == 6 and rows[-1]["frames"] == "1536"
+    assert len(rows) == 12 and rows[-1]["frames"] == "3072"
     assert all(float(r["losses/value_loss"]) >= 0 for r in rows)
     assert all(r["losses/clipfrac"] == "" and r["losses/approx_kl"] == "" for r in rows)
     assert math.isfinite(float(rows[-1]["losses/policy_loss"]))
@@ -210,7 +211,7 @@ def _cem_cfg(tiny_cfg, run_dir, **kw):
         "doi=none",
         "algo=cem",
         "algo.cem.population=4",
-        "total_frames=600",
+        "total_frames=2400",
         *[f"{k}={v}" for k, v in kw.items()],
         run_dir=run_dir,
     )
@@ -257,7 +258,7 @@ def test_cem_config_errors(tiny_cfg, tmp_path) -> None:
 def _ddpg_cfg(tiny_cfg, run_dir, **kw):
     small = {
         "algo.ddpg.learning_starts": 100,
-        "algo.ddpg.log_every": 100,
+        "algo.ddpg.log_every": 250,
         "algo.ddpg.batch_size": 32,
         "algo.ddpg.hidden": "[16]",
         "algo.ddpg.buffer_size": 1000,
@@ -268,7 +269,7 @@ def _ddpg_cfg(tiny_cfg, run_dir, **kw):
         "env.view=robot",
         "doi=none",
         "algo=ddpg",
-        "total_frames=600",
+        "total_frames=2000",
         "env.max_cycles=100",
         "threads=1",
         *[f"{k}={v}" for k, v in {**small, **kw}.items()],
@@ -280,9 +281,9 @@ def test_ddpg_baseline_and_resume(tiny_cfg, tmp_path, monkeypatch) -> None:
     from smile_marl.algos import ddpg
 
     full = train.run(_ddpg_cfg(tiny_cfg, tmp_path / "full"))
-    assert full["method"] == "ddpg" and full["frames"] == 600
+    assert full["method"] == "ddpg" and full["frames"] == 2000
     rows = list(csv.DictReader(open(tmp_path / "full" / "metrics.csv")))
-    assert [r["frames"] for r in rows] == ["100", "200", "300", "400", "500", "600"]
+    assert [int(r["frames"]) for r in rows] == list(range(250, 2001, 250))
     assert rows[0]["losses/value_loss"] != "" and math.isfinite(
         float(rows[-1]["losses/value_loss"])
     )
@@ -291,7 +292,7 @@ def test_ddpg_baseline_and_resume(tiny_cfg, tmp_path, monkeypatch) -> None:
 
     def dies(self, *args):
         calls["n"] += 1
-        if calls["n"] == 250:  # mid-run, after the checkpoints at 100 and 200 frames
+        if calls["n"] == 1100:  # mid-run, after the checkpoints up to 1000 frames
             raise KeyboardInterrupt
         return real(self, *args)
 
@@ -300,7 +301,7 @@ def test_ddpg_baseline_and_resume(tiny_cfg, tmp_path, monkeypatch) -> None:
         train.run(_ddpg_cfg(tiny_cfg, tmp_path / "cut"))
     monkeypatch.setattr(ddpg._Buffer, "add", real)
     resumed = train.run(_ddpg_cfg(tiny_cfg, tmp_path / "cut", resume="true"))
-    assert resumed["frames"] == 600
+    assert resumed["frames"] == 2000
     assert resumed["returns"] == pytest.approx(full["returns"], rel=1e-5)
 
 
