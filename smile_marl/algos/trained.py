@@ -137,6 +137,12 @@ def load_trained(run_dir: str | Path, *, checkpoint: str | Path | None = None) -
             "(smile-train run_dir=...) or pass the checkpoint's path"
         )
     s = derive(_with_defaults(OmegaConf.load(config_path)))
+    if s.loss in ("cem", "ddpg"):
+        raise ValueError(
+            f"run dir {str(run_dir)!r}: trained with algo={s.loss}, a whole-robot baseline with "
+            "its own networks; load_trained (and smile-explain) read the policies of "
+            "algo=ppo, a2c and reinforce"
+        )
     try:
         ck = torch.load(ckpt_path, map_location="cpu", weights_only=False)
     except Exception as err:  # noqa: BLE001 - any unreadable file is the same user error

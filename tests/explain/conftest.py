@@ -43,3 +43,25 @@ def trained(tmp_path_factory):
         return cache[key]
 
     return make
+
+
+@pytest.fixture(scope="session")
+def tiny_cfg_cem(tmp_path_factory):
+    """The run dir of a tiny CEM run (a baseline without a TorchRL policy)."""
+    run_dir = tmp_path_factory.mktemp("cem") / "run"
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
+        cfg = compose(
+            "config",
+            overrides=[
+                *TINY,
+                "env=hopper",
+                "env.view=robot",
+                "doi=none",
+                "algo=cem",
+                "algo.cem.population=2",
+                "total_frames=256",
+                f"run_dir={run_dir}",
+            ],
+        )
+    run(cfg)
+    return run_dir

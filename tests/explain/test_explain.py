@@ -307,3 +307,9 @@ def test_console_script_from_another_folder(trained, tmp_path: Path) -> None:
         cwd=tmp_path,
     )
     assert res.returncode == 1 and "smile-explain: run dir" in res.stderr
+
+
+def test_a_cem_run_is_refused_plainly(tiny_cfg_cem, tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="trained with algo=cem, a whole-robot baseline"):
+        explain(tiny_cfg_cem, out=tmp_path / "o", **FAST)
+    assert not (tmp_path / "o").exists()
