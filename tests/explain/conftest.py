@@ -58,7 +58,7 @@ def tiny_cfg_cem(tmp_path_factory):
                 "env.view=robot",
                 "doi=none",
                 "algo=cem",
-                "algo.cem.population=2",
+                "algo.cem.population=4",
                 "total_frames=256",
                 f"run_dir={run_dir}",
             ],
