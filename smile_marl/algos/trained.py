@@ -229,8 +229,10 @@ def _with_defaults(saved: Any) -> Any:
         return saved
     try:
         env_name, method = saved.env.name, saved.doi.method
+        algo = saved.algo.get("loss", "ppo")  # the algo group is named after its loss
         with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
-            base = compose("config", overrides=[f"env={env_name}", f"doi={method}"])
+            base = compose("config", overrides=[f"env={env_name}", f"doi={method}", f"algo={algo}"])
+        OmegaConf.set_struct(base, False)
+        return OmegaConf.merge(base, saved)
     except Exception:  # noqa: BLE001 - an unknown group is reported by derive() itself
         return saved
-    return OmegaConf.merge(base, saved)
