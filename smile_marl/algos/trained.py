@@ -217,8 +217,8 @@ def load_trained(run_dir: str | Path, *, checkpoint: str | Path | None = None) -
 
 
 def _with_defaults(saved: Any) -> Any:
-    """The saved config on top of today's defaults for its env and doi groups, so a run written
-    before a key existed (e.g. ``env.view``) still loads with that key's default."""
+    """The saved config on top of today's defaults for its env, doi and algo groups, so a run
+    written before a key existed (e.g. ``env.view``) still loads with that key's default."""
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
     from omegaconf import OmegaConf
@@ -233,6 +233,9 @@ def _with_defaults(saved: Any) -> Any:
         with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
             base = compose("config", overrides=[f"env={env_name}", f"doi={method}", f"algo={algo}"])
         OmegaConf.set_struct(base, False)
+        # The method's kwargs stay the run's own: a kwarg it lacks takes the module's dataclass
+        # default, which is what the run trained with (the YAML defaults may have moved since).
+        base.doi.kwargs = {}
         return OmegaConf.merge(base, saved)
     except Exception:  # noqa: BLE001 - an unknown group is reported by derive() itself
         return saved
