@@ -4,7 +4,7 @@
 root: runs/grid
 frames: 1000000
 envs: [halfcheetah, hopper, walker2d, swimmer]
-methods: [ppo, ippo, apodt, mappo, podt, cem, a2c, reinforce, attention, ddpg]  # cheap first
+methods: [ppo, apodt, ippo, mappo, podt, cem, a2c, reinforce, attention, ddpg]  # cheap first
 seeds: [0, 1, 2]
 extra_seeds:              # env -> method -> more seeds
   halfcheetah: {apodt: [3, 4], ppo: [3, 4], ippo: [3, 4]}
