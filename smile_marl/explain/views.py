@@ -228,14 +228,17 @@ def make_view(
 ) -> tuple[View, str | None]:
     """``kind`` ``"auto"`` (GL, else the schematic), ``"gl"`` or ``"schematic"``.
 
-    Returns the view and, when ``"auto"`` fell back, the reason (to print). ``"gl"`` raises a
-    RuntimeError naming the backend when no context can be made.
+    The GL camera looks from the side at robots moving in the x-z plane (the planar walkers) and
+    from above, obliquely, at robots spread in the x-y plane (swimmers, Ant), as ``axes`` (from
+    :func:`plane_axes`) says. Returns the view and, when ``"auto"`` fell back, the reason (to
+    print). ``"gl"`` raises a RuntimeError naming the backend when no context can be made.
     """
     if kind not in ("auto", "gl", "schematic"):
         raise ValueError(f"renderer: expected 'auto', 'gl' or 'schematic', got {kind!r}")
     if kind != "schematic":
         try:
-            return GLView(model, width=width, height=height), None
+            elevation = -60.0 if tuple(axes) == (0, 1) else -10.0
+            return GLView(model, width=width, height=height, elevation=elevation), None
         except Exception as err:  # any GL failure means: no GL here
             import os
 
