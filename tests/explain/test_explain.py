@@ -262,6 +262,7 @@ def test_failure_leaves_nothing_and_keeps_earlier_output(trained, tmp_path, monk
         ({"threshold": 2.0}, "threshold: expected a number in"),
         ({"colours": {"focus": "red"}}, "focus colour"),
         ({"max_steps": 0}, "max_steps"),
+        ({"seed": -1}, "seed: expected a non-negative int"),
     ],
 )
 def test_bad_arguments(trained, tmp_path: Path, kwargs: dict, match: str) -> None:
