@@ -93,7 +93,9 @@ class _StateNorm:
         return np.clip((x - self.mean) / np.sqrt(self.var + 1e-8), -10.0, 10.0)
 
 
-def _episodes(env: Any, policy: _Policy, theta: np.ndarray, norm: _StateNorm):
+def _episodes(
+    env: Any, policy: _Policy, theta: np.ndarray, norm: _StateNorm
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """One episode per sub-env with candidate ``theta[k]``: (returns, lengths, states)."""
     return play_episodes(env, lambda state: policy(theta, norm(state)))
 

@@ -101,7 +101,7 @@ class _Buffer:
         self.terminated = torch.zeros(capacity, 1, dtype=torch.bool)
         self.capacity, self.size, self.pos = capacity, 0, 0
 
-    def add(self, obs, action, reward, next_obs, terminated) -> None:
+    def add(self, obs: Any, action: Any, reward: Any, next_obs: Any, terminated: Any) -> None:
         import torch
 
         n = obs.shape[0]

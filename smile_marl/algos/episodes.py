@@ -22,7 +22,9 @@ def batched_env(s: Any, num_envs: int, *, seed: int) -> Any:
     )
 
 
-def play_episodes(env: Any, act: Callable[[np.ndarray], np.ndarray]) -> tuple[np.ndarray, Any]:
+def play_episodes(
+    env: Any, act: Callable[[np.ndarray], np.ndarray]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """One episode per sub-env of ``env`` with ``act(states [N, S]) → actions [N, A]``.
 
     Sub-envs that finish are reset (so stepping stays legal) and no longer count. Returns the

@@ -16,6 +16,8 @@ from pathlib import Path
 from smile_marl.experiments.grid import (
     DEFAULT_GRID,
     DEFAULT_METHODS,
+    Grid,
+    RunSpec,
     load_grid,
     load_methods,
     plan,
@@ -35,7 +37,7 @@ def _selection(p: argparse.ArgumentParser) -> None:
     p.add_argument("--frames", type=int, help="total_frames of every run")
 
 
-def _plan(args: argparse.Namespace):
+def _plan(args: argparse.Namespace) -> tuple[Grid, list[RunSpec]]:
     grid = load_grid(
         args.grid,
         root=args.root,

@@ -152,7 +152,7 @@ def _paired(first: dict[int, float], second: dict[int, float]) -> dict[str, floa
     }
 
 
-def _nan_stat(fn, values: np.ndarray, **kw) -> Any:
+def _nan_stat(fn: Any, values: np.ndarray, **kw: Any) -> Any:
     """``np.nanmean``/``np.nanmedian`` without the warning for all-NaN input (it gives NaN)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -262,7 +262,13 @@ def write_results(
     return text
 
 
-def _plots(results, finals, envs, order, out: Path) -> None:
+def _plots(
+    results: list[RunResult],
+    finals: dict[tuple[str, str], dict[int, float]],
+    envs: list[str],
+    order: list[str],
+    out: Path,
+) -> None:
     import matplotlib
 
     matplotlib.use("Agg", force=False)

@@ -119,7 +119,7 @@ def summarize(
 class _Renderer:
     """Renders recorded steps of a trace with the graph overlaid."""
 
-    def __init__(self, view: Any, model: mujoco.MjModel, trace: Trace, style: GraphStyle):
+    def __init__(self, view: Any, model: mujoco.MjModel, trace: Trace, style: GraphStyle) -> None:
         self.view, self.model, self.trace, self.style = view, model, trace, style
         self.data = mujoco.MjData(model)
         self.theta = style.theta()
