@@ -173,6 +173,16 @@ def prepare_run_dir(cfg: Any, s: Any) -> tuple[Path, Path, dict[str, Any]]:
     if cfg.resume:
         if not ckpt_path.exists():
             raise ValueError(f"config resume=true: no checkpoint at {ckpt_path}")
+        saved_path = run_dir / "config.yaml"
+        if saved_path.exists():  # a resumed run continues the run it was, nothing else
+            saved = OmegaConf.load(saved_path)
+            for key in ("total_frames", "seed", "env.id", "doi.method"):
+                was, now = OmegaConf.select(saved, key), OmegaConf.select(cfg, key)
+                if was is not None and was != now:
+                    raise ValueError(
+                        f"config {key}: the run in {run_dir} was started with {was!r}, got "
+                        f"{now!r}; resume=true continues a run with its own settings"
+                    )
     elif ckpt_path.exists():
         raise ValueError(
             f"config run_dir: {run_dir} already holds a run (checkpoint.pt); pass resume=true "

@@ -85,7 +85,8 @@ def main(argv: list[str] | None = None) -> None:
             outcome = run_grid(runs, jobs=args.jobs, threads=args.threads)
         except KeyboardInterrupt:
             raise SystemExit(130) from None
-        failed = [k for k, v in outcome.items() if v not in ("done", "running elsewhere")]
+        skipped = ("done", "running elsewhere", "other budget")
+        failed = [k for k, v in outcome.items() if v not in skipped]
         if failed:
             raise SystemExit(f"smile-grid: {len(failed)} run(s) failed: {failed}; see their .log")
         print(f"smile-grid: all {len(outcome)} runs done in {grid.root}")

@@ -73,7 +73,8 @@ class RunSpec:
         return True
 
     def state(self) -> str:
-        """``done``, ``partial`` or ``new``."""
+        """``done``, ``partial``, ``new``, or ``other budget`` (the run dir holds a run started
+        with another ``total_frames``: left alone, never resumed to this budget)."""
         ev = self.run_dir / "eval.json"
         if ev.is_file():
             try:
@@ -83,8 +84,16 @@ class RunSpec:
             if frames >= self.frames:
                 return "done"
         if (self.run_dir / "checkpoint.pt").is_file():
-            return "partial"
+            return "other budget" if self._saved_frames() not in (None, self.frames) else "partial"
         return "new"
+
+    def _saved_frames(self) -> int | None:
+        try:
+            from omegaconf import OmegaConf
+
+            return OmegaConf.select(OmegaConf.load(self.run_dir / "config.yaml"), "total_frames")
+        except Exception:  # noqa: BLE001 - no readable config: nothing to compare
+            return None
 
     def command(self, *, resume: bool, threads: int | None = None) -> list[str]:
         return [
@@ -220,6 +229,13 @@ def run_grid(
                 if spec.running_elsewhere():
                     outcome[spec.name] = "running elsewhere"
                     log(f"  skip   {spec.name} (another smile-grid is running it)")
+                    continue
+                if spec.state() == "other budget":
+                    outcome[spec.name] = "other budget"
+                    log(
+                        f"  skip   {spec.name} (its run dir holds a run with total_frames="
+                        f"{spec._saved_frames()}; move it away to run {spec.frames} frames)"
+                    )
                     continue
                 resume = spec.state() == "partial"
                 spec.run_dir.parent.mkdir(parents=True, exist_ok=True)

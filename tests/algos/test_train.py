@@ -311,3 +311,14 @@ def test_ddpg_config_errors(tiny_cfg, tmp_path) -> None:
     with pytest.raises(ValueError, match=r"config algo\.ddpg\.polyak_tau: expected a number in"):
         train.run(_ddpg_cfg(tiny_cfg, tmp_path / "r", **{"algo.ddpg.polyak_tau": 2.0}))
     assert not (tmp_path / "r").exists()
+
+
+def test_resume_refuses_other_settings(tiny_cfg, tmp_path) -> None:
+    run_dir = tmp_path / "r"
+    train.run(tiny_cfg(run_dir=run_dir))
+    with pytest.raises(
+        ValueError, match=r"config total_frames: the run in .* was started with 1536"
+    ):
+        train.run(tiny_cfg("resume=true", "total_frames=3072", run_dir=run_dir))
+    with pytest.raises(ValueError, match=r"config seed: the run in .* was started with 0"):
+        train.run(tiny_cfg("resume=true", "seed=1", run_dir=run_dir))

@@ -71,6 +71,12 @@ def test_states_skip_done_and_resume_partial(tmp_path: Path) -> None:
     assert [r.state() for r in runs] == ["done", "partial", "new"]
     (done.run_dir / "eval.json").write_text(json.dumps({"frames": 256, "mean": 1.0}))
     assert done.state() == "new"  # a shorter budget is not this grid's run
+    (partial.run_dir / "config.yaml").write_text("total_frames: 256\n")
+    assert partial.state() == "other budget"  # never resumed to another budget
+    said: list[str] = []
+    assert G.run_grid([partial], log=said.append) == {partial.name: "other budget"}
+    assert any("total_frames=256" in s for s in said)
+    (partial.run_dir / "config.yaml").write_text("total_frames: 512\n")
     assert "resume=true" in partial.command(resume=True)
 
 
