@@ -41,7 +41,7 @@ class CEMSettings:
 
 def cem_settings(cfg: Any) -> CEMSettings:
     """``algo.cem.*``, validated; a ValueError names the key."""
-    from smile_marl.algos.config import _get
+    from smile_marl.algos.config import _get, _int
 
     def num(key: str, low: float, high: float = math.inf) -> float:
         v = _get(cfg, f"algo.cem.{key}")
@@ -51,9 +51,7 @@ def cem_settings(cfg: Any) -> CEMSettings:
             )
         return float(v)
 
-    pop = _get(cfg, "algo.cem.population")
-    if not isinstance(pop, int) or isinstance(pop, bool) or pop < 2:
-        raise ValueError(f"config algo.cem.population: expected an int >= 2, got {pop!r}")
+    pop = _int(cfg, "algo.cem.population", minimum=2)
     return CEMSettings(
         population=pop,
         elite_fraction=num("elite_fraction", 1.0 / pop, 1.0),

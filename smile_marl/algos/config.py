@@ -78,6 +78,14 @@ def _int(cfg: Any, key: str, minimum: int = 1) -> int:
     return int(value)
 
 
+def _widths(cfg: Any, key: str) -> tuple[int, ...]:
+    """A list of positive ints (hidden layer widths)."""
+    value = _plain(_get(cfg, key))
+    if not isinstance(value, (list, tuple)) or not all(isinstance(h, int) and h > 0 for h in value):
+        _fail(key, "a list of positive ints", value)
+    return tuple(value)
+
+
 def _num(cfg: Any, key: str, *, low: float = 0.0, high: float = math.inf, open_low=True) -> float:
     value = _get(cfg, key)
     ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
@@ -159,11 +167,7 @@ def derive(cfg: Any) -> TrainSettings:
     logger = dict(_plain(_get(cfg, "logger")))
     if logger.get("backend") not in LOGGERS:
         _fail("logger", f"one of {list(LOGGERS)}", logger.get("backend"))
-    hidden = _plain(_get(cfg, "algo.model.hidden"))
-    if not isinstance(hidden, (list, tuple)) or not all(
-        isinstance(h, int) and h > 0 for h in hidden
-    ):
-        _fail("algo.model.hidden", "a list of positive ints", hidden)
+    hidden = _widths(cfg, "algo.model.hidden")
 
     num_envs = _int(cfg, "algo.num_envs")
     frames = _int(cfg, "algo.frames_per_batch")
@@ -223,7 +227,7 @@ def derive(cfg: Any) -> TrainSettings:
         normalize_advantage=bool(_get(cfg, "algo.normalize_advantage")),
         normalize_observations=bool(_get(cfg, "algo.normalize_observations")),
         scale_rewards=bool(_get(cfg, "algo.scale_rewards")),
-        hidden=tuple(hidden),
+        hidden=hidden,
         activation=_choice(cfg, "algo.model.activation", ACTIVATIONS),
         share_params=bool(_get(cfg, "algo.model.share_params")),
         init_log_std=_num(cfg, "algo.model.init_log_std", low=-math.inf),

@@ -41,13 +41,10 @@ class DDPGSettings:
 
 def ddpg_settings(cfg: Any) -> DDPGSettings:
     """``algo.ddpg.*``, validated; a ValueError names the key."""
-    from smile_marl.algos.config import _get
+    from smile_marl.algos.config import _get, _int, _widths
 
     def integer(key: str, low: int) -> int:
-        v = _get(cfg, f"algo.ddpg.{key}")
-        if not isinstance(v, int) or isinstance(v, bool) or v < low:
-            raise ValueError(f"config algo.ddpg.{key}: expected an int >= {low}, got {v!r}")
-        return v
+        return _int(cfg, f"algo.ddpg.{key}", minimum=low)
 
     def num(key: str, low: float, high: float) -> float:
         v = _get(cfg, f"algo.ddpg.{key}")
@@ -57,12 +54,6 @@ def ddpg_settings(cfg: Any) -> DDPGSettings:
             )
         return float(v)
 
-    hidden = _get(cfg, "algo.ddpg.hidden")
-    hidden = list(hidden) if hidden is not None else None
-    if not hidden or not all(isinstance(h, int) and h > 0 for h in hidden):
-        raise ValueError(
-            f"config algo.ddpg.hidden: expected a list of positive ints, got {hidden!r}"
-        )
     return DDPGSettings(
         num_envs=integer("num_envs", 1),
         buffer_size=integer("buffer_size", 1),
@@ -72,7 +63,7 @@ def ddpg_settings(cfg: Any) -> DDPGSettings:
         critic_lr=num("critic_lr", 0.0, 1.0),
         polyak_tau=num("polyak_tau", 0.0, 1.0),
         exploration_noise=num("exploration_noise", -1e-12, 10.0),
-        hidden=tuple(hidden),
+        hidden=_widths(cfg, "algo.ddpg.hidden"),
         log_every=integer("log_every", 1),
     )
 

@@ -58,11 +58,15 @@ def _graph_json(g: Graph, agents: list[str]) -> dict[str, Any]:
     }
 
 
-def _stats(trace: Trace, mask: np.ndarray, theta: float | None) -> dict[str, Any]:
+def _stats(
+    trace: Trace, mask: np.ndarray, theta: float | None, link_counts: np.ndarray
+) -> dict[str, Any]:
+    """Statistics of the steps in ``mask``; ``link_counts`` ``[T, 2]``: each step's
+    (bidirectional, one-way) link counts."""
     doi = trace.doi[mask]
     mean = doi.mean(axis=0)
     g = read_graph(mean, theta)
-    per_step = [read_graph(w, theta) for w in doi]
+    per_step = link_counts[mask].mean(axis=0)
     focus = None
     if g.focus is not None:
         focus = {
@@ -79,8 +83,8 @@ def _stats(trace: Trace, mask: np.ndarray, theta: float | None) -> dict[str, Any
         "most_attended": focus,
         "links": _graph_json(g, trace.agents),
         "links_per_step": {
-            "bidirectional": round(float(np.mean([len(p.bidirectional) for p in per_step])), 4),
-            "one_way": round(float(np.mean([len(p.one_way) for p in per_step])), 4),
+            "bidirectional": round(float(per_step[0]), 4),
+            "one_way": round(float(per_step[1]), 4),
         },
     }
 
@@ -91,12 +95,14 @@ def summarize(
     """The JSON summary (see the module docstring); ``info`` adds run-level fields first."""
     theta = style.theta()
     reps = representative_steps(labels, trace.episode)
+    graphs = (read_graph(w, theta) for w in trace.doi)  # once per step, for every posture
+    counts = np.array([(len(g.bidirectional), len(g.one_way)) for g in graphs], dtype=float)
     postures = {}
     for label in ORDER:
         mask = labels == label
         if not mask.any():
             continue
-        entry = {"description": DESCRIPTIONS[label], **_stats(trace, mask, theta)}
+        entry = {"description": DESCRIPTIONS[label], **_stats(trace, mask, theta, counts)}
         t = reps[label]
         entry["representative"] = {"episode": int(trace.episode[t]), "step": int(trace.step[t])}
         postures[label] = entry
@@ -112,7 +118,7 @@ def summarize(
             for s, r, n in zip(trace.seeds, trace.returns, lengths)
         ],
         "postures": postures,
-        "overall": _stats(trace, np.ones(len(trace), dtype=bool), theta),
+        "overall": _stats(trace, np.ones(len(trace), dtype=bool), theta, counts),
     }
 
 

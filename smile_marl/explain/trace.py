@@ -83,8 +83,8 @@ def record(run: Any, *, episodes: int = 1, seed: int = 0, max_steps: int | None 
     dec = env.decomposition
     jnt_ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in dec.joint_names]
     size = mujoco.mj_stateSize(model, _PHYSICS)
-    keep = ("doi", "joint_pos", "body_pos", "ground", "root_vel", "physics", "episode", "step")
-    rows: dict[str, list[Any]] = {k: [] for k in (*keep, "reward")}
+    fields = ("doi", "joint_pos", "body_pos", "ground", "root_vel", "physics", "episode", "step")
+    rows: dict[str, list[Any]] = {k: [] for k in (*fields, "reward")}
     n = len(env.possible_agents)
     returns, seeds = [], []
     vel = np.zeros(6)

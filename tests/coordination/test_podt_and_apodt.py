@@ -11,6 +11,17 @@ from smile_marl import coordination
 N, L, G = 4, 2, 3
 
 
+def _td(obs: torch.Tensor, act: torch.Tensor, nxt: torch.Tensor) -> TensorDict:
+    return TensorDict(
+        {
+            ("joint", "observation"): obs,
+            ("joint", "action"): act,
+            ("next", "joint", "observation"): nxt,
+        },
+        batch_size=[obs.shape[0]],
+    )
+
+
 def _transitions(batch: int, generator: torch.Generator) -> TensorDict:
     """Synthetic joint dynamics: agent 1's next state copies agent 0's action; agent 2's is pure
     noise; agent 3 keeps its own state; agent 0 follows agent 3."""
@@ -20,14 +31,7 @@ def _transitions(batch: int, generator: torch.Generator) -> TensorDict:
     nxt[:, 1, :L] = act[:, 0]  # predictable from agent 0's action
     nxt[:, 3, :L] = obs[:, 3, :L]  # predictable from agent 3's own state
     nxt[:, 0, :L] = obs[:, 3, :L]  # predictable by agent 3
-    return TensorDict(
-        {
-            ("joint", "observation"): obs,
-            ("joint", "action"): act,
-            ("next", "joint", "observation"): nxt,
-        },
-        batch_size=[batch],
-    )
+    return _td(obs, act, nxt)
 
 
 def test_podt_learns_who_is_predictable_and_links_to_who_is_not() -> None:
@@ -178,14 +182,7 @@ def _switching(batch: int, generator: torch.Generator) -> TensorDict:
     nxt = obs.clone()
     noisy = obs[:, 0, 0] > 0
     nxt[noisy, 2, :L] = 3 * torch.randn(int(noisy.sum()), L, generator=generator)
-    return TensorDict(
-        {
-            ("joint", "observation"): obs,
-            ("joint", "action"): act,
-            ("next", "joint", "observation"): nxt,
-        },
-        batch_size=[batch],
-    )
+    return _td(obs, act, nxt)
 
 
 @pytest.mark.parametrize("support", ["dense", "podt"])
