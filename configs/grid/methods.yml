@@ -21,3 +21,5 @@ cem:        # the cross-entropy method on a linear policy
   overrides: [env.view=robot, doi=none, algo=cem]
 ddpg:       # DDPG, one update per frame (TorchRL's DDPGLoss)
   overrides: [env.view=robot, doi=none, algo=ddpg]
+apodt_central:  # A-PODT with MAPPO's centralised critic on the robot state (the actors unchanged)
+  overrides: [doi=apodt, doi.critic=centralized]

@@ -10,3 +10,4 @@ extra_seeds:              # env -> method -> more seeds
   halfcheetah: {apodt: [3, 4], ppo: [3, 4], ippo: [3, 4]}
 method_frames:            # DDPG: one update per frame costs ~50x PPO's compute per frame on a
   ddpg: 300000            # 2-core CPU (~170 frames/s); this budget, stated in the results
+results: docs/results     # smile-grid report's output: runs published there count as done

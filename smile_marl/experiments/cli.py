@@ -4,8 +4,9 @@
     smile-grid status [same selection options]
     smile-grid report [--root runs/grid] [--out docs/results]
 
-``run`` skips finished runs, resumes partial ones and starts the rest, ``--jobs`` at a time; Ctrl-C
-stops them cleanly, and the next ``run`` continues. ``report`` aggregates whatever has finished.
+``run`` skips finished runs (and those already published in the results folder), resumes partial
+ones and starts the rest, ``--jobs`` at a time; Ctrl-C stops them cleanly, and the next ``run``
+continues. ``report`` aggregates whatever has finished, keeping what was published before.
 """
 
 from __future__ import annotations
@@ -31,6 +32,10 @@ def _selection(p: argparse.ArgumentParser) -> None:
     p.add_argument("--grid", default=str(DEFAULT_GRID), help="grid file (default: the paper's)")
     p.add_argument("--methods-file", default=str(DEFAULT_METHODS), help="methods file")
     p.add_argument("--root", help="runs folder (default: the grid file's root)")
+    p.add_argument(
+        "--results",
+        help="published results; runs finished there count as done (default: the grid file's)",
+    )
     p.add_argument("--envs", nargs="+", help="only these robots")
     p.add_argument("--methods", nargs="+", help="only these methods")
     p.add_argument("--seeds", nargs="+", type=int, help="only these seeds (no extra seeds)")
@@ -41,6 +46,7 @@ def _plan(args: argparse.Namespace) -> tuple[Grid, list[RunSpec]]:
     grid = load_grid(
         args.grid,
         root=args.root,
+        results=args.results,
         envs=args.envs,
         methods=args.methods,
         seeds=args.seeds,
@@ -64,21 +70,27 @@ def main(argv: list[str] | None = None) -> None:
     rep.add_argument("--root", default="runs/grid")
     rep.add_argument("--out", default="docs/results")
     rep.add_argument("--methods-file", default=str(DEFAULT_METHODS))
+    rep.add_argument(
+        "--fresh",
+        action="store_true",
+        help="only the runs under --root (default: also keep the runs already published in --out)",
+    )
     args = ap.parse_args(argv)
     try:
         if args.command == "report":
             from smile_marl.experiments.report import collect, write_results
 
             order = list(load_methods(args.methods_file))
-            text = write_results(collect(args.root), args.out, methods_order=order)
+            runs = collect(args.root, published=None if args.fresh else args.out)
+            text = write_results(runs, args.out, methods_order=order)
             print(text)
             print(f"smile-grid: results in {Path(args.out)}")
             return
         grid, runs = _plan(args)
         if args.command == "status":
             for r in runs:
-                print(f"{r.state():8s} {r.name}")
-            done = sum(r.state() == "done" for r in runs)
+                print(f"{r.state():9s} {r.name}")
+            done = sum(r.finished for r in runs)
             print(f"smile-grid: {done}/{len(runs)} done in {grid.root}")
             return
         try:

@@ -9,10 +9,14 @@ A grid is a YAML file (``configs/grid/paper.yml``)::
     seeds: [0, 1, 2]
     extra_seeds: {halfcheetah: {apodt: [3, 4]}}
     method_frames: {ddpg: 300000}   # a smaller budget for a method, stated in the results
+    results: docs/results      # published results: runs finished there count as done
 
 and a method is a list of ``smile-train`` overrides (plus optional per-robot overrides) in the
 methods file. :func:`plan` lists the runs with their state: ``done`` (``eval.json`` written for
-the grid's frames), ``partial`` (a checkpoint: resumed with ``resume=true``) or ``new``.
+the grid's frames), ``published`` (no run dir, but the grid's ``results`` folder, where
+``smile-grid report`` writes, holds the run's final return at the grid's frames: a fresh checkout
+goes on with what is left instead of rerunning what is committed), ``partial`` (a checkpoint:
+resumed with ``resume=true``) or ``new``.
 :func:`run_grid` runs what is not done, ``jobs`` at a time, each a ``smile-train`` process with
 its output in ``<root>/<name>.log``; an interrupted grid (Ctrl-C, a killed machine) loses at most
 the iterations since each run's last checkpoint, and the next ``run_grid`` resumes it. A run
@@ -47,6 +51,7 @@ class RunSpec:
     frames: int
     overrides: tuple[str, ...]
     run_dir: Path
+    published_frames: int | None = None  # frames of the run's row in the published results
 
     @property
     def name(self) -> str:
@@ -73,8 +78,8 @@ class RunSpec:
         return True
 
     def state(self) -> str:
-        """``done``, ``partial``, ``new``, or ``other budget`` (the run dir holds a run started
-        with another ``total_frames``: left alone, never resumed to this budget)."""
+        """``done``, ``published``, ``partial``, ``new``, or ``other budget`` (the run dir holds a
+        run started with another ``total_frames``: left alone, never resumed to this budget)."""
         ev = self.run_dir / "eval.json"
         if ev.is_file():
             try:
@@ -85,7 +90,13 @@ class RunSpec:
                 return "done"
         if (self.run_dir / "checkpoint.pt").is_file():
             return "other budget" if self._saved_frames() not in (None, self.frames) else "partial"
+        if self.published_frames is not None and self.published_frames >= self.frames:
+            return "published"
         return "new"
+
+    @property
+    def finished(self) -> bool:
+        return self.state() in ("done", "published")
 
     def _saved_frames(self) -> int | None:
         try:
@@ -120,6 +131,7 @@ class Grid:
     seeds: list[int]
     extra_seeds: dict[str, dict[str, list[int]]] = field(default_factory=dict)
     method_frames: dict[str, int] = field(default_factory=dict)
+    results: Path | None = None  # published results (smile-grid report's --out)
 
 
 def _load_yaml(path: Path, what: str) -> Any:
@@ -149,8 +161,8 @@ def load_methods(path: str | Path = DEFAULT_METHODS) -> dict[str, dict[str, Any]
 
 
 def load_grid(path: str | Path = DEFAULT_GRID, **changes: Any) -> Grid:
-    """Read a grid file; ``changes`` (``envs=``, ``methods=``, ``seeds=``, ``frames=``, ``root=``)
-    replace its entries (the command line's options)."""
+    """Read a grid file; ``changes`` (``envs=``, ``methods=``, ``seeds=``, ``frames=``, ``root=``,
+    ``results=``) replace its entries (the command line's options)."""
     raw = _load_yaml(Path(path), "grid file")
     raw.update({k: v for k, v in changes.items() if v is not None})
     for key in ("root", "frames", "envs", "methods", "seeds"):
@@ -167,7 +179,17 @@ def load_grid(path: str | Path = DEFAULT_GRID, **changes: Any) -> Grid:
         seeds=[int(s) for s in raw["seeds"]],
         extra_seeds=raw.get("extra_seeds") or {},
         method_frames={str(k): int(v) for k, v in (raw.get("method_frames") or {}).items()},
+        results=Path(raw["results"]) if raw.get("results") else None,
     )
+
+
+def published_frames(results: Path | None) -> dict[str, int]:
+    """``{run name: frames}`` of the rows of ``<results>/final_returns.csv`` (none: empty)."""
+    if results is None:
+        return {}
+    from smile_marl.experiments.report import load_published
+
+    return {r.name: int(r.eval["frames"]) for r in load_published(results) if r.eval}
 
 
 def plan(grid: Grid, methods: dict[str, dict[str, Any]]) -> list[RunSpec]:
@@ -181,6 +203,7 @@ def plan(grid: Grid, methods: dict[str, dict[str, Any]]) -> list[RunSpec]:
             raise ValueError(
                 f"grid methods: unknown method {m!r}; expected one of {sorted(methods)}"
             )
+    published = published_frames(grid.results)
     seeds = sorted(
         set(grid.seeds)
         | {s for per in grid.extra_seeds.values() for ss in per.values() for s in ss}
@@ -194,6 +217,7 @@ def plan(grid: Grid, methods: dict[str, dict[str, Any]]) -> list[RunSpec]:
                     continue
                 spec = methods[method]
                 overrides = (*spec["overrides"], *spec["per_env"].get(env, []))
+                name = f"{env}__{method}__{seed}"
                 runs.append(
                     RunSpec(
                         env=env,
@@ -201,7 +225,8 @@ def plan(grid: Grid, methods: dict[str, dict[str, Any]]) -> list[RunSpec]:
                         seed=seed,
                         frames=grid.method_frames.get(method, grid.frames),
                         overrides=tuple(overrides),
-                        run_dir=grid.root / f"{env}__{method}__{seed}",
+                        run_dir=grid.root / name,
+                        published_frames=published.get(name),
                     )
                 )
     return runs
@@ -217,8 +242,8 @@ def run_grid(
     if not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs: expected an int >= 1, got {jobs!r}")
     threads = threads or max(1, (os.cpu_count() or 1) // jobs)
-    todo = [r for r in runs if r.state() != "done"]
-    outcome = {r.name: "done" for r in runs if r.state() == "done"}
+    todo = [r for r in runs if not r.finished]
+    outcome = {r.name: "done" for r in runs if r.finished}
     log(f"smile-grid: {len(runs)} runs, {len(outcome)} done, {len(todo)} to run, {jobs} at a time")
     env = {**os.environ, "OMP_NUM_THREADS": str(threads), "MKL_NUM_THREADS": str(threads)}
     running: dict[subprocess.Popen, tuple[RunSpec, Any, float]] = {}

@@ -1,14 +1,18 @@
 """Aggregation of a grid's runs: final returns with bootstrap CIs, curves with bands, costs.
 
 :func:`collect` reads every ``<root>/<env>__<method>__<seed>`` run dir (``eval.json``,
-``metrics.csv``); :func:`write_results` writes into ``out`` (``docs/results/`` by default):
+``metrics.csv``) and, with ``published=``, the runs an earlier report already published there
+(``final_returns.csv`` and ``curves/``) that ``root`` no longer holds: the published results are
+an archive that a fresh checkout, whose ``runs/`` is empty, keeps adding to.
+:func:`write_results` writes into ``out`` (``docs/results/`` by default):
 
 =========================  ===================================================================
 file                       what
 =========================  ===================================================================
 ``final_returns.csv``      one row per finished run: ``env, method, seed, frames, return``
                            (the mean deterministic evaluation return at the end)
-``curves/<run>.csv``       per run: ``frames, episodic_return`` (training episodes) per iteration
+``curves/<run>.csv``       per run, per iteration: ``frames, episodic_return`` (training
+                           episodes), ``sps`` and ``update_s`` (the run's cost)
 ``curves_<env>.png``       training return against frames per method: the mean over seeds and
                            a 95% bootstrap band of that mean
 ``final_returns.png``      the final return per method and robot, with 95% bootstrap CIs
@@ -36,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["RunResult", "collect", "final_ci", "write_results"]
+__all__ = ["RunResult", "collect", "final_ci", "load_published", "write_results"]
 
 BUDGETS = (250_000, 500_000, 1_000_000)
 
@@ -52,6 +56,10 @@ class RunResult:
     returns: np.ndarray  # training episodic return per iteration (NaN: no episode ended)
     sps: np.ndarray
     update_s: np.ndarray
+
+    @property
+    def name(self) -> str:
+        return f"{self.env}__{self.method}__{self.seed}"
 
     @property
     def finished(self) -> bool:
@@ -76,17 +84,71 @@ def _float(v: str) -> float:
         return math.nan
 
 
-def collect(root: str | Path) -> list[RunResult]:
-    """Every run dir under ``root`` named ``<env>__<method>__<seed>``."""
+def _parse_name(name: str) -> tuple[str, str, int] | None:
+    parts = name.split("__")
+    if len(parts) != 3 or not parts[2].isdigit():
+        return None
+    return parts[0], parts[1], int(parts[2])
+
+
+def load_published(out: str | Path) -> list[RunResult]:
+    """The finished runs an earlier :func:`write_results` published in ``out``: one per row of
+    ``final_returns.csv``, with its curve from ``curves/<run>.csv`` (empty where missing).
+
+    Raises ValueError for a ``final_returns.csv`` without the expected columns.
+    """
+    out = Path(out)
+    table = out / "final_returns.csv"
+    if not table.is_file():
+        return []
+    with open(table, newline="") as f:
+        rows = list(csv.DictReader(f))
+    need = {"env", "method", "seed", "frames", "return"}
+    if rows and not need <= set(rows[0]):
+        raise ValueError(f"{str(table)!r}: expected columns {sorted(need)}, got {sorted(rows[0])}")
+    results = []
+    for row in rows:
+        env, method, seed = row["env"], row["method"], int(row["seed"])
+        curve: list[dict[str, str]] = []
+        path = out / "curves" / f"{env}__{method}__{seed}.csv"
+        if path.is_file():
+            with open(path, newline="") as f:
+                curve = list(csv.DictReader(f))
+
+        def col(name: str, rows: list[dict[str, str]] = curve) -> np.ndarray:
+            return np.array([_float(r.get(name, "")) for r in rows], dtype=np.float64)
+
+        results.append(
+            RunResult(
+                env=env,
+                method=method,
+                seed=seed,
+                run_dir=path,
+                eval={"mean": float(row["return"]), "frames": int(row["frames"])},
+                frames=col("frames"),
+                returns=col("episodic_return"),
+                sps=col("sps"),
+                update_s=col("update_s"),
+            )
+        )
+    return results
+
+
+def collect(root: str | Path, *, published: str | Path | None = None) -> list[RunResult]:
+    """Every run dir under ``root`` named ``<env>__<method>__<seed>``, plus (``published=``) the
+    finished runs published in that folder that ``root`` holds no finished run of.
+
+    A missing ``root`` is an error unless ``published`` is given (a fresh checkout)."""
     results = []
     root = Path(root)
-    if not root.is_dir():
+    if not root.is_dir() and published is None:
         raise ValueError(f"runs root {str(root)!r}: not a folder")
-    for d in sorted(p for p in root.iterdir() if p.is_dir()):
-        parts = d.name.split("__")
-        if len(parts) != 3 or not parts[2].isdigit():
+    dirs = sorted(p for p in root.iterdir() if p.is_dir()) if root.is_dir() else []
+    for d in dirs:
+        parsed = _parse_name(d.name)
+        if parsed is None:
             continue
-        env, method, seed = parts[0], parts[1], int(parts[2])
+        env, method, seed = parsed
         rows: list[dict[str, str]] = []
         if (d / "metrics.csv").is_file():
             with open(d / "metrics.csv", newline="") as f:
@@ -111,6 +173,11 @@ def collect(root: str | Path) -> list[RunResult]:
                 update_s=col("time/update"),
             )
         )
+    if published is not None:
+        have = {r.name for r in results if r.finished}
+        old = [r for r in load_published(published) if r.name not in have]
+        results = [r for r in results if r.finished or r.name not in {o.name for o in old}]
+        results = sorted(results + old, key=lambda r: (r.env, r.method, r.seed))
     return results
 
 
@@ -179,12 +246,23 @@ def write_results(
         w.writerow(["env", "method", "seed", "frames", "return"])
         for r in sorted(finished, key=lambda r: (r.env, r.method, r.seed)):
             w.writerow([r.env, r.method, r.seed, r.eval["frames"], f"{r.eval['mean']:.4f}"])
-    for r in results:
-        with open(out / "curves" / f"{r.run_dir.name}.csv", "w", newline="") as f:
+
+    def cell(x: float, fmt: str) -> str:
+        return "" if math.isnan(x) else format(x, fmt)
+
+    curves = {r.name: r for r in results if len(r.frames)}
+    for r in curves.values():
+        rows = [
+            [int(fr), cell(ret, ".4f"), cell(sps, ".1f"), cell(upd, ".4f")]
+            for fr, ret, sps, upd in zip(r.frames, r.returns, r.sps, r.update_s)
+        ]
+        path = out / "curves" / f"{r.name}.csv"
+        tmp = path.with_suffix(".csv.tmp")  # a curve may be the one being read: write, then move
+        with open(tmp, "w", newline="") as f:
             w = csv.writer(f)
-            w.writerow(["frames", "episodic_return"])
-            for fr, ret in zip(r.frames, r.returns):
-                w.writerow([int(fr), "" if math.isnan(ret) else f"{ret:.4f}"])
+            w.writerow(["frames", "episodic_return", "sps", "update_s"])
+            w.writerows(rows)
+        tmp.replace(path)
 
     envs = sorted({r.env for r in results})
     seen = {r.method for r in results}

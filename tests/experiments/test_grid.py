@@ -80,6 +80,25 @@ def test_states_skip_done_and_resume_partial(tmp_path: Path) -> None:
     assert "resume=true" in partial.command(resume=True)
 
 
+def test_published_runs_count_as_done(tmp_path: Path) -> None:
+    """A run published in the grid's results folder (and absent from its root) is not rerun,
+    unless it was published with a smaller budget; a run dir of the same name takes precedence."""
+    gfile, mfile = _files(tmp_path)
+    results = tmp_path / "results"
+    results.mkdir()
+    (results / "final_returns.csv").write_text(
+        "env,method,seed,frames,return\nhopper,ippo,0,512,3.0\nhopper,ppo,0,256,1.0\n"
+    )
+    assert [r.state() for r in G.plan(G.load_grid(gfile), G.load_methods(mfile))] == ["new"] * 3
+    runs = G.plan(G.load_grid(gfile, results=str(results)), G.load_methods(mfile))
+    assert [r.state() for r in runs] == ["published", "new", "new"]
+    assert runs[0].finished and not runs[1].finished
+    assert G.run_grid([runs[0]], log=lambda s: None) == {runs[0].name: "done"}
+    runs[0].run_dir.mkdir(parents=True)
+    (runs[0].run_dir / "checkpoint.pt").write_bytes(b"x")
+    assert runs[0].state() == "partial"  # a run dir in progress is resumed, not skipped
+
+
 def test_run_kill_and_resume_in_parallel(tmp_path: Path) -> None:
     """A grid killed mid-run resumes its partial runs, skips finished ones, and completes."""
     gfile, mfile = _files(tmp_path, frames=1024)

@@ -88,3 +88,34 @@ def test_reading_survives_regeneration(tmp_path: Path) -> None:
     text = md.read_text()
     assert "PPO wins, frankly." in text and "| hopper | ppo | 2/2 |" in text
     assert "![hopper](curves_hopper.png)" in text
+
+
+def test_published_runs_survive_a_fresh_checkout(tmp_path: Path) -> None:
+    """A report keeps what an earlier report published when ``runs/`` no longer holds it
+    (a fresh clone), and a new run of the same name replaces the published row."""
+    root, out = tmp_path / "runs", tmp_path / "results"
+    _fake_run(root, "hopper", "ppo", 0, 10.0)
+    _fake_run(root, "hopper", "ppo", 1, 20.0)
+    write_results(collect(root), out)
+    first = list(csv.DictReader(open(out / "curves" / "hopper__ppo__0.csv")))
+    assert set(first[0]) == {"frames", "episodic_return", "sps", "update_s"}
+    assert first[1]["sps"] == "1000.0" and first[1]["update_s"] == "0.5000"
+
+    fresh = tmp_path / "fresh_runs"  # the clone: an empty runs root (not even a folder)
+    _fake_run(fresh, "hopper", "ppo", 1, 99.0)  # seed 1 rerun here, seed 0 only published
+    _fake_run(fresh, "hopper", "ppo", 2, 30.0, done=False)
+    results = collect(fresh, published=out)
+    by = {r.name: r for r in results}
+    assert sorted(by) == ["hopper__ppo__0", "hopper__ppo__1", "hopper__ppo__2"]
+    assert by["hopper__ppo__0"].eval == {"mean": 10.0, "frames": 1_000_000}
+    assert by["hopper__ppo__0"].sps[1] == 1000.0  # the published curve, costs included
+    assert by["hopper__ppo__1"].eval["mean"] == 99.0  # the run dir wins
+    text = write_results(results, out)
+    rows = {(r["seed"], r["return"]) for r in csv.DictReader(open(out / "final_returns.csv"))}
+    assert rows == {("0", "10.0000"), ("1", "99.0000")}
+    assert "| hopper | ppo | 2/3 |" in text
+    assert collect(tmp_path / "nothing", published=tmp_path / "nothing_either") == []
+
+    (out / "final_returns.csv").write_text("env,method\nhopper,ppo\n")
+    with pytest.raises(ValueError, match="expected columns"):
+        collect(fresh, published=out)
