@@ -263,8 +263,12 @@ def run(cfg: Any) -> dict[str, Any]:
     has_predictor = bool(predictor_params)
     pred_ids = {id(p) for p in predictor_params}
     ppo_params = [p for p in loss.parameters() if id(p) not in pred_ids]
-    optim = torch.optim.Adam(ppo_params, lr=s.lr, eps=1e-5)
-    pred_optim = torch.optim.Adam(predictor_params, lr=s.predictor_lr) if has_predictor else None
+    # fused: one kernel for all parameters instead of a loop over the many small per-agent
+    # tensors (~3x cheaper optimiser steps on CPU, the same update rule)
+    optim = torch.optim.Adam(ppo_params, lr=s.lr, eps=1e-5, fused=True)
+    pred_optim = (
+        torch.optim.Adam(predictor_params, lr=s.predictor_lr, fused=True) if has_predictor else None
+    )
     collect_policy = mods.policy if device.type == "cpu" else copy.deepcopy(mods.policy).cpu()
     collector = Collector(
         env,

@@ -40,13 +40,15 @@ class AgentLinear(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if self.n_agents is None:
             return x @ self.weight + self.bias
-        # One batched matmul over agents: [n, B·K, in] @ [n, in, out] (+ bias), ~1.3-1.5× faster
-        # than the equivalent einsum on CPU.
         n, k = x.shape[-3], x.shape[-2]
         lead = x.shape[:-3]
-        xs = x.movedim(-3, 0).reshape(n, -1, self.in_features)
-        y = torch.baddbmm(self.bias[:, None, :], xs, self.weight)
+        y = self.forward_agent_major(x.movedim(-3, 0).reshape(n, -1, self.in_features))
         return y.reshape(n, *lead, k, self.out_features).movedim(0, -3)
+
+    def forward_agent_major(self, x: torch.Tensor) -> torch.Tensor:
+        """Per-agent parameters on the agent-major layout ``[n, M, in] → [n, M, out]``: one
+        batched matmul over agents (``baddbmm``, ~1.3-1.5× faster than an ``einsum`` on CPU)."""
+        return torch.baddbmm(self.bias[:, None, :], x, self.weight)
 
     def extra_repr(self) -> str:
         return f"in={self.in_features}, out={self.out_features}, n_agents={self.n_agents}"
@@ -82,3 +84,18 @@ class AgentMLP(nn.Sequential):
         if output_activation is not None:
             layers.append(output_activation())
         super().__init__(*layers)
+        self.n_agents = n_agents
+        self.out_features = out_features
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.n_agents is None:
+            return super().forward(x)
+        # Per-agent parameters: move to the agent-major layout [n, B·K, in] once, run every
+        # layer there (contiguous, so the activations are vectorised: on the [*B, n, K, h]
+        # views a layer-by-layer layout change leaves, tanh runs ~3x slower), move back once.
+        n, k = x.shape[-3], x.shape[-2]
+        lead = x.shape[:-3]
+        h = x.movedim(-3, 0).reshape(n, -1, x.shape[-1])
+        for layer in self:
+            h = layer.forward_agent_major(h) if isinstance(layer, AgentLinear) else layer(h)
+        return h.reshape(n, *lead, k, self.out_features).movedim(0, -3)

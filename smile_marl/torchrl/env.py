@@ -27,6 +27,13 @@ single-agent baseline on identical dynamics: group ``"robot"`` with one agent ``
 Partial resets follow TorchRL's ``_reset`` masks (root or ``(group, "_reset")``), as collectors
 send them. Sub-env ``k`` of an env made with
 ``seed=s`` is the PettingZoo env after ``reset(seed=s + k)``.
+
+``step_and_maybe_reset`` (what collectors call every step) has a fused fast path: it writes
+``"next"`` and builds the next step's root TensorDict directly, the same keys and values as
+TorchRL's generic ``step`` + ``step_mdp`` (tested against it), without their per-call key
+walks; sub-envs that are done are reset by TorchRL's own ``maybe_reset``. The generic path runs
+instead whenever something could make them differ: ``run_type_checks``, post-step-mdp hooks, a
+preset ``"next"``, partial steps (``"_step"``), another device or batch size, or a subclass.
 """
 
 from __future__ import annotations
@@ -35,7 +42,7 @@ from typing import Any
 
 import numpy as np
 import torch
-from tensordict import TensorDict, TensorDictBase
+from tensordict import TensorDict, TensorDictBase, is_tensor_collection
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
@@ -44,6 +51,9 @@ from smile_marl.envs.batched import BatchedJointsEnv
 __all__ = ["JointsTorchRLEnv", "make_torchrl_env"]
 
 GROUP = "joint"
+_DONE = ("done", "terminated", "truncated")
+_ROOT_DROP = frozenset({"next", "_reset", *_DONE})  # what step_mdp leaves out of the root
+_GROUP_DROP = frozenset({"_reset", "reward", *_DONE})  # ... and out of the agent group
 VIEWS = {"joints": "joint", "robot": "robot"}  # view → its agent group
 
 
@@ -218,6 +228,58 @@ class JointsTorchRLEnv(EnvBase):
             reward=reward,
         )
 
+    # -- step_and_maybe_reset, fused --------------------------------------------------------
+    def _fast_step_ok(self, tensordict: TensorDictBase) -> bool:
+        return (
+            type(self) is JointsTorchRLEnv
+            and not self.run_type_checks
+            and self._post_step_mdp_hooks is None
+            and not self.__dict__.get("_torchrl_native_autoreset", False)
+            and tensordict.device == self.device
+            and tensordict.batch_size == self.batch_size
+            and type(tensordict) is TensorDict
+            and "next" not in tensordict.keys()
+            and "_step" not in tensordict.keys()
+        )
+
+    def _step_and_maybe_reset(
+        self, tensordict: TensorDictBase
+    ) -> tuple[TensorDictBase, TensorDictBase]:
+        if not self._fast_step_ok(tensordict):
+            return super()._step_and_maybe_reset(tensordict)
+        nxt = self._step(tensordict)  # validates the action; nothing is stepped on bad input
+        tensordict._set_str("next", nxt, validated=True, inplace=False, non_blocking=False)
+        root = self._next_root(tensordict, nxt)
+        if bool(nxt._get_str("done", None).any()):
+            root = self.maybe_reset(root)
+        return tensordict, root
+
+    def _next_root(self, tensordict: TensorDictBase, nxt: TensorDictBase) -> TensorDictBase:
+        """``step_mdp(tensordict)`` for this env's keys: the root's entries (the action and the
+        policy's outputs included) except ``"next"``, done, reward and ``_reset`` entries, then
+        every observation and done entry of ``nxt``."""
+        G = self.group
+        out: dict[str, Any] = {}
+        for key, value in tensordict.items():
+            if key in _ROOT_DROP:
+                continue
+            if key == G:
+                continue
+            out[key] = value.copy() if is_tensor_collection(value) else value
+        group_in = tensordict._get_str(G, None)
+        group = {}
+        if group_in is not None:
+            for key, value in group_in.items():
+                if key not in _GROUP_DROP:
+                    group[key] = value.copy() if is_tensor_collection(value) else value
+        g_next = nxt._get_str(G, None)
+        for key in ("observation", "done", "terminated", "truncated"):
+            group[key] = g_next._get_str(key, None)
+        out[G] = TensorDict._new_unsafe(group, batch_size=self._group_batch, device=self.device)
+        for key in ("state", "episode_return", "episode_length", "unstable", *_DONE):
+            out[key] = nxt._get_str(key, None)
+        return TensorDict._new_unsafe(out, batch_size=self.batch_size, device=self.device)
+
     def _step_proc_data(self, next_tensordict: TensorDictBase) -> TensorDictBase:
         # EnvBase's version reshapes rewards and fills in missing done keys by walking the specs
         # (~60 µs a call). _step already writes every reward and done key with its spec's
@@ -256,9 +318,13 @@ class JointsTorchRLEnv(EnvBase):
             group["reward"] = reward
         # Every entry is built here with the spec's shape and dtype (check_env_specs verifies
         # it), so the unchecked constructor is safe and saves a third of this function's time.
+        # On CPU the TensorDicts carry the env's device (so step_and_maybe_reset needs no
+        # .to()); elsewhere the CPU tensors are built here and moved once.
+        cpu = self.device is None or self.device.type == "cpu"
+        dev = self.device if cpu else None
         td = TensorDict._new_unsafe(
             {
-                self.group: TensorDict._new_unsafe(group, batch_size=self._group_batch),
+                self.group: TensorDict._new_unsafe(group, batch_size=self._group_batch, device=dev),
                 "state": torch.from_numpy(state.astype(np.float32)),
                 "episode_return": torch.from_numpy(episode_return.astype(np.float32)).reshape(N, 1),
                 "episode_length": torch.from_numpy(episode_length).reshape(N, 1),
@@ -268,10 +334,9 @@ class JointsTorchRLEnv(EnvBase):
                 "truncated": truncated,
             },
             batch_size=self.batch_size,
+            device=dev,
         )
-        return (
-            td if self.device is None or self.device == torch.device("cpu") else td.to(self.device)
-        )
+        return td if cpu else td.to(self.device)
 
     def close(self, *, raise_if_closed: bool = True) -> None:
         self.engine.close()

@@ -234,3 +234,62 @@ def test_robot_view_is_gymnasium_v5_as_one_agent() -> None:
     check_env_specs(smile_marl.make_torchrl_env("smile/AntJoints-v0", num_envs=2, view="robot"))
     with pytest.raises(ValueError, match="view must be one of"):
         smile_marl.make_torchrl_env("smile/HopperJoints-v0", view="agents")
+
+
+def _generic_step_and_maybe_reset(env, td):
+    from torchrl.envs import EnvBase
+
+    return EnvBase._step_and_maybe_reset(env, td)
+
+
+@pytest.mark.parametrize(
+    ("env_id", "view"),
+    [("smile/HopperJoints-v0", "joints"), ("smile/HalfCheetahJoints-v0", "robot")],
+)
+def test_fused_step_and_maybe_reset_equals_torchrls_generic_path(env_id, view) -> None:
+    """Two envs, same seed and actions: the fused path and EnvBase's generic step + step_mdp +
+    maybe_reset give the same keys, shapes, dtypes and values, step after step, across the
+    truncations (max_cycles) and Hopper's terminations, with policy outputs in the root."""
+    fast, ref = (
+        smile_marl.make_torchrl_env(env_id, num_envs=3, seed=4, max_cycles=7, view=view)
+        for _ in range(2)
+    )
+    G = fast.group
+    spec = fast.full_action_spec[G, "action"]
+    gen = torch.Generator().manual_seed(0)
+    td_f, td_r = fast.reset(), ref.reset()
+    used = []
+    fast._fast_step_ok = (lambda f: lambda td: used.append(f(td)) or used[-1])(fast._fast_step_ok)
+    ended = 0
+    for _ in range(40):
+        a = (torch.rand(spec.shape, generator=gen) * 4 - 2).clamp(spec.low, spec.high) * 1.5
+        for td in (td_f, td_r):
+            td.set((G, "action"), a.clone())
+            td.set((G, "loc"), a.clone())  # a policy's outputs ride along to the next root
+            td.set("collector_step", torch.ones(3, 1))
+        out_f, td_f = fast.step_and_maybe_reset(td_f)
+        out_r, td_r = _generic_step_and_maybe_reset(ref, td_r)
+        for got, want in ((out_f, out_r), (td_f, td_r)):
+            assert set(got.keys(True, True)) == set(want.keys(True, True))
+            assert got.batch_size == want.batch_size and got.device == want.device
+            for key in want.keys(True, True):
+                assert got[key].dtype == want[key].dtype, key
+                torch.testing.assert_close(got[key], want[key], rtol=0, atol=0, msg=str(key))
+        ended += int(out_r["next", "done"].sum())
+    assert all(used) and len(used) == 40
+    assert ended >= 3 * 5  # every sub-env ended several episodes, so resets were compared
+
+
+def test_fused_step_falls_back_where_it_could_differ() -> None:
+    env = smile_marl.make_torchrl_env("smile/HopperJoints-v0", num_envs=2, seed=0)
+    td = env.reset()
+    assert env._fast_step_ok(td)
+    assert not env._fast_step_ok(td.clone().set("next", td.clone()))  # a preset "next"
+    assert not env._fast_step_ok(td.clone().set("_step", torch.ones(2, dtype=torch.bool)))
+    assert not env._fast_step_ok(td[:1])  # another batch size: the generic error
+    env.run_type_checks = True
+    assert not env._fast_step_ok(td)
+    env.run_type_checks = False
+    with pytest.raises(ValueError, match="must have shape"):
+        env.step_and_maybe_reset(td.set(("joint", "action"), torch.zeros(2, 3, 2)))
+    assert env.engine.episode_stats()[1].tolist() == [0, 0]  # nothing was stepped
