@@ -12,7 +12,7 @@ Back to back in one process, frames per second of the whole loop (collection + u
 Each runs ``--iterations`` iterations after one warm-up iteration. Prints frames/s, the ratio,
 and where smile-train's time goes (collection vs update).
 
-    python benchmarks/training_speed.py [--iterations 5] [--doi apodt]
+    python benchmarks/training_speed.py [--iterations 5] [--doi apodt] [--variant 'k=v …']
 """
 
 from __future__ import annotations
@@ -98,7 +98,9 @@ def reference_fps(iterations: int) -> float:
     return fps
 
 
-def smile_fps(iterations: int, doi: str) -> tuple[float, float, float]:
+def smile_fps(
+    iterations: int, doi: str, overrides: tuple[str, ...] = ()
+) -> tuple[float, float, float]:
     from hydra import compose, initialize_config_dir
 
     from smile_marl.algos.train import CONFIG_DIR, run
@@ -114,6 +116,7 @@ def smile_fps(iterations: int, doi: str) -> tuple[float, float, float]:
                     "logger=none",
                     "algo.eval.episodes=1",
                     "env.max_cycles=10",
+                    *overrides,
                 ],
             )
         run(cfg)
@@ -129,17 +132,27 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--iterations", type=int, default=5)
     ap.add_argument("--doi", default="apodt")
+    ap.add_argument(
+        "--variant",
+        action="append",
+        default=[],
+        metavar="OVERRIDES",
+        help="also time smile-train with these space-separated overrides (repeatable), e.g. "
+        "--variant 'algo.epochs=5 algo.num_envs=64'",
+    )
     args = ap.parse_args(argv)
     ref = reference_fps(args.iterations)
-    fps, collect, update = smile_fps(args.iterations, args.doi)
-    print("| loop | frames/s | ratio |")
-    print("| --- | --- | --- |")
-    print(f"| TorchRL single-agent PPO, HalfCheetah-v5 (reference) | {ref:,.0f} | 1.00× |")
-    print(
-        f"| smile-train doi={args.doi}, smile/HalfCheetahJoints-v0 | {fps:,.0f} | "
-        f"{fps / ref:.2f}× |"
-    )
-    print(f"\nsmile-train time: {collect:.0%} collection, {update:.0%} update")
+    rows = [("", *smile_fps(args.iterations, args.doi))]
+    for v in args.variant:
+        rows.append((v, *smile_fps(args.iterations, args.doi, tuple(v.split()))))
+    print("| loop | frames/s | ratio | collection | update |")
+    print("| --- | --- | --- | --- | --- |")
+    print(f"| TorchRL single-agent PPO, HalfCheetah-v5 (reference) | {ref:,.0f} | 1.00× | | |")
+    for v, fps, collect, update in rows:
+        print(
+            f"| smile-train doi={args.doi} {v}, smile/HalfCheetahJoints-v0 | {fps:,.0f} | "
+            f"{fps / ref:.2f}× | {collect:.0%} | {update:.0%} |"
+        )
 
 
 if __name__ == "__main__":
