@@ -12,4 +12,5 @@ kwargs:
   hidden: [32]
   predictor_hidden: [64]
   ema: 0.1
+  local_skip: false      # true: ŝ_i also holds the raw s_i (not in eq. 3)
 predictor_lr: 1.0e-3

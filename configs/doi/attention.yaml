@@ -6,3 +6,4 @@ kwargs:
   key_dim: 8
   value_dim: 4
   hidden: [32]
+  local_skip: false      # true: ŝ_i also holds the raw s_i (not in eq. 3)

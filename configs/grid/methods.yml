@@ -23,3 +23,5 @@ ddpg:       # DDPG, one update per frame (TorchRL's DDPGLoss)
   overrides: [env.view=robot, doi=none, algo=ddpg]
 apodt_central:  # A-PODT with MAPPO's centralised critic on the robot state (the actors unchanged)
   overrides: [doi=apodt, doi.critic=centralized]
+apodt_skip_central:  # A-PODT, ŝ_i also holding the raw s_i, and the centralised critic
+  overrides: [doi=apodt, doi.kwargs.local_skip=true, doi.critic=centralized]

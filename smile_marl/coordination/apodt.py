@@ -106,6 +106,7 @@ class APODTConfig(AttentionConfig):
             share_params=self.share_params,
             agent_id=self.agent_id,
             temperature=self.temperature,
+            local_skip=self.local_skip,
         )
 
     def podt_config(self) -> PODTConfig:

@@ -9,8 +9,8 @@ For every agent, ``f_i = F_in(s_i) ∈ R^b``. For every pair ``(i, j)``, the joi
 
 and the DoI is ``Att``. Cost: ``n²`` pairs through two MLPs, O(n²).
 
-Shapes: ``(joint, observation) [*B, n, L + G] → (joint, enhanced_observation) [*B, n, n·m + G]``,
-``(joint, doi) [*B, n, n]`` (rows sum to 1).
+Shapes: ``(joint, observation) [*B, n, L + G] → (joint, enhanced_observation) [*B, n, n·m + G]``
+(``[*B, n, L + n·m + G]`` with ``local_skip``), ``(joint, doi) [*B, n, n]`` (rows sum to 1).
 
 Parameters are per agent by default (agent ``i``'s ``F_in`` encodes ``s_i``; agent ``i``'s
 attention and value MLPs read the pairs ``(i, ·)``), as batched weights; ``share_params=True``
@@ -56,6 +56,9 @@ class AttentionConfig(CoordinationConfig):
         share_params: one set of parameters for all agents (else one per agent).
         agent_id: append a one-hot agent id to ``s_i`` (default: when ``share_params``).
         temperature: logits are ``K_iiᵀ K_ij / temperature`` (1: the paper's eq. 2).
+        local_skip: also give each agent its own raw local state, ``ŝ_i = s_i ⊕ concat_j
+            Att(i, j)·V_ij ⊕ s_g`` (``L`` more numbers). Not in eq. 3, where ``s_i`` reaches
+            agent ``i`` only through ``V_ii``; off by default.
     """
 
     feature_dim: int = 32
@@ -65,6 +68,7 @@ class AttentionConfig(CoordinationConfig):
     share_params: bool = False
     agent_id: bool | None = None
     temperature: float = 1.0
+    local_skip: bool = False
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -74,6 +78,8 @@ class AttentionConfig(CoordinationConfig):
         for h in self.hidden:
             _check_int("hidden width", h, minimum=1)
         _check_positive("temperature", self.temperature)
+        if not isinstance(self.local_skip, bool):
+            raise ValueError(f"local_skip must be a bool, got {self.local_skip!r}")
         if self.agent_id is None:
             self.agent_id = bool(self.share_params)
 
@@ -97,7 +103,13 @@ class Attention(CoordinationModule):
 
     @property
     def enhanced_dim(self) -> int:
-        return self.n_agents * self.config.value_dim + self.global_dim
+        skip = self.local_dim if self.config.local_skip else 0
+        return skip + self.n_agents * self.config.value_dim + self.global_dim
+
+    def _enhanced(self, s: torch.Tensor, blocks: torch.Tensor, g: torch.Tensor) -> torch.Tensor:
+        """``[s_i ⊕] blocks_i ⊕ s_g`` (``s_i`` with ``local_skip``)."""
+        parts = [s, blocks, g] if self.config.local_skip else [blocks, g]
+        return torch.cat(parts, dim=-1)
 
     def attention_parameters(self) -> list[torch.nn.Parameter]:
         return list(self.parameters())
@@ -128,7 +140,7 @@ class Attention(CoordinationModule):
         K, V = self.keys_values(self.features(s))
         att = self.attention(K)
         enhanced = (att.unsqueeze(-1) * V).flatten(-2)  # eq. 3: concat_j Att(i,j)·V_ij
-        return torch.cat([enhanced, g], dim=-1), att
+        return self._enhanced(s, enhanced, g), att
 
     def coordinate_on(
         self, obs: torch.Tensor, support: torch.Tensor
@@ -154,4 +166,4 @@ class Attention(CoordinationModule):
         blocks = blocks.scatter(
             -2, idx.unsqueeze(-1).expand(*lead, idx.shape[-1], m), att_s.unsqueeze(-1) * V
         )
-        return torch.cat([blocks.flatten(-2), g], dim=-1), att
+        return self._enhanced(s, blocks.flatten(-2), g), att

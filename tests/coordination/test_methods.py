@@ -184,3 +184,19 @@ def test_diagnostics() -> None:
     assert d["off_diagonal_mass"] == pytest.approx(0.75) and d["links"] == 0.0
     podt = torch.eye(4) + torch.diag(torch.ones(3), 1)
     assert coordination.doi_diagnostics(podt)["links"] == pytest.approx(0.75)
+
+
+@pytest.mark.parametrize("name", ["attention", "apodt"])
+def test_local_skip_prepends_each_agents_own_local_state(name: str) -> None:
+    torch.manual_seed(0)
+    plain = coordination.make(name, n_agents=4, local_dim=2, global_dim=3)
+    skip = coordination.make(name, n_agents=4, local_dim=2, global_dim=3, local_skip=True)
+    skip.load_state_dict(plain.state_dict())  # the same parameters: only the layout differs
+    assert skip.enhanced_dim == plain.enhanced_dim + 2
+    obs = torch.randn(5, 4, 5)
+    (e0, w0), (e1, w1) = plain.coordinate(obs), skip.coordinate(obs)
+    torch.testing.assert_close(w1, w0)
+    torch.testing.assert_close(e1[..., :2], obs[..., :2])  # s_i, raw
+    torch.testing.assert_close(e1[..., 2:], e0)
+    with pytest.raises(ValueError, match="local_skip must be a bool"):
+        coordination.make(name, n_agents=4, local_dim=2, global_dim=3, local_skip="yes")
