@@ -70,6 +70,8 @@ def main(argv: list[str] | None = None) -> None:
     rep.add_argument("--root", default="runs/grid")
     rep.add_argument("--out", default="docs/results")
     rep.add_argument("--methods-file", default=str(DEFAULT_METHODS))
+    rep.add_argument("--title", help="the README's title (default: the comparison's)")
+    rep.add_argument("--source", help="what produced the runs, for the README's first line")
     rep.add_argument(
         "--fresh",
         action="store_true",
@@ -82,7 +84,10 @@ def main(argv: list[str] | None = None) -> None:
 
             order = list(load_methods(args.methods_file))
             runs = collect(args.root, published=None if args.fresh else args.out)
-            text = write_results(runs, args.out, methods_order=order)
+            extra = {"title": args.title} if args.title else {}
+            if args.source:
+                extra["source"] = args.source
+            text = write_results(runs, args.out, methods_order=order, **extra)
             print(text)
             print(f"smile-grid: results in {Path(args.out)}")
             return
