@@ -355,7 +355,9 @@ def _plots(
     matplotlib.use("Agg", force=False)
     from matplotlib.figure import Figure
 
-    colours = {m: f"C{i % 10}" for i, m in enumerate(order)}
+    # up to 10 methods: matplotlib's default cycle; more: 20 distinct colours (then they repeat)
+    cmap = matplotlib.colormaps["tab20"]
+    colours = {m: f"C{i}" if len(order) <= 10 else cmap(i % 20) for i, m in enumerate(order)}
     for env in envs:
         fig = Figure(figsize=(7, 4.2), dpi=120)
         ax = fig.add_subplot(1, 1, 1)
