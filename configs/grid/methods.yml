@@ -25,3 +25,7 @@ apodt_central:  # A-PODT with MAPPO's centralised critic on the robot state (the
   overrides: [doi=apodt, doi.critic=centralized]
 apodt_skip_central:  # A-PODT, ŝ_i also holding the raw s_i, and the centralised critic
   overrides: [doi=apodt, doi.kwargs.local_skip=true, doi.critic=centralized]
+apodt_dense:  # A-PODT attending over all joints (eq. 2 as written), like ATTENTION, τ = 0.5
+  overrides: [doi=apodt, doi.kwargs.support=dense]
+apodt_dense_tau01:  # the same with a weaker pull toward the PODT graph
+  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1]
