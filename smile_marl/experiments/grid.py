@@ -187,9 +187,11 @@ def published_frames(results: Path | None) -> dict[str, int]:
     """``{run name: frames}`` of the rows of ``<results>/final_returns.csv`` (none: empty)."""
     if results is None:
         return {}
-    from smile_marl.experiments.report import load_published
+    from smile_marl.experiments.report import published_rows  # the table only, no curves
 
-    return {r.name: int(r.eval["frames"]) for r in load_published(results) if r.eval}
+    return {
+        f"{r['env']}__{r['method']}__{r['seed']}": int(r["frames"]) for r in published_rows(results)
+    }
 
 
 def plan(grid: Grid, methods: dict[str, dict[str, Any]]) -> list[RunSpec]:

@@ -40,7 +40,14 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["RunResult", "collect", "final_ci", "load_published", "write_results"]
+__all__ = [
+    "RunResult",
+    "collect",
+    "final_ci",
+    "load_published",
+    "published_rows",
+    "write_results",
+]
 
 BUDGETS = (250_000, 500_000, 1_000_000)
 
@@ -91,46 +98,59 @@ def _parse_name(name: str) -> tuple[str, str, int] | None:
     return parts[0], parts[1], int(parts[2])
 
 
+_TABLE_COLUMNS = {"env", "method", "seed", "frames", "return"}
+_RUN_COLUMNS = ("frames", "charts/episodic_return", "charts/SPS", "time/update")  # metrics.csv
+_CURVE_COLUMNS = ("frames", "episodic_return", "sps", "update_s")  # curves/<run>.csv
+
+
+def _read_result(
+    env: str,
+    method: str,
+    seed: int,
+    run_dir: Path,
+    ev: dict[str, Any] | None,
+    path: Path,
+    columns: tuple[str, str, str, str],
+) -> RunResult:
+    """A :class:`RunResult` from a per-iteration CSV at ``path`` (empty where missing) whose
+    frames, return, frames/s and s/update columns are named ``columns``."""
+    rows: list[dict[str, str]] = []
+    if path.is_file():
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+    frames, returns, sps, update_s = (
+        np.array([_float(r.get(name, "")) for r in rows], dtype=np.float64) for name in columns
+    )
+    return RunResult(env, method, seed, run_dir, ev, frames, returns, sps, update_s)
+
+
+def published_rows(out: str | Path) -> list[dict[str, str]]:
+    """The rows of ``<out>/final_returns.csv`` (none: empty); a ValueError for a table without
+    the expected columns."""
+    table = Path(out) / "final_returns.csv"
+    if not table.is_file():
+        return []
+    with open(table, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if rows and not _TABLE_COLUMNS <= set(rows[0]):
+        raise ValueError(
+            f"{str(table)!r}: expected columns {sorted(_TABLE_COLUMNS)}, got {sorted(rows[0])}"
+        )
+    return rows
+
+
 def load_published(out: str | Path) -> list[RunResult]:
     """The finished runs an earlier :func:`write_results` published in ``out``: one per row of
     ``final_returns.csv``, with its curve from ``curves/<run>.csv`` (empty where missing).
 
     Raises ValueError for a ``final_returns.csv`` without the expected columns.
     """
-    out = Path(out)
-    table = out / "final_returns.csv"
-    if not table.is_file():
-        return []
-    with open(table, newline="") as f:
-        rows = list(csv.DictReader(f))
-    need = {"env", "method", "seed", "frames", "return"}
-    if rows and not need <= set(rows[0]):
-        raise ValueError(f"{str(table)!r}: expected columns {sorted(need)}, got {sorted(rows[0])}")
     results = []
-    for row in rows:
+    for row in published_rows(out):
         env, method, seed = row["env"], row["method"], int(row["seed"])
-        curve: list[dict[str, str]] = []
-        path = out / "curves" / f"{env}__{method}__{seed}.csv"
-        if path.is_file():
-            with open(path, newline="") as f:
-                curve = list(csv.DictReader(f))
-
-        def col(name: str, rows: list[dict[str, str]] = curve) -> np.ndarray:
-            return np.array([_float(r.get(name, "")) for r in rows], dtype=np.float64)
-
-        results.append(
-            RunResult(
-                env=env,
-                method=method,
-                seed=seed,
-                run_dir=path,
-                eval={"mean": float(row["return"]), "frames": int(row["frames"])},
-                frames=col("frames"),
-                returns=col("episodic_return"),
-                sps=col("sps"),
-                update_s=col("update_s"),
-            )
-        )
+        path = Path(out) / "curves" / f"{env}__{method}__{seed}.csv"
+        ev = {"mean": float(row["return"]), "frames": int(row["frames"])}
+        results.append(_read_result(env, method, seed, path, ev, path, _CURVE_COLUMNS))
     return results
 
 
@@ -148,35 +168,13 @@ def collect(root: str | Path, *, published: str | Path | None = None) -> list[Ru
         parsed = _parse_name(d.name)
         if parsed is None:
             continue
-        env, method, seed = parsed
-        rows: list[dict[str, str]] = []
-        if (d / "metrics.csv").is_file():
-            with open(d / "metrics.csv", newline="") as f:
-                rows = list(csv.DictReader(f))
-        ev = None
-        if (d / "eval.json").is_file():
-            ev = json.loads((d / "eval.json").read_text())
-
-        def col(name: str, rows: list[dict[str, str]] = rows) -> np.ndarray:
-            return np.array([_float(r.get(name, "")) for r in rows], dtype=np.float64)
-
-        results.append(
-            RunResult(
-                env=env,
-                method=method,
-                seed=seed,
-                run_dir=d,
-                eval=ev,
-                frames=col("frames"),
-                returns=col("charts/episodic_return"),
-                sps=col("charts/SPS"),
-                update_s=col("time/update"),
-            )
-        )
+        ev = json.loads((d / "eval.json").read_text()) if (d / "eval.json").is_file() else None
+        results.append(_read_result(*parsed, d, ev, d / "metrics.csv", _RUN_COLUMNS))
     if published is not None:
         have = {r.name for r in results if r.finished}
         old = [r for r in load_published(published) if r.name not in have]
-        results = [r for r in results if r.finished or r.name not in {o.name for o in old}]
+        replaced = {o.name for o in old}  # unfinished run dirs of published runs give way
+        results = [r for r in results if r.finished or r.name not in replaced]
         results = sorted(results + old, key=lambda r: (r.env, r.method, r.seed))
     return results
 

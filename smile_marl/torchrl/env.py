@@ -261,9 +261,7 @@ class JointsTorchRLEnv(EnvBase):
         G = self.group
         out: dict[str, Any] = {}
         for key, value in tensordict.items():
-            if key in _ROOT_DROP:
-                continue
-            if key == G:
+            if key in _ROOT_DROP or key == G:  # the group is rebuilt below
                 continue
             out[key] = value.copy() if is_tensor_collection(value) else value
         group_in = tensordict._get_str(G, None)
