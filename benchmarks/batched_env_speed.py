@@ -13,9 +13,12 @@ In one process, interleaved for ``--rounds`` rounds, random actions drawn up fro
 * MaMuJoCo HalfCheetah 6x1 (``pip install -e ".[bench]"``), one env, dict API.
 
 Prints a table with the median env-steps/s over rounds and ratios to ``mujoco.rollout`` and to
-the best Gymnasium vector env (targets at N = 64: ≥ 0.8× and ≥ 2×).
+the best Gymnasium vector env (targets at N = 64: ≥ 0.8× and ≥ 2×). The ratio to
+``mujoco.rollout`` is paired: each round's rate over the same round's ``mujoco.rollout`` rate,
+then the median and interquartile range over rounds, so that the shared machine's drift between
+rounds cancels (single rates move by ±10% from run to run here; the paired ratios much less).
 
-    python benchmarks/batched_env_speed.py [--steps 200] [--rounds 5] [--sizes 1 16 64 256]
+    python benchmarks/batched_env_speed.py [--steps 200] [--rounds 15] [--sizes 1 16 64 256]
 """
 
 from __future__ import annotations
@@ -181,7 +184,7 @@ def make_mamujoco() -> Callable[[int], float]:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=200, help="steps per round (per env)")
-    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--rounds", type=int, default=15)
     ap.add_argument("--sizes", type=int, nargs="+", default=[1, 16, 64, 256])
     args = ap.parse_args(argv)
 
@@ -214,7 +217,8 @@ def main(argv: list[str] | None = None) -> None:
         getattr(runner, "close", lambda: None)()
 
     med = {name: statistics.median(r) for name, r in rates.items()}
-    ref = med[next(iter(runners))]
+    ref_rates = rates[next(iter(runners))]
+    paired = {name: [v / r for v, r in zip(rs, ref_rates)] for name, rs in rates.items()}
     vec = [v for k, v in med.items() if k.startswith("Gymnasium make_vec")]
     best_vec = max(vec) if vec else float("nan")
     print(
@@ -222,11 +226,14 @@ def main(argv: list[str] | None = None) -> None:
         f"({os.cpu_count()} CPUs)"
     )
     print(
-        "| contender | env-steps/s | ratio to mujoco.rollout | ratio to best Gymnasium vector env |"
+        "| contender | env-steps/s | ratio to mujoco.rollout (paired; IQR) "
+        "| ratio to best Gymnasium vector env |"
     )
     print("| --- | --- | --- | --- |")
     for name, v in med.items():
-        print(f"| {name} | {v:,.0f} | {v / ref:.2f}× | {v / best_vec:.2f}× |")
+        q1, q2, q3 = statistics.quantiles(paired[name], n=4) if args.rounds > 1 else [v] * 3
+        q2 = statistics.median(paired[name])
+        print(f"| {name} | {v:,.0f} | {q2:.2f}× ({q1:.2f}–{q3:.2f}) | {v / best_vec:.2f}× |")
 
 
 if __name__ == "__main__":

@@ -24,7 +24,7 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import mujoco
 import numpy as np
@@ -39,6 +39,7 @@ __all__ = ["BatchStep", "BatchedJointsEnv"]
 # MuJoCo's bad-qpos, bad-qvel and bad-qacc warnings are consecutive: one slice reads all three.
 _BAD = slice(int(mujoco.mjtWarning.mjWARN_BADQPOS), int(mujoco.mjtWarning.mjWARN_BADQACC) + 1)
 assert {int(mujoco.mjtWarning.mjWARN_BADQVEL)} < set(range(_BAD.start, _BAD.stop))
+_add_reduce = np.add.reduce
 
 
 @dataclass
@@ -53,6 +54,21 @@ class BatchStep:
     unstable: np.ndarray  # [N] bool, the simulation diverged and MuJoCo reset it
     episode_return: np.ndarray  # [N] float64, the return so far in each sub-env's episode
     episode_length: np.ndarray  # [N] int64
+
+
+class _Advance(NamedTuple):
+    """:meth:`BatchedJointsEnv.advance`'s result: :class:`BatchStep`'s arrays without the
+    episode counters, plus what wrappers would otherwise recompute."""
+
+    observation: np.ndarray  # [N, n, L + G] float32
+    state: np.ndarray  # [N, S] float64
+    state32: np.ndarray  # [N, S] float32, the same values
+    reward: np.ndarray  # [N] float64
+    terminated: np.ndarray  # [N] bool
+    truncated: np.ndarray  # [N] bool
+    unstable: np.ndarray  # [N] bool
+    done: np.ndarray  # [N] bool, terminated | truncated
+    any_done: bool
 
 
 class _Fields:
@@ -125,7 +141,8 @@ class BatchedJointsEnv:
             self.fields.cfrc_ext = np.zeros((self.num_envs, self.model.nbody, 6))
             self._scratch = mujoco.MjData(self.model)
         # [N, mjNWARNING, (lastinfo, number)] → a live [N, 3] view of the bad-state counters
-        self._bad_counts = self._batch.warning[:, _BAD, 1]
+        self._warnings = self._batch.warning  # [N, mjNWARNING, (lastinfo, number)], live
+        self._bad_counts = self._warnings[:, _BAD, 1]
         self.ctrl_low, self.ctrl_high = self.decomposition.ctrl_range.T
         self._low32, self._high32 = (
             self.ctrl_low.astype(np.float32),
@@ -134,11 +151,17 @@ class BatchedJointsEnv:
         self._init_qpos, self._init_qvel = t.init_qpos, t.init_qvel
         self._rngs: list[np.random.Generator] = []
         self.seed(seed)
+        self._all = np.arange(self.num_envs)
         self._steps = np.zeros(self.num_envs, dtype=np.int64)
         self._returns = np.zeros(self.num_envs)
         self._needs_reset = np.ones(self.num_envs, dtype=bool)
+        self._reset_pending = True  # _needs_reset.any(), kept as a bool for the step's check
         self._state = np.zeros((self.num_envs, self.layout.state_dim))
-        self._pending_position: np.ndarray | None = None
+        # The progress position each sub-env's next step starts from (see get_state).
+        self._position = np.asarray(self.robot.position(self.model, self.fields))
+        self._bad_rows = np.zeros(self.num_envs)
+        self._warning_total = 0
+        self._sync_counters()
 
     # -- seeding and reset ---------------------------------------------------------------------
     def seed(self, seed: int | None) -> None:
@@ -166,13 +189,14 @@ class BatchedJointsEnv:
                     self._rngs[k], self._init_qpos, self._init_qvel
                 )
             b.forward(idx)
-            if self._pending_position is not None:  # reset after a restore: recompute positions
-                self._pending_position = None
             if self._rne:
                 self._rne_post_constraint(idx)
+            self._position[idx] = self.robot.position(self.model, self.fields)[idx]
+            self._sync_counters()
             self._steps[idx] = 0
             self._returns[idx] = 0.0
             self._needs_reset[idx] = False
+            self._reset_pending = bool(self._needs_reset.any())
             self._state[idx] = self.layout.state(self.fields)[idx]
         return self.layout.agent_observations(self._state)
 
@@ -229,8 +253,24 @@ class BatchedJointsEnv:
 
     def step(self, action: Any) -> BatchStep:
         """Step every sub-env once. Sub-envs that ended must be reset (see :meth:`reset`)."""
+        r = self.advance(action)
+        return BatchStep(
+            observation=r.observation,
+            state=r.state,
+            reward=r.reward,
+            terminated=r.terminated,
+            truncated=r.truncated,
+            unstable=r.unstable,
+            episode_return=self._returns.copy(),
+            episode_length=self._steps.copy(),
+        )
+
+    def advance(self, action: Any) -> _Advance:
+        """:meth:`step`'s work, for wrappers: the new arrays of this step (each one the caller's
+        to keep) plus the float32 state and whether any sub-env ended. Read the episode counters
+        from :attr:`returns` and :attr:`steps` (live arrays: copy what you keep)."""
         a = self.check_action(action)
-        if self._needs_reset.any():
+        if self._reset_pending:
             k = int(np.flatnonzero(self._needs_reset)[0])
             raise RuntimeError(
                 f"sub-env {k} ended its episode (or was never reset); reset it before stepping "
@@ -241,45 +281,79 @@ class BatchedJointsEnv:
         else:
             a = np.minimum(np.maximum(a, self.ctrl_low), self.ctrl_high)
         model, robot, f = self.model, self.robot, self.fields
-        bad_before = self._bad_counts.sum(-1)
-        before = robot.position(model, f)
-        if self._pending_position is not None:  # the first step after set_state()
-            before, self._pending_position = self._pending_position, None
+        before = self._position
         f.ctrl[:] = a
         self._batch.step(nstep=self._frame_skip)
         if self._rne:
-            self._rne_post_constraint(np.arange(self.num_envs))
+            self._rne_post_constraint(self._all)
         after = robot.position(model, f)
+        self._position = after
         velocity = (after - before) / self.dt
         state = self.layout.state(f)
-        unstable = (self._bad_counts.sum(-1) != bad_before) | ~np.isfinite(
-            np.add.reduce(state, -1)  # NaN and Inf propagate into each row's sum
-        )
+        unstable = self._unstable(state)
         reward, _ = robot.reward(velocity, a, f)
         reward = np.asarray(reward, dtype=np.float64)
         terminated = robot.terminates(f)
         if not isinstance(terminated, np.ndarray):  # a robot that never terminates
-            terminated = np.full(self.num_envs, bool(terminated))
+            terminated = (np.ones if terminated else np.zeros)(self.num_envs, dtype=bool)
         self._steps += 1
         truncated = self._steps >= self.max_cycles
-        if unstable.any():
+        if unstable is None:
+            unstable = np.zeros(self.num_envs, dtype=bool)
+        else:
             state[unstable] = np.nan_to_num(state[unstable], nan=0.0, posinf=0.0, neginf=0.0)
             reward[unstable] = 0.0
             terminated[unstable] = False
             truncated = truncated | unstable
         self._state = state
         self._returns += reward
-        self._needs_reset |= terminated | truncated
-        return BatchStep(
-            observation=self.layout.agent_observations(state),
+        ended = terminated | truncated
+        self._needs_reset |= ended
+        any_done = self._reset_pending = bool(ended.any())  # (none needed a reset before)
+        state32 = state.astype(np.float32)
+        return _Advance(
+            observation=self.layout.agent_observations(state32),
             state=state,
+            state32=state32,
             reward=reward,
             terminated=terminated,
             truncated=truncated,
             unstable=unstable,
-            episode_return=self._returns.copy(),
-            episode_length=self._steps.copy(),
+            done=ended,
+            any_done=any_done,
         )
+
+    def _unstable(self, state: np.ndarray) -> np.ndarray | None:
+        """``[N]`` sub-envs whose simulation diverged in this step (MuJoCo's bad-state counters
+        moved, or a non-finite state), or ``None`` when none did (one test for the whole batch
+        in the common case)."""
+        total = int(_add_reduce(self._warnings, None))  # every warning: one contiguous sum
+        unstable = None
+        if total != self._warning_total:  # some warning fired: did a bad-state counter move?
+            rows = _add_reduce(self._bad_counts, -1)
+            unstable = rows != self._bad_rows
+            self._bad_rows, self._warning_total = rows, total
+        if not np.isfinite(_add_reduce(state, None)):  # NaN and Inf propagate into the sum
+            rows_bad = ~np.isfinite(_add_reduce(state, -1))  # (a huge finite sum can overflow)
+            unstable = rows_bad if unstable is None else unstable | rows_bad
+        if unstable is not None and not unstable.any():
+            return None
+        return unstable
+
+    def _sync_counters(self) -> None:
+        """Re-read the bad-state counters (after a reset or a restore)."""
+        self._bad_rows = _add_reduce(self._bad_counts, -1)
+        self._warning_total = int(_add_reduce(self._warnings, None))
+
+    @property
+    def returns(self) -> np.ndarray:
+        """``[N]`` float64, each sub-env's return so far in its episode (live: copy to keep)."""
+        return self._returns
+
+    @property
+    def steps(self) -> np.ndarray:
+        """``[N]`` int64, each sub-env's steps so far in its episode (live: copy to keep)."""
+        return self._steps
 
     def state(self) -> np.ndarray:
         """Each robot's single-robot observation, ``[N, S]`` float64."""
@@ -301,7 +375,7 @@ class BatchedJointsEnv:
             "obs_state": self._state.copy(),
             # The progress position the next step starts from: derived fields (Ant's xpos) lag
             # one substep behind the state, so recomputing them after a restore would differ.
-            "position": np.copy(self.robot.position(self.model, self.fields)),
+            "position": self._position.copy(),
         }
         if self._rne:
             state["cfrc_ext"] = self.fields.cfrc_ext.copy()
@@ -317,12 +391,14 @@ class BatchedJointsEnv:
             )
         self._batch.state[:] = rows
         self._batch.forward()  # derived fields for the restored states (see "position")
-        self._pending_position = np.copy(state["position"])
+        self._position = np.array(state["position"], dtype=np.float64)
+        self._sync_counters()
         for rng, s in zip(self._rngs, state["rngs"]):
             rng.bit_generator.state = s
         self._steps[:] = state["steps"]
         self._returns[:] = state["returns"]
         self._needs_reset[:] = state["needs_reset"]
+        self._reset_pending = bool(self._needs_reset.any())
         self._state[:] = state["obs_state"]
         if self._rne:
             self.fields.cfrc_ext[:] = state["cfrc_ext"]

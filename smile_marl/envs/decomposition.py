@@ -370,7 +370,7 @@ class ObservationLayout:
 
     def agent_observations(self, state: np.ndarray) -> np.ndarray:
         """``[..., S]`` state → ``[..., n, L + G]`` float32 agent observations."""
-        return state[..., self.obs_index].astype(np.float32)
+        return state[..., self.obs_index].astype(np.float32, copy=False)
 
     def observation_labels(self, agent_index: int) -> tuple[str, ...]:
         """A readable name per element of agent ``agent_index``'s observation."""

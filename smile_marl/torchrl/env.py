@@ -54,6 +54,10 @@ GROUP = "joint"
 _DONE = ("done", "terminated", "truncated")
 _ROOT_DROP = frozenset({"next", "_reset", *_DONE})  # what step_mdp leaves out of the root
 _GROUP_DROP = frozenset({"_reset", "reward", *_DONE})  # ... and out of the agent group
+_ROOT_NEXT = ("state", "episode_return", "episode_length", "unstable", *_DONE)  # from "next"
+_GROUP_NEXT = ("observation", "done", "terminated", "truncated")  # ... into the agent group
+_ROOT_SKIP = _ROOT_DROP | set(_ROOT_NEXT)  # not carried over from the root (or replaced)
+_GROUP_SKIP = _GROUP_DROP | set(_GROUP_NEXT)
 VIEWS = {"joints": "joint", "robot": "robot"}  # view → its agent group
 
 
@@ -186,24 +190,24 @@ class JointsTorchRLEnv(EnvBase):
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs: Any) -> TensorDictBase:
         mask = self._reset_mask(tensordict)
-        obs = self.engine.reset(mask)
         e = self.engine
-        false = torch.zeros(e.num_envs, 1, dtype=torch.bool)
-        returns, lengths = e.episode_stats()
-        return self._output(
-            obs,
-            e.state(),
-            episode_return=returns,
-            episode_length=lengths,
-            unstable=false,
-            done=false,
-            terminated=false,
-            truncated=false,
-        )
+        obs = e.reset(mask)
+        false = np.zeros(e.num_envs, dtype=bool)
+        state = e.state()
+        flags = {"unstable": false, "done": false, "terminated": false, "truncated": false}
+        return self._output(obs, state.astype(np.float32), **flags)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        return self._advance(tensordict.get((self.group, "action"), None))[0]
+
+    def _advance(self, action: Any) -> tuple[TensorDictBase, bool]:
+        """``_step`` for the action tensor, and whether any sub-env is done (from the engine's
+        flags, so the fused path need not test a tensor; returned, not stored on the env, whose
+        nn.Module setattr is slow)."""
         key = (self.group, "action")
-        action = tensordict.get(key)
+        if action is None:
+            spec = self.full_action_spec[key]
+            raise ValueError(f"the input TensorDict has no {key}; expected a tensor as in {spec}")
         if not isinstance(action, torch.Tensor):
             raise ValueError(f"{key} must be a tensor, got {type(action).__name__}")
         if action.shape != self._action_shape:
@@ -213,33 +217,34 @@ class JointsTorchRLEnv(EnvBase):
             )
         if not action.is_floating_point():
             raise ValueError(f"{key} must be floating point, got {action.dtype}")
-        N, n = self.engine.num_envs, self._n
-        out = self.engine.step(action.detach().cpu().numpy().reshape(N, -1))
-        reward = torch.from_numpy(out.reward.astype(np.float32)).reshape(N, 1, 1).expand(N, n, 1)
-        return self._output(
+        action = action.detach()
+        if not action.is_cpu:
+            action = action.cpu()
+        out = self.engine.advance(action.numpy().reshape(self.engine.num_envs, -1))
+        td = self._output(
             out.observation,
-            out.state,
-            episode_return=out.episode_return,
-            episode_length=out.episode_length,
-            unstable=torch.from_numpy(out.unstable).reshape(N, 1),
-            done=torch.from_numpy(out.terminated | out.truncated).reshape(N, 1),
-            terminated=torch.from_numpy(out.terminated).reshape(N, 1),
-            truncated=torch.from_numpy(out.truncated).reshape(N, 1),
-            reward=reward,
+            out.state32,
+            unstable=out.unstable,
+            done=out.done,
+            terminated=out.terminated,
+            truncated=out.truncated,
+            reward=out.reward,
         )
+        return td, out.any_done
 
     # -- step_and_maybe_reset, fused --------------------------------------------------------
     def _fast_step_ok(self, tensordict: TensorDictBase) -> bool:
+        if type(tensordict) is not TensorDict or type(self) is not JointsTorchRLEnv:
+            return False
+        entries = tensordict._tensordict  # (a plain TensorDict's own entries)
         return (
-            type(self) is JointsTorchRLEnv
-            and not self.run_type_checks
+            not self.run_type_checks
             and self._post_step_mdp_hooks is None
             and not self.__dict__.get("_torchrl_native_autoreset", False)
-            and tensordict.device == self.device
-            and tensordict.batch_size == self.batch_size
-            and type(tensordict) is TensorDict
-            and "next" not in tensordict.keys()
-            and "_step" not in tensordict.keys()
+            and tensordict._device == self.device
+            and tensordict._batch_size == self.batch_size
+            and "next" not in entries
+            and "_step" not in entries
         )
 
     def _step_and_maybe_reset(
@@ -247,10 +252,12 @@ class JointsTorchRLEnv(EnvBase):
     ) -> tuple[TensorDictBase, TensorDictBase]:
         if not self._fast_step_ok(tensordict):
             return super()._step_and_maybe_reset(tensordict)
-        nxt = self._step(tensordict)  # validates the action; nothing is stepped on bad input
+        group = tensordict._tensordict.get(self.group)  # (a TensorDict: see _fast_step_ok)
+        action = None if group is None else group.get("action", None)
+        nxt, any_done = self._advance(action)  # validates the action before stepping
         tensordict._set_str("next", nxt, validated=True, inplace=False, non_blocking=False)
         root = self._next_root(tensordict, nxt)
-        if bool(nxt._get_str("done", None).any()):
+        if any_done:
             root = self.maybe_reset(root)
         return tensordict, root
 
@@ -260,23 +267,27 @@ class JointsTorchRLEnv(EnvBase):
         every observation and done entry of ``nxt``."""
         G = self.group
         out: dict[str, Any] = {}
-        for key, value in tensordict.items():
-            if key in _ROOT_DROP or key == G:  # the group is rebuilt below
+        for key, value in tensordict._tensordict.items():  # (a TensorDict: see _fast_step_ok)
+            if key in _ROOT_SKIP or key == G:  # the group is rebuilt below
                 continue
             out[key] = value.copy() if is_tensor_collection(value) else value
         group_in = tensordict._get_str(G, None)
         group = {}
         if group_in is not None:
             for key, value in group_in.items():
-                if key not in _GROUP_DROP:
+                if key not in _GROUP_SKIP:
                     group[key] = value.copy() if is_tensor_collection(value) else value
         g_next = nxt._get_str(G, None)
-        for key in ("observation", "done", "terminated", "truncated"):
+        for key in _GROUP_NEXT:
             group[key] = g_next._get_str(key, None)
-        out[G] = TensorDict._new_unsafe(group, batch_size=self._group_batch, device=self.device)
-        for key in ("state", "episode_return", "episode_length", "unstable", *_DONE):
+        out[G] = TensorDict._new_unsafe(
+            group, batch_size=self._group_batch, device=self.device, nested=False
+        )
+        for key in _ROOT_NEXT:
             out[key] = nxt._get_str(key, None)
-        return TensorDict._new_unsafe(out, batch_size=self.batch_size, device=self.device)
+        return TensorDict._new_unsafe(
+            out, batch_size=self.batch_size, device=self.device, nested=False
+        )
 
     def _step_proc_data(self, next_tensordict: TensorDictBase) -> TensorDictBase:
         # EnvBase's version reshapes rewards and fills in missing done keys by walking the specs
@@ -289,52 +300,62 @@ class JointsTorchRLEnv(EnvBase):
     def _output(
         self,
         obs: np.ndarray,
-        state: np.ndarray,
+        state32: np.ndarray,
         *,
-        episode_return: np.ndarray,
-        episode_length: np.ndarray,
-        unstable: torch.Tensor,
-        done: torch.Tensor,
-        terminated: torch.Tensor,
-        truncated: torch.Tensor,
-        reward: torch.Tensor | None = None,
+        unstable: np.ndarray,
+        done: np.ndarray,
+        terminated: np.ndarray,
+        truncated: np.ndarray,
+        reward: np.ndarray | None = None,
     ) -> TensorDictBase:
-        N, n = self.engine.num_envs, self._n
+        """The step's (or reset's) TensorDict from the engine's ``[N]`` / ``[N, ...]`` arrays,
+        each of which this TensorDict then owns (``torch.from_numpy`` shares their memory)."""
+        e = self.engine
+        N, n = e.num_envs, self._n
 
-        def per_agent(x: torch.Tensor) -> torch.Tensor:
-            return x.reshape(N, 1, 1).expand(N, n, 1)
+        def col(x: np.ndarray) -> torch.Tensor:  # [N] → [N, 1], a view of x
+            return torch.from_numpy(x[:, None])
 
+        def agents(x: torch.Tensor) -> torch.Tensor:  # [N, 1] → [N, n, 1], a view of x
+            return x.as_strided((N, n, 1), (x.stride(0), 0, 0))  # (what expand gives, faster)
+
+        done_t, term_t, trunc_t = col(done), col(terminated), col(truncated)
         if self.view == "robot":  # the whole robot's observation: its Gymnasium-v5 state
-            obs = state.astype(np.float32).reshape(N, 1, -1)
+            obs = state32.reshape(N, 1, -1)
         group = {
             "observation": torch.from_numpy(obs),
-            "done": per_agent(done),
-            "terminated": per_agent(terminated),
-            "truncated": per_agent(truncated),
+            "done": agents(done_t),
+            "terminated": agents(term_t),
+            "truncated": agents(trunc_t),
         }
-        if reward is not None:
-            group["reward"] = reward
+        if reward is not None:  # the team reward, shared by every agent
+            group["reward"] = agents(col(reward.astype(np.float32)))
         # Every entry is built here with the spec's shape and dtype (check_env_specs verifies
-        # it), so the unchecked constructor is safe and saves a third of this function's time.
+        # it), so the unchecked constructor is safe and saves a third of this function's time;
+        # nested=False: the values are tensors and TensorDicts already (no walk over the keys).
         # On CPU the TensorDicts carry the env's device (so step_and_maybe_reset needs no
         # .to()); elsewhere the CPU tensors are built here and moved once.
-        cpu = self.device is None or self.device.type == "cpu"
-        dev = self.device if cpu else None
+        device = self.device
+        cpu = device is None or device.type == "cpu"
+        dev = device if cpu else None
         td = TensorDict._new_unsafe(
             {
-                self.group: TensorDict._new_unsafe(group, batch_size=self._group_batch, device=dev),
-                "state": torch.from_numpy(state.astype(np.float32)),
-                "episode_return": torch.from_numpy(episode_return.astype(np.float32)).reshape(N, 1),
-                "episode_length": torch.from_numpy(episode_length).reshape(N, 1),
-                "unstable": unstable,
-                "done": done,
-                "terminated": terminated,
-                "truncated": truncated,
+                self.group: TensorDict._new_unsafe(
+                    group, batch_size=self._group_batch, device=dev, nested=False
+                ),
+                "state": torch.from_numpy(state32),
+                "episode_return": col(e.returns.astype(np.float32)),
+                "episode_length": col(e.steps.copy()),
+                "unstable": col(unstable),
+                "done": done_t,
+                "terminated": term_t,
+                "truncated": trunc_t,
             },
             batch_size=self.batch_size,
             device=dev,
+            nested=False,
         )
-        return td if cpu else td.to(self.device)
+        return td if cpu else td.to(device)
 
     def close(self, *, raise_if_closed: bool = True) -> None:
         self.engine.close()

@@ -125,6 +125,9 @@ def test_an_unstable_sub_env_is_flagged_and_only_it_ends(env_id: str) -> None:
     env.reset(out.truncated)
     out = env.step(np.zeros((3, env.n_agents), np.float32))
     assert not out.unstable.any()
+    env.fields.qvel[2] = 1e12  # another sub-env later: flagged alone, the first one not again
+    out = env.step(np.zeros((3, env.n_agents), np.float32))
+    np.testing.assert_array_equal(out.unstable, [False, False, True])
 
 
 def test_many_segments_and_bad_arguments() -> None:
@@ -179,3 +182,31 @@ def test_snapshot_and_restore_continue_bit_for_bit(env_id: str) -> None:
         np.testing.assert_array_equal(r1, r2)
     with pytest.raises(ValueError, match="snapshot has simulation rows"):
         BatchedJointsEnv(env_id, 2).set_state(snap)
+
+
+@pytest.mark.parametrize("env_id", ["smile/HalfCheetahJoints-v0", "smile/AntJoints-v0"])
+def test_a_partial_reset_right_after_a_restore_keeps_the_others_bit_for_bit(env_id: str) -> None:
+    # Ant's progress position is a derived field (xpos) one substep behind the state: a reset
+    # of sub-env 1 after a restore must not recompute the position the others continue from.
+    rng = np.random.default_rng(1)
+    a = BatchedJointsEnv(env_id, 3, seed=2)
+    actions = rng.uniform(-1, 1, (20, 3, a.n_agents)).astype(np.float32)
+    a.reset()
+    for act in actions[:10]:
+        done = (out := a.step(act)).terminated | out.truncated
+        if done.any():
+            a.reset(done)
+    snap = a.get_state()
+    b = BatchedJointsEnv(env_id, 3, seed=2)
+    b.reset()
+    b.set_state(snap)
+    for env in (a, b):
+        env.reset([1])
+    for act in actions[10:]:
+        out_a, out_b = a.step(act), b.step(act)
+        np.testing.assert_array_equal(out_a.reward, out_b.reward)
+        np.testing.assert_array_equal(out_a.state, out_b.state)
+        done = out_a.terminated | out_a.truncated
+        if done.any():
+            a.reset(done)
+            b.reset(done)

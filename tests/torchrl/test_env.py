@@ -160,6 +160,17 @@ def test_bad_actions(action, match) -> None:
     np.testing.assert_array_equal(env.engine.state(), before)
 
 
+def test_missing_action_is_a_clear_error_on_both_paths() -> None:
+    env = smile_marl.make_torchrl_env("smile/HalfCheetahJoints-v0", num_envs=2, seed=0)
+    td = env.reset()
+    before = env.engine.state()
+    with pytest.raises(ValueError, match=r"has no \('joint', 'action'\)"):
+        env.step_and_maybe_reset(td.clone())  # the fused path
+    with pytest.raises(ValueError, match=r"has no \('joint', 'action'\)"):
+        env.step(td.clone())  # TorchRL's generic path
+    np.testing.assert_array_equal(env.engine.state(), before)
+
+
 def test_nan_action_names_sub_env_and_agent_and_nothing_steps() -> None:
     env = smile_marl.make_torchrl_env("smile/HalfCheetahJoints-v0", num_envs=4, seed=0)
     td = env.reset()
