@@ -29,3 +29,5 @@ apodt_dense:  # A-PODT attending over all joints (eq. 2 as written), like ATTENT
   overrides: [doi=apodt, doi.kwargs.support=dense]
 apodt_dense_tau01:  # the same with a weaker pull toward the PODT graph
   overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1]
+apodt_dense_running:  # dense A-PODT pulled toward PODT's running top-k graph (the paper's W_p)
+  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.target=running]
