@@ -6,6 +6,11 @@ one running mean and variance per *feature* (``[n, d]`` for ``("joint", "observa
 for ``state``), pooled over the sub-envs, as CleanRL's ``NormalizeObservation`` does for one env,
 and clips the result to ``±clip``. Statistics are buffers (saved with the transform's
 ``state_dict``); ``frozen=True`` stops updates (evaluation).
+
+:class:`NormalizedEnv` is ``TransformedEnv(base, RunningNorm(...))`` that keeps the batched
+env's fused ``step_and_maybe_reset`` (TorchRL's generic ``TransformedEnv`` path re-walks the
+keys, runs the inverse transforms and ``step_mdp`` on every call): the same TensorDicts, bit for
+bit (tested against the generic path).
 """
 
 from __future__ import annotations
@@ -15,9 +20,12 @@ from collections.abc import Sequence
 
 import torch
 from tensordict import TensorDictBase
-from torchrl.envs.transforms import Transform
+from torchrl.envs import TransformedEnv
+from torchrl.envs.transforms import Compose, Transform
 
-__all__ = ["RunningNorm"]
+from smile_marl.torchrl.env import JointsTorchRLEnv
+
+__all__ = ["NormalizedEnv", "RunningNorm"]
 
 
 class RunningNorm(Transform):
@@ -89,3 +97,54 @@ class RunningNorm(Transform):
         clone.load_state_dict(self.state_dict())
         clone.frozen = True
         return clone
+
+
+class NormalizedEnv(TransformedEnv):
+    """A batched smile_marl env with :class:`RunningNorm` on its observations, stepping through
+    the env's fused ``step_and_maybe_reset`` (see the module docstring).
+
+    The fused path runs when the transform is a ``RunningNorm`` (or a ``Compose`` of them only)
+    and the base env's own fused path would (a ``JointsTorchRLEnv``, no ``run_type_checks`` or
+    post-step-mdp hooks, a plain TensorDict of the env's batch size and device, no preset
+    ``"next"`` or partial steps); anything else goes through ``TransformedEnv``'s generic path.
+
+    Example:
+        >>> import smile_marl
+        >>> base = smile_marl.make_torchrl_env("smile/HopperJoints-v0", num_envs=4, seed=0)
+        >>> env = NormalizedEnv(base, RunningNorm([("joint", "observation")], [(3, 7)]))
+        >>> td = env.reset().update(env.full_action_spec.zero())
+        >>> _, td = env.step_and_maybe_reset(td)
+        >>> td["joint", "observation"].shape
+        torch.Size([4, 3, 7])
+    """
+
+    def _fused_ok(self, tensordict: TensorDictBase) -> bool:
+        base, transform = self.base_env, self.transform
+        parts = list(transform) if type(transform) is Compose else [transform]
+        return (
+            type(self) is NormalizedEnv
+            and isinstance(base, JointsTorchRLEnv)
+            # (RunningNorm has no post-step-mdp hook: TransformedEnv's delegating one is a
+            # no-op here, and the base env's is checked by its _fast_step_ok)
+            and all(type(t) is RunningNorm for t in parts)
+            and not self.run_type_checks
+            and not self.__dict__.get("_torchrl_native_autoreset", False)
+            and self.device == base.device
+            and base._fast_step_ok(tensordict)
+        )
+
+    def _step_and_maybe_reset(
+        self, tensordict: TensorDictBase
+    ) -> tuple[TensorDictBase, TensorDictBase]:
+        if not self._fused_ok(tensordict):
+            return super()._step_and_maybe_reset(tensordict)
+        base = self.base_env
+        group = tensordict._tensordict.get(base.group)  # (a TensorDict: see _fast_step_ok)
+        action = None if group is None else group.get("action", None)
+        nxt, any_done = base._advance(action)  # validates the action before stepping
+        nxt = self.transform._step(tensordict, nxt)  # RunningNorm: _call on the new step
+        tensordict._set_str("next", nxt, validated=True, inplace=False, non_blocking=False)
+        root = base._next_root(tensordict, nxt)
+        if any_done:
+            root = self.maybe_reset(root)  # TransformedEnv's: resets normalised too
+        return tensordict, root

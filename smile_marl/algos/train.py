@@ -214,7 +214,7 @@ def run(cfg: Any) -> dict[str, Any]:
 
     import smile_marl
     from smile_marl.algos.logging import MetricLogger
-    from smile_marl.algos.normalization import RunningNorm
+    from smile_marl.algos.normalization import NormalizedEnv, RunningNorm
     from smile_marl.algos.ppo import build_ppo
     from smile_marl.coordination import doi_diagnostics
 
@@ -241,7 +241,7 @@ def run(cfg: Any) -> dict[str, Any]:
         if not s.normalize_observations:
             return base
         shapes = [(base.n_group_agents, base.agent_obs_dim), (base.layout.state_dim,)]
-        return TransformedEnv(base, RunningNorm([(base.group, "observation"), "state"], shapes))
+        return NormalizedEnv(base, RunningNorm([(base.group, "observation"), "state"], shapes))
 
     env = make_env(s.num_envs, s.seed)
     base = env.base_env if isinstance(env, TransformedEnv) else env
