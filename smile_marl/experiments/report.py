@@ -12,14 +12,16 @@ file                       what
 ``final_returns.csv``      one row per finished run: ``env, method, seed, frames, return``
                            (the mean deterministic evaluation return at the end)
 ``curves/<run>.csv``       per run, per iteration: ``frames, episodic_return`` (training
-                           episodes), ``sps`` and ``update_s`` (the run's cost)
+                           episodes), ``sps`` and ``update_s`` (the run's cost), and
+                           ``doi_row_entropy`` (how far the learned graph is from uniform)
 ``curves_<env>.png``       training return against frames per method: the mean over seeds and
                            a 95% bootstrap band of that mean
 ``final_returns.png``      the final return per method and robot, with 95% bootstrap CIs
 ``README.md``              the tables: per env × method, seeds, mean and 95% CI of the final
-                           return, the return at fixed frame budgets, frames/s and seconds per
-                           update; paired comparisons of ``apodt`` with the others; the plots;
-                           and a hand-written ``## Reading`` section, kept on regeneration
+                           return, the return at fixed frame budgets, frames/s, seconds per
+                           update and the DoI row entropy at the end; paired comparisons of
+                           ``apodt`` with the others; the plots; and a hand-written
+                           ``## Reading`` section, kept on regeneration
 =========================  ===================================================================
 
 Intervals are TorchRL's :func:`~torchrl.collectors.bootstrap_estimate` (percentile bootstrap of the
@@ -63,6 +65,7 @@ class RunResult:
     returns: np.ndarray  # training episodic return per iteration (NaN: no episode ended)
     sps: np.ndarray
     update_s: np.ndarray
+    row_entropy: np.ndarray  # the DoI rows' mean entropy per iteration (NaN: no graph or unknown)
 
     @property
     def name(self) -> str:
@@ -99,8 +102,14 @@ def _parse_name(name: str) -> tuple[str, str, int] | None:
 
 
 _TABLE_COLUMNS = {"env", "method", "seed", "frames", "return"}
-_RUN_COLUMNS = ("frames", "charts/episodic_return", "charts/SPS", "time/update")  # metrics.csv
-_CURVE_COLUMNS = ("frames", "episodic_return", "sps", "update_s")  # curves/<run>.csv
+_RUN_COLUMNS = (  # metrics.csv
+    "frames",
+    "charts/episodic_return",
+    "charts/SPS",
+    "time/update",
+    "doi/row_entropy",
+)
+_CURVE_COLUMNS = ("frames", "episodic_return", "sps", "update_s", "doi_row_entropy")  # curves/
 
 
 def _read_result(
@@ -110,18 +119,19 @@ def _read_result(
     run_dir: Path,
     ev: dict[str, Any] | None,
     path: Path,
-    columns: tuple[str, str, str, str],
+    columns: tuple[str, ...],
 ) -> RunResult:
     """A :class:`RunResult` from a per-iteration CSV at ``path`` (empty where missing) whose
-    frames, return, frames/s and s/update columns are named ``columns``."""
+    frames, return, frames/s, s/update and DoI row entropy columns are named ``columns`` (a
+    column the file lacks reads as NaN)."""
     rows: list[dict[str, str]] = []
     if path.is_file():
         with open(path, newline="") as f:
             rows = list(csv.DictReader(f))
-    frames, returns, sps, update_s = (
+    frames, returns, sps, update_s, entropy = (
         np.array([_float(r.get(name, "")) for r in rows], dtype=np.float64) for name in columns
     )
-    return RunResult(env, method, seed, run_dir, ev, frames, returns, sps, update_s)
+    return RunResult(env, method, seed, run_dir, ev, frames, returns, sps, update_s, entropy)
 
 
 def published_rows(out: str | Path) -> list[dict[str, str]]:
@@ -224,6 +234,11 @@ def _nan_stat(fn: Any, values: np.ndarray, **kw: Any) -> Any:
         return fn(values, **kw)
 
 
+def _last_finite(x: np.ndarray) -> float:
+    ok = x[np.isfinite(x)]
+    return float(ok[-1]) if len(ok) else math.nan
+
+
 def _fmt(x: float, digits: int = 0) -> str:
     return "–" if not math.isfinite(x) else f"{x:.{digits}f}"
 
@@ -255,14 +270,14 @@ def write_results(
     curves = {r.name: r for r in results if len(r.frames)}
     for r in curves.values():
         rows = [
-            [int(fr), cell(ret, ".4f"), cell(sps, ".1f"), cell(upd, ".4f")]
-            for fr, ret, sps, upd in zip(r.frames, r.returns, r.sps, r.update_s)
+            [int(fr), cell(ret, ".4f"), cell(sps, ".1f"), cell(upd, ".4f"), cell(h, ".4f")]
+            for fr, ret, sps, upd, h in zip(r.frames, r.returns, r.sps, r.update_s, r.row_entropy)
         ]
         path = out / "curves" / f"{r.name}.csv"
         tmp = path.with_suffix(".csv.tmp")  # a curve may be the one being read: write, then move
         with open(tmp, "w", newline="") as f:
             w = csv.writer(f)
-            w.writerow(["frames", "episodic_return", "sps", "update_s"])
+            w.writerow(list(_CURVE_COLUMNS))
             w.writerows(rows)
         tmp.replace(path)
 
@@ -274,8 +289,8 @@ def write_results(
     lines = [
         "| env | method | seeds done | final return: mean [95% CI] | "
         + " | ".join(f"at {b // 1000}k" for b in BUDGETS)
-        + " | frames/s | s/update |",
-        "| --- | --- | --- | --- | " + " | ".join("---" for _ in BUDGETS) + " | --- | --- |",
+        + " | frames/s | s/update | DoI row entropy |",
+        "| --- | --- | --- | --- | " + " | ".join("---" for _ in BUDGETS) + " | --- | --- | --- |",
     ]
     finals: dict[tuple[str, str], dict[int, float]] = {}
     for env in envs:
@@ -290,11 +305,13 @@ def write_results(
             budget_means = [_nan_stat(np.nanmean, c) for c in at.T]
             sps = _nan_stat(np.nanmedian, np.concatenate([r.sps[1:] for r in runs]))
             upd = _nan_stat(np.nanmedian, np.concatenate([r.update_s[1:] for r in runs]))
+            ends = [_last_finite(r.row_entropy) for r in runs if r.finished]
+            ent = _nan_stat(np.nanmean, np.array(ends, dtype=float))  # (0 for no graph: none)
             ci = f"{_fmt(mean)} [{_fmt(lo)}, {_fmt(hi)}]" if done else "–"
             lines.append(
                 f"| {env} | {m} | {len(done)}/{len(runs)} | {ci} | "
                 + " | ".join(_fmt(x) for x in budget_means)
-                + f" | {_fmt(sps)} | {_fmt(upd, 3)} |"
+                + f" | {_fmt(sps)} | {_fmt(upd, 3)} | {'' if ent == 0 else _fmt(ent, 2)} |"
             )
     comp = [
         f"| env | {reference} − method | seeds | difference [95% CI] | P({reference} > method) |",

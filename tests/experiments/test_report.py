@@ -20,10 +20,12 @@ def _fake_run(root: Path, env: str, method: str, seed: int, final: float, *, don
     frames = np.arange(1, 11) * 100_000
     with open(d / "metrics.csv", "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["iteration", "frames", "charts/episodic_return", "charts/SPS", "time/update"])
+        cols = ["iteration", "frames", "charts/episodic_return", "charts/SPS", "time/update"]
+        w.writerow([*cols, "doi/row_entropy"])
         for i, fr in enumerate(frames if done else frames[:4]):
             ret = "" if i == 0 else final * fr / frames[-1]
-            w.writerow([i + 1, fr, ret, 1000 + seed, 0.5])
+            entropy = 0.0 if method in ("ppo", "ippo") else 1.0 - 0.05 * i  # no graph: 0
+            w.writerow([i + 1, fr, ret, 1000 + seed, 0.5, entropy])
     if done:
         ev = {"frames": 1_000_000, "mean": final, "std": 1.0, "returns": [final] * 5}
         (d / "eval.json").write_text(json.dumps(ev))
@@ -61,6 +63,12 @@ def test_tables_cis_and_files(tmp_path: Path) -> None:
     assert "| hopper | ppo | 3 | 100 [100, 100] | 1.00 |" in text
     # the return at fixed budgets comes from the training curve
     assert "| 1400 |" in text or "1400" in text.split("apodt")[1]
+    # the DoI row entropy at the end: the finished runs' last value; blank without a graph
+    apodt_row = next(
+        line for line in text.splitlines() if line.startswith("| hopper | apodt | 3/3")
+    )
+    ppo_row = next(line for line in text.splitlines() if line.startswith("| hopper | ppo | 3/3"))
+    assert apodt_row.endswith("| 0.55 |") and ppo_row.endswith("|  |")
 
 
 def test_ci_edge_cases() -> None:
@@ -98,8 +106,9 @@ def test_published_runs_survive_a_fresh_checkout(tmp_path: Path) -> None:
     _fake_run(root, "hopper", "ppo", 1, 20.0)
     write_results(collect(root), out)
     first = list(csv.DictReader(open(out / "curves" / "hopper__ppo__0.csv")))
-    assert set(first[0]) == {"frames", "episodic_return", "sps", "update_s"}
+    assert set(first[0]) == {"frames", "episodic_return", "sps", "update_s", "doi_row_entropy"}
     assert first[1]["sps"] == "1000.0" and first[1]["update_s"] == "0.5000"
+    assert first[1]["doi_row_entropy"] == "0.0000"
 
     fresh = tmp_path / "fresh_runs"  # the clone: an empty runs root (not even a folder)
     _fake_run(fresh, "hopper", "ppo", 1, 99.0)  # seed 1 rerun here, seed 0 only published
