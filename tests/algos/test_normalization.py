@@ -8,6 +8,7 @@ from torchrl.envs import Compose, EnvBase, RewardSum, Transform, TransformedEnv
 
 import smile_marl
 from smile_marl.algos.normalization import NormalizedEnv, RunningNorm
+from tests.torchrl.helpers import assert_steps_match
 
 pytestmark = pytest.mark.torchrl
 
@@ -32,30 +33,13 @@ def _pair(env_id: str, view: str = "joints"):
 def test_fused_normalised_step_equals_transformed_envs_generic_path(env_id, view) -> None:
     fast, ref = _pair(env_id, view)
     G = fast.base_env.group
-    spec = fast.full_action_spec[G, "action"]
-    gen = torch.Generator().manual_seed(0)
-    td_f, td_r = fast.reset(), ref.reset()
-    used = []
-    fast._fused_ok = (lambda f: lambda td: used.append(f(td)) or used[-1])(fast._fused_ok)
-    ended = 0
-    for _ in range(40):
-        a = (torch.rand(spec.shape, generator=gen) * 4 - 2).clamp(spec.low, spec.high)
-        for td in (td_f, td_r):
-            td.set((G, "action"), a.clone())
-            td.set((G, "loc"), a.clone())  # a policy's outputs ride along to the next root
-        out_f, td_f = fast.step_and_maybe_reset(td_f)
-        out_r, td_r = EnvBase._step_and_maybe_reset(ref, td_r)  # TransformedEnv's generic path
-        for got, want in ((out_f, out_r), (td_f, td_r)):
-            assert set(got.keys(True, True)) == set(want.keys(True, True))
-            for key in want.keys(True, True):
-                assert got[key].dtype == want[key].dtype, key
-                torch.testing.assert_close(got[key], want[key], rtol=0, atol=0, msg=str(key))
-        ended += int(out_r["next", "done"].sum())
-    assert all(used) and len(used) == 40
+    generic = EnvBase._step_and_maybe_reset  # TransformedEnv's generic path
+    ended = assert_steps_match(fast, ref, group=G, generic_step=generic, gate="_fused_ok")
     assert ended >= 3 * 5  # resets (normalised by the transform's _reset) were compared
     for name, buf in ref.transform.state_dict().items():  # the same statistics afterwards
         torch.testing.assert_close(fast.transform.state_dict()[name], buf, rtol=0, atol=0)
-    normalised = td_f[G, "observation"]
+    _, td = fast.step_and_maybe_reset(fast.reset().update(fast.full_action_spec.zero()))
+    normalised = td[G, "observation"]
     assert normalised.abs().max() <= 10.0 and normalised.abs().mean() < 3.0
 
 

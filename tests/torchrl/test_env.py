@@ -14,6 +14,7 @@ from torchrl.envs import Compose, ObservationNorm, RewardSum, TransformedEnv, Ve
 from torchrl.envs.utils import check_env_specs
 
 import smile_marl
+from tests.torchrl.helpers import assert_steps_match
 
 pytestmark = pytest.mark.torchrl
 IDS = smile_marl.registered_ids()
@@ -265,29 +266,14 @@ def test_fused_step_and_maybe_reset_equals_torchrls_generic_path(env_id, view) -
         smile_marl.make_torchrl_env(env_id, num_envs=3, seed=4, max_cycles=7, view=view)
         for _ in range(2)
     )
-    G = fast.group
-    spec = fast.full_action_spec[G, "action"]
-    gen = torch.Generator().manual_seed(0)
-    td_f, td_r = fast.reset(), ref.reset()
-    used = []
-    fast._fast_step_ok = (lambda f: lambda td: used.append(f(td)) or used[-1])(fast._fast_step_ok)
-    ended = 0
-    for _ in range(40):
-        a = (torch.rand(spec.shape, generator=gen) * 4 - 2).clamp(spec.low, spec.high) * 1.5
-        for td in (td_f, td_r):
-            td.set((G, "action"), a.clone())
-            td.set((G, "loc"), a.clone())  # a policy's outputs ride along to the next root
-            td.set("collector_step", torch.ones(3, 1))
-        out_f, td_f = fast.step_and_maybe_reset(td_f)
-        out_r, td_r = _generic_step_and_maybe_reset(ref, td_r)
-        for got, want in ((out_f, out_r), (td_f, td_r)):
-            assert set(got.keys(True, True)) == set(want.keys(True, True))
-            assert got.batch_size == want.batch_size and got.device == want.device
-            for key in want.keys(True, True):
-                assert got[key].dtype == want[key].dtype, key
-                torch.testing.assert_close(got[key], want[key], rtol=0, atol=0, msg=str(key))
-        ended += int(out_r["next", "done"].sum())
-    assert all(used) and len(used) == 40
+    ended = assert_steps_match(
+        fast,
+        ref,
+        group=fast.group,
+        generic_step=_generic_step_and_maybe_reset,
+        gate="_fast_step_ok",
+        scale=1.5,
+    )
     assert ended >= 3 * 5  # every sub-env ended several episodes, so resets were compared
 
 
