@@ -6,6 +6,7 @@ kwargs:
   top_k: auto            # links per joint: auto = min(2, n_joints - 1), or an int
   target: transition      # transition: each sample's PODT errors (state-dependent); running: PODT's running graph
   support: podt           # podt: attend over the PODT links (O(n*k)); dense: all pairs (O(n^2))
+  scale: raw              # raw: eq. 5 as written; matched: alignment gradient at the policy's norm
   feature_dim: 16
   key_dim: 8
   value_dim: 4

@@ -31,3 +31,5 @@ apodt_dense_tau01:  # the same with a weaker pull toward the PODT graph
   overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1]
 apodt_dense_running:  # dense A-PODT pulled toward PODT's running top-k graph (the paper's W_p)
   overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.target=running]
+apodt_dense_matched:  # apodt_dense_tau01 with eq. 5's alignment gradient at the policy's norm
+  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, doi.kwargs.scale=matched]

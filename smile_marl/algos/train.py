@@ -384,7 +384,8 @@ def run(cfg: Any) -> dict[str, Any]:
         for _ in range(s.epochs):
             for idx in torch.randperm(n, generator=perm_gen).split(s.minibatch_size):
                 mb = data[idx.to(device)]
-                single = s.method == "apodt" and coord.tau < 1.0  # eq. 5 in one backward
+                # eq. 5 in one backward where the two gradients need not be apart
+                single = s.method == "apodt" and coord.tau < 1.0 and coord.config.scale == "raw"
                 capture = coord.capture_attention() if single else contextlib.nullcontext()
                 with coord.shared_forward(), capture as cap:  # actor and critic: one pass
                     out = loss(mb)

@@ -69,6 +69,13 @@ class APODTConfig(AttentionConfig):
             pairs instead of ``n²``, O(n·k); ``Att`` is zero off the PODT graph).
         target: ``"running"`` (PODT's running graph) or ``"transition"`` (each sample's PODT
             prediction errors); see the module docstring.
+        scale: ``"raw"`` (eq. 5 as written) or ``"matched"``: the alignment gradient is
+            rescaled to the policy gradient's norm over the attention parameters before the
+            mix, so that τ is the alignment's share of the step. Under Adam a constant factor on
+            the whole gradient changes nothing, and the raw alignment gradient is 1–20% of the
+            policy's (``benchmarks/apodt_gradient_scale.py``): raw eq. 5 is then nearly
+            ATTENTION's update whatever τ is. ``"matched"`` needs the two gradients apart (two
+            attention passes, :meth:`APODT.mix_gradients`).
         top_k, action_dim, predictor_hidden, ema, weighting: the PODT graph (see
             :class:`~smile_marl.coordination.podt.PODTConfig`).
     """
@@ -76,6 +83,7 @@ class APODTConfig(AttentionConfig):
     tau: float = 0.5
     support: str = "dense"
     target: str = "running"
+    scale: str = "raw"
     top_k: int = 2
     action_dim: int = 1
     predictor_hidden: Sequence[int] = (64,)
@@ -91,6 +99,8 @@ class APODTConfig(AttentionConfig):
             raise ValueError(f"support must be 'dense' or 'podt', got {self.support!r}")
         if self.target not in ("running", "transition"):
             raise ValueError(f"target must be 'running' or 'transition', got {self.target!r}")
+        if self.scale not in ("raw", "matched"):
+            raise ValueError(f"scale must be 'raw' or 'matched', got {self.scale!r}")
         self.podt_config()  # validates top_k, ema, weighting
 
     def attention_config(self) -> AttentionConfig:
@@ -182,8 +192,10 @@ class APODT(CoordinationModule):
         gradients elsewhere (``loss_{a→p}`` depends only on attention parameters), and one
         attention pass fewer than :meth:`mix_gradients`. ``w_a``: the policy loss's own
         attention (:meth:`capture_attention`). Needs ``τ < 1``."""
-        if self.tau >= 1.0:
-            raise ValueError("single_pass_alignment needs tau < 1; use mix_gradients")
+        if self.tau >= 1.0 or self.config.scale != "raw":
+            raise ValueError(
+                "single_pass_alignment needs tau < 1 and scale='raw'; use mix_gradients"
+            )
         return self.alignment_loss(w_a, self.alignment_target(td))
 
     @property
@@ -253,8 +265,13 @@ class APODT(CoordinationModule):
             _, w_a = self.coordinate(obs)
             loss = self.alignment_loss(w_a, w_p)
             grads = torch.autograd.grad(loss, params, allow_unused=True)
+        grads = [torch.zeros_like(p) if g is None else g for p, g in zip(params, grads)]
+        if self.config.scale == "matched":  # the alignment gradient at the policy's norm
+            policy = [p.grad for p in params if p.grad is not None]
+            n_pol = torch.sqrt(sum((g.square().sum() for g in policy), torch.zeros(())))
+            n_al = torch.sqrt(sum((g.square().sum() for g in grads), torch.zeros(())))
+            grads = [g * (n_pol / n_al.clamp_min(1e-12)) for g in grads]
         for p, g in zip(params, grads):
-            g = torch.zeros_like(p) if g is None else g
             p.grad = g.mul(tau) if p.grad is None else p.grad.mul(1.0 - tau).add_(g, alpha=tau)
         return loss.detach()
 

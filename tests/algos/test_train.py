@@ -62,6 +62,13 @@ def test_centralized_critic_mappo(tiny_cfg) -> None:
     assert summary["method"] == "none"
 
 
+def test_apodt_with_the_matched_gradient_scale_trains(tiny_cfg, tmp_path) -> None:
+    summary = train.run(tiny_cfg("doi=apodt", "doi.kwargs.scale=matched"))
+    assert summary["method"] == "apodt" and math.isfinite(summary["mean"])
+    rows = _rows(tmp_path / "run")
+    assert all(float(r["doi/alignment_loss"]) >= 0 for r in rows)  # eq. 5 ran, two-pass
+
+
 def test_resume_after_a_kill_equals_an_unbroken_run(tiny_cfg, tmp_path, monkeypatch) -> None:
     unbroken = train.run(tiny_cfg("doi=apodt", "env=hopper", run_dir=tmp_path / "a"))
 

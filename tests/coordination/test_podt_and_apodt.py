@@ -131,6 +131,29 @@ def test_gradient_mixing_matches_separately_computed_gradients(tau: float) -> No
     assert all(p.grad is None for p in m.podt.parameters())  # predictors untouched
 
 
+def test_matched_scale_mixes_the_two_gradients_at_the_policy_gradients_norm() -> None:
+    m, _, obs, policy_loss = _apodt_and_loss(0.3)
+    m.config.scale = "matched"
+    theta = m.attention_parameters()
+    g_pol = torch.autograd.grad(policy_loss(), theta)
+    g_ap = torch.autograd.grad(m.alignment_loss(m.coordinate(obs)[1]), theta, allow_unused=True)
+    g_ap = [torch.zeros_like(p) if g is None else g for p, g in zip(theta, g_ap)]
+
+    def norm(gs):
+        return torch.sqrt(sum(g.square().sum() for g in gs))
+
+    factor = norm(g_pol) / norm(g_ap)
+    assert not torch.isclose(factor, torch.tensor(1.0))  # the raw scales differ
+    policy_loss().backward()
+    m.mix_gradients(obs)
+    for p, gp, ga in zip(theta, g_pol, g_ap):
+        torch.testing.assert_close(p.grad, 0.7 * gp + 0.3 * factor * ga)
+    with pytest.raises(ValueError, match="scale='raw'"):
+        m.single_pass_alignment(m.coordinate(obs)[1], None)
+    with pytest.raises(ValueError, match="scale must be 'raw' or 'matched'"):
+        coordination.make("apodt", n_agents=N, local_dim=L, global_dim=G, scale="norm")
+
+
 def test_alignment_loss_is_the_frobenius_distance_to_the_row_normalised_podt_graph() -> None:
     m, _, obs, _ = _apodt_and_loss()
     _, w_a = m.coordinate(obs)
