@@ -1,11 +1,13 @@
 # A-PODT (eq. 4-5): attention whose gradient is pulled toward the PODT graph.
+# Defaults from session 4's probes (docs/tuning/README.md): attention over all joints (eq. 2 as
+# written) with tau = 0.1 beat the sparse support with tau = 0.5 on every paired seed tried.
 method: apodt
 critic: decentralized
 kwargs:
-  tau: 0.5
+  tau: 0.1
   top_k: auto            # links per joint: auto = min(2, n_joints - 1), or an int
   target: transition      # transition: each sample's PODT errors (state-dependent); running: PODT's running graph
-  support: podt           # podt: attend over the PODT links (O(n*k)); dense: all pairs (O(n^2))
+  support: dense          # dense: all pairs (O(n^2)); podt: only the PODT links (O(n*k), cheaper)
   scale: raw              # raw: eq. 5 as written; matched: alignment gradient at the policy's norm
   feature_dim: 16
   key_dim: 8

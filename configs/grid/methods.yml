@@ -1,6 +1,7 @@
 # Methods of the comparison grid (smile-grid): each is a list of smile-train overrides, plus
 # optional per-robot overrides (the once-tuned settings). Add your own method here, or pass
-# another file with `smile-grid --methods-file`.
+# another file with `smile-grid --methods-file`. The probes pin every A-PODT setting they were run
+# with, so that they keep describing their published runs when the defaults change.
 ppo:        # single-agent PPO on the whole robot (Gymnasium v5 dynamics)
   overrides: [env.view=robot, doi=none]
 a2c:        # the paper's actor-critic ("AC"), TorchRL's A2CLoss
@@ -15,21 +16,24 @@ attention:  # SMILE: dense attention graph
   overrides: [doi=attention]
 podt:       # SMILE: prediction-error graph
   overrides: [doi=podt]
-apodt:      # SMILE: attention pulled toward the PODT graph
+apodt:      # SMILE: attention pulled toward the PODT graph (dense, tau = 0.1: configs/doi/apodt.yaml)
   overrides: [doi=apodt]
+apodt_sparse:  # A-PODT's default before session 4: attention over the PODT links only, tau = 0.5
+  overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5]
 cem:        # the cross-entropy method on a linear policy
   overrides: [env.view=robot, doi=none, algo=cem]
 ddpg:       # DDPG, one update per frame (TorchRL's DDPGLoss)
   overrides: [env.view=robot, doi=none, algo=ddpg]
 apodt_central:  # A-PODT with MAPPO's centralised critic on the robot state (the actors unchanged)
-  overrides: [doi=apodt, doi.critic=centralized]
+  overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5, doi.critic=centralized]
 apodt_skip_central:  # A-PODT, ŝ_i also holding the raw s_i, and the centralised critic
-  overrides: [doi=apodt, doi.kwargs.local_skip=true, doi.critic=centralized]
+  overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5, doi.kwargs.local_skip=true,
+              doi.critic=centralized]
 apodt_dense:  # A-PODT attending over all joints (eq. 2 as written), like ATTENTION, τ = 0.5
-  overrides: [doi=apodt, doi.kwargs.support=dense]
-apodt_dense_tau01:  # the same with a weaker pull toward the PODT graph
+  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.5]
+apodt_dense_tau01:  # the same with a weaker pull: now A-PODT's default (its runs were relabelled apodt)
   overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1]
 apodt_dense_running:  # dense A-PODT pulled toward PODT's running top-k graph (the paper's W_p)
-  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.target=running]
+  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.5, doi.kwargs.target=running]
 apodt_dense_matched:  # apodt_dense_tau01 with eq. 5's alignment gradient at the policy's norm
   overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, doi.kwargs.scale=matched]
