@@ -15,17 +15,27 @@ from __future__ import annotations
 import argparse
 import csv
 import math
+import warnings
 from collections import defaultdict
 from pathlib import Path
 
-AGENTS = {"halfcheetah": 6, "hopper": 3, "walker2d": 6, "swimmer": 2}
+warnings.filterwarnings("ignore")
 
 
-def support_size(method: str, n: int, config: str) -> int:
-    """Entries per DoI row: n for dense graphs, top_k + 1 for A-PODT's sparse support."""
-    if "support: podt" in config and ("method: apodt" in config):
-        return min(3, n)  # top_k auto = min(2, n - 1), plus the agent itself
-    return n
+def support_size(config: Path) -> int | None:
+    """Entries per DoI row of the run whose resolved ``config.yaml`` this is: ``n`` for a dense
+    graph, ``top_k + 1`` for A-PODT's sparse support; ``None`` for a run without a graph."""
+    from omegaconf import OmegaConf
+
+    import smile_marl
+    from smile_marl.algos.config import derive
+
+    s = derive(OmegaConf.load(config))  # resolves top_k=auto as smile-train does
+    if s.method == "none" or s.view != "joints":
+        return None
+    if s.method == "apodt" and s.doi_kwargs.get("support") == "podt":
+        return int(s.doi_kwargs["top_k"]) + 1
+    return len(smile_marl.make(s.env_id).possible_agents)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -39,18 +49,15 @@ def main(argv: list[str] | None = None) -> None:
         if not metrics.is_file():
             continue
         env, method, seed = run.name.split("__")
-        if env not in AGENTS:
-            continue
         with metrics.open() as f:
             table = list(csv.DictReader(f))
         last = table[-1] if table else None
         if last is None or int(last["frames"]) < args.frames or not last.get("doi/row_entropy"):
             continue
         entropy = float(last["doi/row_entropy"])
-        config = (run / "config.yaml").read_text() if (run / "config.yaml").is_file() else ""
-        if "method: none" in config or entropy == 0.0:
-            continue  # no graph (IPPO, MAPPO, PPO)
-        k = support_size(method, AGENTS[env], config)
+        k = support_size(run / "config.yaml") if (run / "config.yaml").is_file() else None
+        if k is None or entropy == 0.0:
+            continue  # no graph (IPPO, MAPPO, PPO) or no config to read it from
         rows[env, method].append((seed, entropy, math.log(k)))
     print("| robot | method | seeds | row entropy at the end (each seed) | uniform row | ratio |")
     print("| --- | --- | --- | --- | --- | --- |")

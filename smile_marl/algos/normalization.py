@@ -138,13 +138,8 @@ class NormalizedEnv(TransformedEnv):
     ) -> tuple[TensorDictBase, TensorDictBase]:
         if not self._fused_ok(tensordict):
             return super()._step_and_maybe_reset(tensordict)
-        base = self.base_env
-        group = tensordict._tensordict.get(base.group)  # (a TensorDict: see _fast_step_ok)
-        action = None if group is None else group.get("action", None)
-        nxt, any_done = base._advance(action)  # validates the action before stepping
-        nxt = self.transform._step(tensordict, nxt)  # RunningNorm: _call on the new step
-        tensordict._set_str("next", nxt, validated=True, inplace=False, non_blocking=False)
-        root = base._next_root(tensordict, nxt)
-        if any_done:
-            root = self.maybe_reset(root)  # TransformedEnv's: resets normalised too
-        return tensordict, root
+        # RunningNorm's _step normalises the new step; TransformedEnv's maybe_reset normalises
+        # the resets too
+        return self.base_env._fused_step_and_maybe_reset(
+            tensordict, transform=self.transform._step, resetter=self
+        )

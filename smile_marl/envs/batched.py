@@ -159,9 +159,7 @@ class BatchedJointsEnv:
         self._state = np.zeros((self.num_envs, self.layout.state_dim))
         # The progress position each sub-env's next step starts from (see get_state).
         self._position = np.asarray(self.robot.position(self.model, self.fields))
-        self._bad_rows = np.zeros(self.num_envs)
-        self._warning_total = 0
-        self._sync_counters()
+        self._sync_counters()  # sets _bad_rows and _warning_total
 
     # -- seeding and reset ---------------------------------------------------------------------
     def seed(self, seed: int | None) -> None:

@@ -252,13 +252,30 @@ class JointsTorchRLEnv(EnvBase):
     ) -> tuple[TensorDictBase, TensorDictBase]:
         if not self._fast_step_ok(tensordict):
             return super()._step_and_maybe_reset(tensordict)
+        return self._fused_step_and_maybe_reset(tensordict)
+
+    def _fused_step_and_maybe_reset(
+        self,
+        tensordict: TensorDictBase,
+        *,
+        transform: Any = None,
+        resetter: EnvBase | None = None,
+    ) -> tuple[TensorDictBase, TensorDictBase]:
+        """The fused path, for a ``tensordict`` that :meth:`_fast_step_ok` accepted.
+
+        ``transform(tensordict, next)`` (a wrapper's ``Transform._step``) may rewrite the step's
+        output before the next root is built; ``resetter`` (default: this env) is the env whose
+        ``maybe_reset`` resets done sub-envs, so that a wrapper's resets go through its own
+        transforms too."""
         group = tensordict._tensordict.get(self.group)  # (a TensorDict: see _fast_step_ok)
         action = None if group is None else group.get("action", None)
         nxt, any_done = self._advance(action)  # validates the action before stepping
+        if transform is not None:
+            nxt = transform(tensordict, nxt)
         tensordict._set_str("next", nxt, validated=True, inplace=False, non_blocking=False)
         root = self._next_root(tensordict, nxt)
         if any_done:
-            root = self.maybe_reset(root)
+            root = (self if resetter is None else resetter).maybe_reset(root)
         return tensordict, root
 
     def _next_root(self, tensordict: TensorDictBase, nxt: TensorDictBase) -> TensorDictBase:
