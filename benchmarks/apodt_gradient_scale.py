@@ -23,10 +23,8 @@ def main(argv: list[str] | None = None) -> None:
     from hydra import compose, initialize_config_dir
     from torchrl.collectors import Collector
 
-    import smile_marl
+    from smile_marl.algos.build import build_modules, make_training_env
     from smile_marl.algos.config import derive
-    from smile_marl.algos.normalization import NormalizedEnv, RunningNorm
-    from smile_marl.algos.ppo import build_ppo
     from smile_marl.algos.train import CONFIG_DIR
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -39,19 +37,8 @@ def main(argv: list[str] | None = None) -> None:
     with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
         cfg = compose(config_name="config", overrides=["doi=apodt", *args.overrides])
     s = derive(cfg)
-    base = smile_marl.make_torchrl_env(s.env_id, num_envs=s.num_envs, seed=0)
-    shapes = [(base.n_group_agents, base.agent_obs_dim), (base.layout.state_dim,)]
-    env = NormalizedEnv(base, RunningNorm([(base.group, "observation"), "state"], shapes))
-    mods = build_ppo(
-        n_agents=base.n_group_agents,
-        local_dim=base.layout.local_dim,
-        global_dim=base.layout.global_dim,
-        state_dim=base.layout.state_dim,
-        action_dim=base.agent_action_dim,
-        adjacency=torch.as_tensor(base.decomposition.adjacency),
-        s=s,
-        group=base.group,
-    )
+    env = make_training_env(s, seed=0)  # what smile-train trains with
+    mods = build_modules(s, env)
     if args.checkpoint:
         ck = torch.load(args.checkpoint, weights_only=False)
         mods.policy.load_state_dict(ck["policy"])

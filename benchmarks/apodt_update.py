@@ -14,9 +14,8 @@ import time
 import torch
 from hydra import compose, initialize_config_dir
 
-import smile_marl
+from smile_marl.algos.build import build_modules, make_batched_env
 from smile_marl.algos.config import derive
-from smile_marl.algos.ppo import build_ppo
 from smile_marl.algos.train import CONFIG_DIR
 
 
@@ -29,16 +28,8 @@ def main() -> None:
     with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
         s = derive(compose("config", overrides=["doi=apodt"]))
     torch.set_num_threads(s.threads)
-    env = smile_marl.make_torchrl_env(s.env_id, num_envs=args.minibatch // 16, seed=0)
-    mods = build_ppo(
-        n_agents=env.n_group_agents,
-        local_dim=env.layout.local_dim,
-        global_dim=env.layout.global_dim,
-        state_dim=env.layout.state_dim,
-        action_dim=1,
-        adjacency=torch.as_tensor(env.decomposition.adjacency),
-        s=s,
-    )
+    env = make_batched_env(s, num_envs=args.minibatch // 16, seed=0)
+    mods = build_modules(s, env)
     with torch.no_grad():
         data = env.rollout(16, mods.policy, break_when_any_done=False)
         mods.loss.value_estimator(

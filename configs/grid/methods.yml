@@ -37,3 +37,8 @@ apodt_dense_running:  # dense A-PODT pulled toward PODT's running top-k graph (t
   overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.5, doi.kwargs.target=running]
 apodt_dense_matched:  # apodt_dense_tau01 with eq. 5's alignment gradient at the policy's norm
   overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, doi.kwargs.scale=matched]
+apodt_dense_central:  # today's A-PODT (dense, τ = 0.1) with MAPPO's centralised critic on the robot state
+  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, doi.critic=centralized]
+apodt_dense_central_epochs5:  # the same with 5 PPO epochs per batch instead of 10 (cheaper updates)
+  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, doi.critic=centralized,
+              algo.epochs=5]

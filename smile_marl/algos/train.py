@@ -210,12 +210,9 @@ def run(cfg: Any) -> dict[str, Any]:
         return run_ddpg(cfg, s)
     import torch
     from torchrl.collectors import Collector
-    from torchrl.envs import TransformedEnv
 
-    import smile_marl
+    from smile_marl.algos.build import base_env, build_modules, make_training_env
     from smile_marl.algos.logging import MetricLogger
-    from smile_marl.algos.normalization import NormalizedEnv, RunningNorm
-    from smile_marl.algos.ppo import build_ppo
     from smile_marl.coordination import doi_diagnostics
 
     run_dir, ckpt_path, resolved = prepare_run_dir(cfg, s)
@@ -228,35 +225,10 @@ def run(cfg: Any) -> dict[str, Any]:
     torch.use_deterministic_algorithms(True, warn_only=True)
     device = torch.device(s.device)
 
-    def make_env(num_envs: int, seed: int) -> Any:
-        base = smile_marl.make_torchrl_env(
-            s.env_id,
-            num_envs=num_envs,
-            seed=seed,
-            max_cycles=s.max_cycles,
-            view=s.view,
-            nthread=s.threads,
-            **s.env_kwargs,
-        )
-        if not s.normalize_observations:
-            return base
-        shapes = [(base.n_group_agents, base.agent_obs_dim), (base.layout.state_dim,)]
-        return NormalizedEnv(base, RunningNorm([(base.group, "observation"), "state"], shapes))
-
-    env = make_env(s.num_envs, s.seed)
-    base = env.base_env if isinstance(env, TransformedEnv) else env
+    env = make_training_env(s)
+    base = base_env(env)
     G = base.group  # "joint", or "robot" for the single-agent baseline
-    joints = s.view == "joints"
-    mods = build_ppo(
-        n_agents=base.n_group_agents,
-        local_dim=base.layout.local_dim if joints else base.agent_obs_dim,
-        global_dim=base.layout.global_dim if joints else 0,
-        state_dim=base.layout.state_dim,
-        action_dim=base.agent_action_dim,
-        adjacency=torch.as_tensor(base.decomposition.adjacency),
-        s=s,
-        group=G,
-    )
+    mods = build_modules(s, env)
     loss = mods.loss.to(device)
     coord = mods.coordination
     predictor_params = coord.predictor_parameters()
@@ -457,17 +429,9 @@ def evaluate(policy: Any, train_env: Any, s: Any, *, frames: int) -> dict[str, A
     import torch
     from torchrl.envs import ExplorationType, TransformedEnv, set_exploration_type
 
-    import smile_marl
+    from smile_marl.algos.build import make_batched_env
 
-    base = smile_marl.make_torchrl_env(
-        s.env_id,
-        num_envs=s.eval_episodes,
-        seed=s.seed + 10_000,
-        max_cycles=s.max_cycles,
-        view=s.view,
-        nthread=s.threads,
-        **s.env_kwargs,
-    )
+    base = make_batched_env(s, num_envs=s.eval_episodes, seed=s.seed + 10_000)
     env = (
         TransformedEnv(base, train_env.transform.frozen_copy())
         if isinstance(train_env, TransformedEnv)

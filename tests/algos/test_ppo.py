@@ -6,8 +6,8 @@ import pytest
 import torch
 
 import smile_marl
+from smile_marl.algos.build import build_modules
 from smile_marl.algos.config import derive
-from smile_marl.algos.ppo import build_ppo
 
 pytestmark = pytest.mark.torchrl
 
@@ -15,15 +15,7 @@ pytestmark = pytest.mark.torchrl
 def _setup(tiny_cfg, *overrides):
     s = derive(tiny_cfg(*overrides))
     env = smile_marl.make_torchrl_env(s.env_id, num_envs=4, seed=0)
-    mods = build_ppo(
-        n_agents=6,
-        local_dim=2,
-        global_dim=5,
-        state_dim=17,
-        action_dim=1,
-        adjacency=torch.as_tensor(env.decomposition.adjacency),
-        s=s,
-    )
+    mods = build_modules(s, env)
     with torch.no_grad():
         batch = env.rollout(16, mods.policy, break_when_any_done=False)
     mods.loss.value_estimator(
