@@ -107,9 +107,12 @@ class Attention(CoordinationModule):
         return skip + self.n_agents * self.config.value_dim + self.global_dim
 
     def _enhanced(self, s: torch.Tensor, blocks: torch.Tensor, g: torch.Tensor) -> torch.Tensor:
-        """``[s_i ⊕] blocks_i ⊕ s_g`` (``s_i`` with ``local_skip``)."""
-        parts = [s, blocks, g] if self.config.local_skip else [blocks, g]
-        return torch.cat(parts, dim=-1)
+        """``[s_i ⊕] blocks_i ⊕ s_g`` (``s_i`` with ``local_skip``); ``blocks`` is agent-major
+        ``[n, M, n·m]`` over the ``M`` flattened batch entries of ``s`` and ``g``."""
+        lead = s.shape[:-2]
+        flat = [s.reshape(-1, *s.shape[-2:])] if self.config.local_skip else []
+        out = torch.cat([*flat, blocks.transpose(0, 1), g.reshape(-1, *g.shape[-2:])], dim=-1)
+        return out.reshape(*lead, *out.shape[-2:])
 
     def attention_parameters(self) -> list[torch.nn.Parameter]:
         return list(self.parameters())
@@ -123,11 +126,24 @@ class Attention(CoordinationModule):
 
     def keys_values(self, f: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Pairs ``⟨f_i, f_j⟩`` → (``K`` ``[*B, n, n, h]``, ``V`` ``[*B, n, n, m]``)."""
-        n = self.n_agents
-        fi = f.unsqueeze(-2).expand(*f.shape[:-1], n, f.shape[-1])  # [*B, n(i), n(j), b]
-        fj = f.unsqueeze(-3).expand(*f.shape[:-2], n, n, f.shape[-1])
-        pairs = torch.cat([fi, fj], dim=-1)
-        return self.key_net(pairs), self.value_net(pairs)
+        lead, n = f.shape[:-2], self.n_agents
+        K, V = self._pair_nets(self._pairs(f.reshape(-1, n, f.shape[-1])))
+        return tuple(x.transpose(0, 1).reshape(*lead, n, n, x.shape[-1]) for x in (K, V))
+
+    def _pairs(self, f: torch.Tensor, support: torch.Tensor | None = None) -> torch.Tensor:
+        """Agent-major joint features ``[n(i), M, K, 2b]`` from ``f`` ``[M, n, b]``: every ``j``
+        (``K = n``), or ``j ∈ support[i]`` (``K = k + 1``), built once for both pair MLPs."""
+        n, m, b = f.shape[1], f.shape[0], f.shape[-1]
+        fa = f.transpose(0, 1)  # [n, M, b]
+        fj = f.unsqueeze(0).expand(n, m, n, b) if support is None else fa[support].transpose(1, 2)
+        return torch.cat([fa.unsqueeze(2).expand_as(fj), fj], dim=-1)
+
+    def _pair_nets(self, pairs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``K`` ``[n, M, K, h]`` and ``V`` ``[n, M, K, m]`` of agent-major pairs (no layout
+        change: both MLPs read the same contiguous ``[n, M·K, 2b]`` block)."""
+        x = pairs.reshape(pairs.shape[0], -1, pairs.shape[-1])
+        K, V = self.key_net.forward_agent_major(x), self.value_net.forward_agent_major(x)
+        return K.view(*pairs.shape[:-1], -1), V.view(*pairs.shape[:-1], -1)
 
     def attention(self, K: torch.Tensor) -> torch.Tensor:
         """Eq. 2: ``softmax_j(K_iiᵀ K_ij)``, ``[*B, n, n, h] → [*B, n, n]``."""
@@ -137,10 +153,14 @@ class Attention(CoordinationModule):
 
     def coordinate(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         s, g = self.split(obs)
-        K, V = self.keys_values(self.features(s))
-        att = self.attention(K)
-        enhanced = (att.unsqueeze(-1) * V).flatten(-2)  # eq. 3: concat_j Att(i,j)·V_ij
-        return self._enhanced(s, enhanced, g), att
+        n, lead = self.n_agents, obs.shape[:-2]
+        f = self.features(s)
+        K, V = self._pair_nets(self._pairs(f.reshape(-1, n, f.shape[-1])))  # [n, M, n, ·]
+        k_ii = torch.diagonal(K, dim1=0, dim2=2).permute(2, 0, 1)  # [n, M, h]: K_ii
+        logits = (k_ii.unsqueeze(2) * K).sum(-1) / self.config.temperature
+        att = torch.softmax(logits, dim=-1)  # eq. 2, [n(i), M, n(j)]
+        blocks = (att.unsqueeze(-1) * V).flatten(-2)  # eq. 3: concat_j Att(i,j)·V_ij
+        return self._enhanced(s, blocks, g), att.transpose(0, 1).reshape(*lead, n, n)
 
     def coordinate_on(
         self, obs: torch.Tensor, support: torch.Tensor
@@ -152,18 +172,16 @@ class Attention(CoordinationModule):
         the dense layout (zero off the support), so shapes equal :meth:`coordinate`'s.
         """
         s, g = self.split(obs)
-        f = self.features(s)  # [*B, n, b]
-        fj = f[..., support, :]  # [*B, n, k+1, b]
-        pairs = torch.cat([f.unsqueeze(-2).expand_as(fj), fj], dim=-1)
-        K, V = self.key_net(pairs), self.value_net(pairs)  # [*B, n, k+1, h | m]
-        logits = (K[..., :1, :] * K).sum(-1) / self.config.temperature  # K_ii is slot 0
-        att_s = torch.softmax(logits, dim=-1)  # [*B, n, k+1]
-        lead = att_s.shape[:-1]
-        idx = support.expand(*lead, support.shape[-1])
-        att = att_s.new_zeros(*lead, self.n_agents).scatter(-1, idx, att_s)
+        n, lead = self.n_agents, obs.shape[:-2]
+        f = self.features(s)
+        f = f.reshape(-1, n, f.shape[-1])
+        K, V = self._pair_nets(self._pairs(f, support))  # [n, M, k+1, ·]
+        logits = (K[:, :, :1, :] * K).sum(-1) / self.config.temperature  # K_ii is slot 0
+        att_s = torch.softmax(logits, dim=-1)  # [n, M, k+1]
+        idx = support[:, None, :].expand(att_s.shape)
+        att = att_s.new_zeros(n, f.shape[0], n).scatter(-1, idx, att_s)
         m = V.shape[-1]
-        blocks = (att_s.unsqueeze(-1) * V).new_zeros(*lead, self.n_agents, m)
-        blocks = blocks.scatter(
-            -2, idx.unsqueeze(-1).expand(*lead, idx.shape[-1], m), att_s.unsqueeze(-1) * V
-        )
-        return self._enhanced(s, blocks.flatten(-2), g), att
+        weighted = att_s.unsqueeze(-1) * V
+        blocks = weighted.new_zeros(n, f.shape[0], n, m)
+        blocks = blocks.scatter(-2, idx.unsqueeze(-1).expand(*idx.shape, m), weighted)
+        return self._enhanced(s, blocks.flatten(-2), g), att.transpose(0, 1).reshape(*lead, n, n)

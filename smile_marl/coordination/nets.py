@@ -46,8 +46,11 @@ class AgentLinear(nn.Module):
         return y.reshape(n, *lead, k, self.out_features).movedim(0, -3)
 
     def forward_agent_major(self, x: torch.Tensor) -> torch.Tensor:
-        """Per-agent parameters on the agent-major layout ``[n, M, in] → [n, M, out]``: one
-        batched matmul over agents (``baddbmm``, ~1.3-1.5× faster than an ``einsum`` on CPU)."""
+        """The agent-major layout ``[n, M, in] → [n, M, out]``: per-agent parameters in one
+        batched matmul over agents (``baddbmm``, ~1.3-1.5× faster than an ``einsum`` on CPU);
+        shared ones in one matmul."""
+        if self.n_agents is None:
+            return x @ self.weight + self.bias
         return torch.baddbmm(self.bias[:, None, :], x, self.weight)
 
     def extra_repr(self) -> str:
@@ -95,7 +98,12 @@ class AgentMLP(nn.Sequential):
         # views a layer-by-layer layout change leaves, tanh runs ~3x slower), move back once.
         n, k = x.shape[-3], x.shape[-2]
         lead = x.shape[:-3]
-        h = x.movedim(-3, 0).reshape(n, -1, x.shape[-1])
-        for layer in self:
-            h = layer.forward_agent_major(h) if isinstance(layer, AgentLinear) else layer(h)
+        h = self.forward_agent_major(x.movedim(-3, 0).reshape(n, -1, x.shape[-1]))
         return h.reshape(n, *lead, k, self.out_features).movedim(0, -3)
+
+    def forward_agent_major(self, x: torch.Tensor) -> torch.Tensor:
+        """The MLP on inputs already in the agent-major layout ``[n, M, in] → [n, M, out]``
+        (row block ``i`` is agent ``i``'s), for callers that build their inputs that way."""
+        for layer in self:
+            x = layer.forward_agent_major(x) if isinstance(layer, AgentLinear) else layer(x)
+        return x

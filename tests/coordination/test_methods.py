@@ -120,6 +120,47 @@ def test_attention_is_dense_and_state_dependent() -> None:
     assert not torch.allclose(d1, d2)
 
 
+def _mlp_of_agent(mlp: torch.nn.Module, i: int, x: torch.Tensor) -> torch.Tensor:
+    """Agent ``i``'s MLP of an AgentMLP (or the shared one), applied to a vector, layer by layer."""
+    for layer in mlp:
+        if isinstance(layer, coordination.AgentLinear):
+            w, b = (layer.weight, layer.bias) if layer.n_agents is None else (
+                layer.weight[i], layer.bias[i])  # fmt: skip
+            x = x @ w + b
+        else:
+            x = layer(x)
+    return x
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{}, {"share_params": True}, {"hidden": (8, 4), "local_skip": True}, {"temperature": 2.0}],
+)
+def test_attention_computes_eq_2_and_3_pair_by_pair(kwargs) -> None:
+    """The batched attention against eq. 2–3 written out for every agent i and every pair (i, j)."""
+    torch.manual_seed(0)
+    m = coordination.make("attention", n_agents=N, local_dim=L, global_dim=G, **kwargs)
+    obs = torch.randn(2, 3, N, L + G)
+    enhanced, att = m.coordinate(obs)
+    c = m.config
+    for idx in [(0, 0), (1, 2)]:
+        o = obs[idx]
+        s, g = o[:, :L], o[:, L:]
+        f = []
+        for i in range(N):
+            x = torch.cat([s[i], torch.eye(N)[i]]) if c.agent_id else s[i]
+            f.append(_mlp_of_agent(m.encoder, i, x))
+        for i in range(N):
+            K = [_mlp_of_agent(m.key_net, i, torch.cat([f[i], f[j]])) for j in range(N)]
+            V = [_mlp_of_agent(m.value_net, i, torch.cat([f[i], f[j]])) for j in range(N)]
+            logits = torch.stack([K[i] @ K[j] for j in range(N)]) / c.temperature
+            a = torch.softmax(logits, 0)
+            blocks = torch.cat([a[j] * V[j] for j in range(N)])
+            want = torch.cat([s[i], blocks, g[i]] if c.local_skip else [blocks, g[i]])
+            torch.testing.assert_close(att[idx][i], a)
+            torch.testing.assert_close(enhanced[idx][i], want)
+
+
 def test_global_state_reaches_every_agent_unchanged() -> None:
     for name in METHOD_KWARGS:
         module = _make(name)
