@@ -1,8 +1,11 @@
 # A-PODT (eq. 4-5): attention whose gradient is pulled toward the PODT graph.
-# Defaults from session 4's probes (docs/tuning/README.md): attention over all joints (eq. 2 as
-# written) with tau = 0.1 beat the sparse support with tau = 0.5 on every paired seed tried.
+# Defaults from the probes of sessions 4-5 (docs/tuning/README.md): attention over all joints
+# (eq. 2 as written) with tau = 0.1 beat the sparse support with tau = 0.5 on every paired seed
+# tried; MAPPO's centralised critic on the robot state beat the decentralised one on ŝ_i on 4 of
+# 5 paired seeds (HalfCheetah twice, Hopper, Walker2d; lost on Swimmer). The coordination graph
+# then serves the actors only.
 method: apodt
-critic: decentralized
+critic: centralized       # centralized: one value of the robot state; decentralized: per agent on ŝ_i
 kwargs:
   tau: 0.1
   top_k: auto            # links per joint: auto = min(2, n_joints - 1), or an int

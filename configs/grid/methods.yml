@@ -16,10 +16,12 @@ attention:  # SMILE: dense attention graph
   overrides: [doi=attention]
 podt:       # SMILE: prediction-error graph
   overrides: [doi=podt]
-apodt:      # SMILE: attention pulled toward the PODT graph (dense, tau = 0.1: configs/doi/apodt.yaml)
-  overrides: [doi=apodt]
+apodt:      # SMILE: attention pulled toward the PODT graph (configs/doi/apodt.yaml: all joints,
+  overrides: [doi=apodt]  # tau = 0.1 and, since session 5, MAPPO's centralised critic)
+apodt_decentral:  # A-PODT's default in session 4: the same with a decentralised critic on each ŝ_i
+  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, doi.critic=decentralized]
 apodt_sparse:  # A-PODT's default before session 4: attention over the PODT links only, tau = 0.5
-  overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5]
+  overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5, doi.critic=decentralized]
 cem:        # the cross-entropy method on a linear policy
   overrides: [env.view=robot, doi=none, algo=cem]
 ddpg:       # DDPG, one update per frame (TorchRL's DDPGLoss)
@@ -30,15 +32,15 @@ apodt_skip_central:  # A-PODT, ŝ_i also holding the raw s_i, and the centralise
   overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5, doi.kwargs.local_skip=true,
               doi.critic=centralized]
 apodt_dense:  # A-PODT attending over all joints (eq. 2 as written), like ATTENTION, τ = 0.5
-  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.5]
-apodt_dense_tau01:  # the same with a weaker pull: now A-PODT's default (its runs were relabelled apodt)
-  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1]
+  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.5, doi.critic=decentralized]
+apodt_dense_tau01:  # the same, weaker pull: session 4's default (runs relabelled apodt_decentral)
+  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, doi.critic=decentralized]
 apodt_dense_running:  # dense A-PODT pulled toward PODT's running top-k graph (the paper's W_p)
-  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.5, doi.kwargs.target=running]
+  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.5, doi.kwargs.target=running,
+              doi.critic=decentralized]
 apodt_dense_matched:  # apodt_dense_tau01 with eq. 5's alignment gradient at the policy's norm
-  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, doi.kwargs.scale=matched]
-apodt_dense_central:  # today's A-PODT (dense, τ = 0.1) with MAPPO's centralised critic on the robot state
-  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, doi.critic=centralized]
-apodt_dense_central_epochs5:  # the same with 5 PPO epochs per batch instead of 10 (cheaper updates)
+  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, doi.kwargs.scale=matched,
+              doi.critic=decentralized]
+apodt_dense_central_epochs5:  # A-PODT's default of session 5 with 5 PPO epochs per batch, not 10
   overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, doi.critic=centralized,
               algo.epochs=5]

@@ -1,13 +1,18 @@
 # The tuning run of session 3 was made with A-PODT's defaults of then: the sparse support
-# (support=podt) and tau = 0.5, pinned here so that the file still describes those runs.
+# (support=podt), tau = 0.5 and the decentralised critic, pinned here so that the file still
+# describes those runs.
 # Variants of smile-train's defaults for the tuning run (configs/grid/tuning.yml).
 apodt:                # the defaults: 16 robots, 4096 frames/batch, 10 epochs, minibatch 512
-  overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5]
+  overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5, doi.critic=decentralized]
 apodt_epochs5:        # half the update: 5 epochs
-  overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5, algo.epochs=5]
+  overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5, doi.critic=decentralized,
+              algo.epochs=5]
 apodt_minibatch1024:  # half the optimiser steps: minibatch 1024
-  overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5, algo.minibatch_size=1024]
+  overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5, doi.critic=decentralized,
+              algo.minibatch_size=1024]
 apodt_envs64:         # cheaper collection: 64 robots per call (64 steps each per batch)
-  overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5, algo.num_envs=64]
+  overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5, doi.critic=decentralized,
+              algo.num_envs=64]
 apodt_fast:           # all three
-  overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5, algo.num_envs=64, algo.epochs=5, algo.minibatch_size=1024]
+  overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5, doi.critic=decentralized,
+              algo.num_envs=64, algo.epochs=5, algo.minibatch_size=1024]

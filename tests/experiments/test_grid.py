@@ -176,13 +176,13 @@ def test_a_run_locked_by_a_live_grid_is_skipped(tmp_path: Path) -> None:
 
 
 def test_published_a_podt_variants_pin_their_settings() -> None:
-    """Every A-PODT variant in the shipped methods file names its support and τ, so that its
-    published runs keep describing their configuration when A-PODT's defaults change (only
-    ``apodt`` itself follows the defaults)."""
+    """Every A-PODT variant in the shipped methods file names its support, τ and critic, so
+    that its published runs keep describing their configuration when A-PODT's defaults change
+    (only ``apodt`` itself follows the defaults)."""
     repo = Path(__file__).resolve().parents[2] / "configs" / "grid"
     for name in ("methods.yml", "tuning_methods.yml"):
         for method, spec in G.load_methods(repo / name).items():
             if not method.startswith("apodt") or (name, method) == ("methods.yml", "apodt"):
                 continue
             keys = {o.split("=")[0] for o in spec["overrides"]}
-            assert {"doi.kwargs.support", "doi.kwargs.tau"} <= keys, (name, method)
+            assert {"doi.kwargs.support", "doi.kwargs.tau", "doi.critic"} <= keys, (name, method)
