@@ -44,3 +44,6 @@ apodt_dense_matched:  # apodt_dense_tau01 with eq. 5's alignment gradient at the
 apodt_dense_central_epochs5:  # A-PODT's default of session 5 with 5 PPO epochs per batch, not 10
   overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, doi.critic=centralized,
               algo.epochs=5]
+apodt_lean:  # A-PODT's default, cheaper: attention MLPs 16 wide (features 8), minibatch 1024
+  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, doi.critic=centralized,
+              "doi.kwargs.hidden=[16]", doi.kwargs.feature_dim=8, algo.minibatch_size=1024]
