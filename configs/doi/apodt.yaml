@@ -2,8 +2,8 @@
 # Defaults from the probes of sessions 4-5 (docs/tuning/README.md): attention over all joints
 # (eq. 2 as written) with tau = 0.1 beat the sparse support with tau = 0.5 on every paired seed
 # tried; MAPPO's centralised critic on the robot state beat the decentralised one on ŝ_i on 4 of
-# 5 paired seeds (HalfCheetah twice, Hopper, Walker2d; lost on Swimmer). The coordination graph
-# then serves the actors only.
+# 5 paired seeds when adopted (HalfCheetah twice, Hopper, Walker2d; lost on Swimmer), 10 of 14
+# with every seed since (docs/results). The coordination graph then serves the actors only.
 method: apodt
 critic: centralized       # centralized: one value of the robot state; decentralized: per agent on ŝ_i
 kwargs:

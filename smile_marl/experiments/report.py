@@ -287,7 +287,7 @@ def write_results(
         seen - set(methods_order or [])
     )
     lines = [
-        "| env | method | seeds done | final return: mean [95% CI] | "
+        "| env | method | seeds finished/started | final return: mean [95% CI] | "
         + " | ".join(f"at {b // 1000}k" for b in BUDGETS)
         + " | frames/s | s/update | DoI row entropy |",
         "| --- | --- | --- | --- | " + " | ".join("---" for _ in BUDGETS) + " | --- | --- | --- |",
