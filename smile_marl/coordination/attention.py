@@ -28,6 +28,7 @@ Example:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -109,9 +110,9 @@ class Attention(CoordinationModule):
     def _enhanced(self, s: torch.Tensor, blocks: torch.Tensor, g: torch.Tensor) -> torch.Tensor:
         """``[s_i ⊕] blocks_i ⊕ s_g`` (``s_i`` with ``local_skip``); ``blocks`` is agent-major
         ``[n, M, n·m]`` over the ``M`` flattened batch entries of ``s`` and ``g``."""
-        lead = s.shape[:-2]
-        flat = [s.reshape(-1, *s.shape[-2:])] if self.config.local_skip else []
-        out = torch.cat([*flat, blocks.transpose(0, 1), g.reshape(-1, *g.shape[-2:])], dim=-1)
+        lead, m = s.shape[:-2], blocks.shape[1]
+        flat = [s.reshape(m, *s.shape[-2:])] if self.config.local_skip else []
+        out = torch.cat([*flat, blocks.transpose(0, 1), g.reshape(m, *g.shape[-2:])], dim=-1)
         return out.reshape(*lead, *out.shape[-2:])
 
     def attention_parameters(self) -> list[torch.nn.Parameter]:
@@ -127,7 +128,7 @@ class Attention(CoordinationModule):
     def keys_values(self, f: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Pairs ``⟨f_i, f_j⟩`` → (``K`` ``[*B, n, n, h]``, ``V`` ``[*B, n, n, m]``)."""
         lead, n = f.shape[:-2], self.n_agents
-        K, V = self._pair_nets(self._pairs(f.reshape(-1, n, f.shape[-1])))
+        K, V = self._pair_nets(self._pairs(f.reshape(math.prod(lead), n, f.shape[-1])))
         return tuple(x.transpose(0, 1).reshape(*lead, n, n, x.shape[-1]) for x in (K, V))
 
     def _pairs(self, f: torch.Tensor, support: torch.Tensor | None = None) -> torch.Tensor:
@@ -141,9 +142,10 @@ class Attention(CoordinationModule):
     def _pair_nets(self, pairs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """``K`` ``[n, M, K, h]`` and ``V`` ``[n, M, K, m]`` of agent-major pairs (no layout
         change: both MLPs read the same contiguous ``[n, M·K, 2b]`` block)."""
-        x = pairs.reshape(pairs.shape[0], -1, pairs.shape[-1])
+        n, m, k, w = pairs.shape
+        x = pairs.reshape(n, m * k, w)
         K, V = self.key_net.forward_agent_major(x), self.value_net.forward_agent_major(x)
-        return K.view(*pairs.shape[:-1], -1), V.view(*pairs.shape[:-1], -1)
+        return K.view(n, m, k, K.shape[-1]), V.view(n, m, k, V.shape[-1])
 
     def attention(self, K: torch.Tensor) -> torch.Tensor:
         """Eq. 2: ``softmax_j(K_iiᵀ K_ij)``, ``[*B, n, n, h] → [*B, n, n]``."""
@@ -155,7 +157,8 @@ class Attention(CoordinationModule):
         s, g = self.split(obs)
         n, lead = self.n_agents, obs.shape[:-2]
         f = self.features(s)
-        K, V = self._pair_nets(self._pairs(f.reshape(-1, n, f.shape[-1])))  # [n, M, n, ·]
+        f = f.reshape(math.prod(lead), n, f.shape[-1])
+        K, V = self._pair_nets(self._pairs(f))  # [n, M, n, ·]
         k_ii = torch.diagonal(K, dim1=0, dim2=2).permute(2, 0, 1)  # [n, M, h]: K_ii
         logits = (k_ii.unsqueeze(2) * K).sum(-1) / self.config.temperature
         att = torch.softmax(logits, dim=-1)  # eq. 2, [n(i), M, n(j)]
@@ -174,7 +177,7 @@ class Attention(CoordinationModule):
         s, g = self.split(obs)
         n, lead = self.n_agents, obs.shape[:-2]
         f = self.features(s)
-        f = f.reshape(-1, n, f.shape[-1])
+        f = f.reshape(math.prod(lead), n, f.shape[-1])
         K, V = self._pair_nets(self._pairs(f, support))  # [n, M, k+1, ·]
         logits = (K[:, :, :1, :] * K).sum(-1) / self.config.temperature  # K_ii is slot 0
         att_s = torch.softmax(logits, dim=-1)  # [n, M, k+1]

@@ -42,7 +42,9 @@ class AgentLinear(nn.Module):
             return x @ self.weight + self.bias
         n, k = x.shape[-3], x.shape[-2]
         lead = x.shape[:-3]
-        y = self.forward_agent_major(x.movedim(-3, 0).reshape(n, -1, self.in_features))
+        y = self.forward_agent_major(
+            x.movedim(-3, 0).reshape(n, math.prod(lead) * k, self.in_features)
+        )
         return y.reshape(n, *lead, k, self.out_features).movedim(0, -3)
 
     def forward_agent_major(self, x: torch.Tensor) -> torch.Tensor:
@@ -98,7 +100,7 @@ class AgentMLP(nn.Sequential):
         # views a layer-by-layer layout change leaves, tanh runs ~3x slower), move back once.
         n, k = x.shape[-3], x.shape[-2]
         lead = x.shape[:-3]
-        h = self.forward_agent_major(x.movedim(-3, 0).reshape(n, -1, x.shape[-1]))
+        h = self.forward_agent_major(x.movedim(-3, 0).reshape(n, math.prod(lead) * k, x.shape[-1]))
         return h.reshape(n, *lead, k, self.out_features).movedim(0, -3)
 
     def forward_agent_major(self, x: torch.Tensor) -> torch.Tensor:

@@ -38,7 +38,7 @@ def _td(*batch: int, n: int = N) -> TensorDict:
 
 
 @pytest.mark.parametrize("name", list(METHOD_KWARGS))
-@pytest.mark.parametrize("batch", [(), (7,), (3, 4)])
+@pytest.mark.parametrize("batch", [(), (7,), (3, 4), (0,), (2, 0)])
 def test_shapes_for_any_batch_dims(name: str, batch: tuple[int, ...]) -> None:
     module = _make(name)
     td = module(_td(*batch))
