@@ -1,0 +1,120 @@
+"""Where one PPO minibatch update goes: smile-train's update for several ``doi`` settings side by
+side, and parts of the default's (the loss's forward, eq. 5's per-transition target, the
+minibatch indexing), each on a minibatch from a short rollout of its own env and modules.
+
+    python benchmarks/update_breakdown.py [--minibatch 512] [--rounds 15] [--threads 2]
+        [--variant 'doi=attention' …]
+
+Each update is the trainer's own path (``smile-train``'s loop body): the loss under the shared
+coordination forward and eq. 5 in one backward pass for A-PODT; forward and backward, no
+optimiser step. Medians over ``--rounds`` rounds of 10, the variants interleaved in each round.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import statistics
+import time
+import warnings
+from collections.abc import Callable
+
+warnings.filterwarnings("ignore")
+
+DEFAULT_VARIANTS = ["doi=attention doi.critic=centralized", "doi=none doi.critic=centralized"]
+
+
+def _setup(overrides: list[str], minibatch: int, threads: int) -> tuple:
+    import torch
+    from hydra import compose, initialize_config_dir
+
+    from smile_marl.algos.build import build_modules, make_batched_env
+    from smile_marl.algos.config import derive
+    from smile_marl.algos.train import CONFIG_DIR
+
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
+        s = derive(compose("config", overrides=[f"threads={threads}", *overrides]))
+    torch.manual_seed(0)
+    env = make_batched_env(s, num_envs=max(1, minibatch // 16), seed=0)
+    mods = build_modules(s, env)
+    with torch.no_grad():
+        data = env.rollout(16, mods.policy, break_when_any_done=False)
+        mods.loss.value_estimator(
+            data,
+            params=mods.loss.critic_network_params,
+            target_params=mods.loss.target_critic_network_params,
+        )
+    return s, mods, data.reshape(-1)
+
+
+def _update(s, mods, mb) -> Callable[[], None]:
+    coord, loss = mods.coordination, mods.loss
+    single = s.method == "apodt" and coord.tau < 1.0 and coord.config.scale == "raw"
+
+    def run() -> None:
+        loss.zero_grad()
+        capture = coord.capture_attention() if single else contextlib.nullcontext()
+        with coord.shared_forward(), capture as cap:
+            out = loss(mb)
+        total = sum(v for k, v in out.items() if k.startswith("loss_"))
+        if single and cap:
+            total = total + coord.single_pass_coefficient * coord.single_pass_alignment(cap[0], mb)
+        total.backward()
+        if single and cap:
+            coord.finish_single_pass()
+
+    return run
+
+
+def _median_ms(fns: dict[str, Callable[[], None]], rounds: int) -> dict[str, float]:
+    for f in fns.values():
+        f()  # warm up
+    times: dict[str, list[float]] = {k: [] for k in fns}
+    for _ in range(rounds):
+        for name, f in fns.items():
+            t0 = time.perf_counter()
+            for _ in range(10):
+                f()
+            times[name].append((time.perf_counter() - t0) / 10 * 1e3)
+    return {k: statistics.median(v) for k, v in times.items()}
+
+
+def main(argv: list[str] | None = None) -> None:
+    import torch
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--minibatch", type=int, default=512)
+    ap.add_argument("--rounds", type=int, default=15)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--variant", action="append", default=None, help="smile-train overrides")
+    args = ap.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    variants = [""] + (args.variant if args.variant is not None else DEFAULT_VARIANTS)
+    setups = {v: _setup(v.split(), args.minibatch, args.threads) for v in variants}
+    updates = {f"update, {v or 'defaults'}": _update(*setups[v]) for v in variants}
+    s, mods, mb = setups[""]
+    coord, loss = mods.coordination, mods.loss
+    parts: dict[str, Callable[[], None]] = {}
+
+    def forward() -> None:
+        with coord.shared_forward():
+            loss(mb)
+
+    parts["defaults: the loss's forward"] = forward
+    if s.method == "apodt" and coord.config.target == "transition":
+        parts["defaults: eq. 5's per-transition target"] = lambda: coord.transition_target(mb)
+    perm = torch.randperm(mb.shape[0])
+    parts["defaults: minibatch indexing"] = lambda: mb[perm]
+    res = _median_ms({**updates, **parts}, args.rounds)
+    base = res["update, defaults"]
+    print(
+        f"PPO minibatch update, {s.env_id}, minibatch {mb.shape[0]}, {args.threads} threads; "
+        f"median of {args.rounds} rounds of 10"
+    )
+    print("| what | ms | share of the default update |\n| --- | --- | --- |")
+    for name, v in res.items():
+        print(f"| {name} | {v:.2f} | {v / base:.2f} |")
+
+
+if __name__ == "__main__":
+    main()
