@@ -24,7 +24,9 @@ warnings.filterwarnings("ignore")
 DEFAULT_VARIANTS = ["doi=attention doi.critic=centralized", "doi=none doi.critic=centralized"]
 
 
-def _setup(overrides: list[str], minibatch: int, threads: int) -> tuple:
+def setup(overrides: list[str], minibatch: int, threads: int) -> tuple:
+    """``(settings, modules, minibatch)`` of ``smile-train`` with ``overrides``: a short rollout
+    of its own env through its policy, with GAE's targets, flattened to ``minibatch`` frames."""
     import torch
     from hydra import compose, initialize_config_dir
 
@@ -66,7 +68,8 @@ def _update(s, mods, mb) -> Callable[[], None]:
     return run
 
 
-def _median_ms(fns: dict[str, Callable[[], None]], rounds: int) -> dict[str, float]:
+def median_ms(fns: dict[str, Callable[[], None]], rounds: int) -> dict[str, float]:
+    """Median ms per call of each function over ``rounds`` rounds of 10 calls, interleaved."""
     for f in fns.values():
         f()  # warm up
     times: dict[str, list[float]] = {k: [] for k in fns}
@@ -90,7 +93,7 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
     variants = [""] + (args.variant if args.variant is not None else DEFAULT_VARIANTS)
-    setups = {v: _setup(v.split(), args.minibatch, args.threads) for v in variants}
+    setups = {v: setup(v.split(), args.minibatch, args.threads) for v in variants}
     updates = {f"update, {v or 'defaults'}": _update(*setups[v]) for v in variants}
     s, mods, mb = setups[""]
     coord, loss = mods.coordination, mods.loss
@@ -105,7 +108,7 @@ def main(argv: list[str] | None = None) -> None:
         parts["defaults: eq. 5's per-transition target"] = lambda: coord.transition_target(mb)
     perm = torch.randperm(mb.shape[0])
     parts["defaults: minibatch indexing"] = lambda: mb[perm]
-    res = _median_ms({**updates, **parts}, args.rounds)
+    res = median_ms({**updates, **parts}, args.rounds)
     base = res["update, defaults"]
     print(
         f"PPO minibatch update, {s.env_id}, minibatch {mb.shape[0]}, {args.threads} threads; "
