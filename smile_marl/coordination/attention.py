@@ -149,19 +149,26 @@ class Attention(CoordinationModule):
 
     def attention(self, K: torch.Tensor) -> torch.Tensor:
         """Eq. 2: ``softmax_j(K_iiᵀ K_ij)``, ``[*B, n, n, h] → [*B, n, n]``."""
-        k_ii = torch.diagonal(K, dim1=-3, dim2=-2).transpose(-1, -2)  # [*B, n, h]
-        logits = (k_ii.unsqueeze(-2) * K).sum(-1) / self.config.temperature
+        lead, n = K.shape[:-3], self.n_agents
+        K = K.reshape(math.prod(lead), n, n, K.shape[-1]).transpose(0, 1)
+        return self._attention(K).transpose(0, 1).reshape(*lead, n, n)
+
+    def _attention(self, K: torch.Tensor) -> torch.Tensor:
+        """Eq. 2 in the agent-major layout: ``K`` ``[n(i), M, n(j), h] → [n(i), M, n(j)]``."""
+        k_ii = torch.diagonal(K, dim1=0, dim2=2).permute(2, 0, 1)  # [n, M, h]: K_ii
+        logits = (k_ii.unsqueeze(2) * K).sum(-1) / self.config.temperature
         return torch.softmax(logits, dim=-1)
+
+    def _flat_features(self, s: torch.Tensor) -> torch.Tensor:
+        """``F_in`` over the ``M`` flattened batch entries: ``[*B, n, L] → [M, n, b]``."""
+        f = self.features(s)
+        return f.reshape(math.prod(s.shape[:-2]), self.n_agents, f.shape[-1])
 
     def coordinate(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         s, g = self.split(obs)
         n, lead = self.n_agents, obs.shape[:-2]
-        f = self.features(s)
-        f = f.reshape(math.prod(lead), n, f.shape[-1])
-        K, V = self._pair_nets(self._pairs(f))  # [n, M, n, ·]
-        k_ii = torch.diagonal(K, dim1=0, dim2=2).permute(2, 0, 1)  # [n, M, h]: K_ii
-        logits = (k_ii.unsqueeze(2) * K).sum(-1) / self.config.temperature
-        att = torch.softmax(logits, dim=-1)  # eq. 2, [n(i), M, n(j)]
+        K, V = self._pair_nets(self._pairs(self._flat_features(s)))  # [n, M, n, ·]
+        att = self._attention(K)  # eq. 2, [n(i), M, n(j)]
         blocks = (att.unsqueeze(-1) * V).flatten(-2)  # eq. 3: concat_j Att(i,j)·V_ij
         return self._enhanced(s, blocks, g), att.transpose(0, 1).reshape(*lead, n, n)
 
@@ -176,8 +183,7 @@ class Attention(CoordinationModule):
         """
         s, g = self.split(obs)
         n, lead = self.n_agents, obs.shape[:-2]
-        f = self.features(s)
-        f = f.reshape(math.prod(lead), n, f.shape[-1])
+        f = self._flat_features(s)
         K, V = self._pair_nets(self._pairs(f, support))  # [n, M, k+1, ·]
         logits = (K[:, :, :1, :] * K).sum(-1) / self.config.temperature  # K_ii is slot 0
         att_s = torch.softmax(logits, dim=-1)  # [n, M, k+1]

@@ -39,7 +39,7 @@ class AgentLinear(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if self.n_agents is None:
-            return x @ self.weight + self.bias
+            return self.forward_agent_major(x)  # shared weights: any layout
         n, k = x.shape[-3], x.shape[-2]
         lead = x.shape[:-3]
         y = self.forward_agent_major(
