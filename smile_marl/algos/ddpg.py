@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["DDPGSettings", "run_ddpg"]
+__all__ = ["DDPGLearner", "DDPGSettings", "run_ddpg"]
 
 
 @dataclass(frozen=True)
@@ -77,6 +77,71 @@ def _mlp(in_dim: int, out_dim: int, hidden: tuple[int, ...]) -> Any:
         in_dim = h
     layers.append(nn.Linear(in_dim, out_dim))
     return nn.Sequential(*layers)
+
+
+class DDPGLearner:
+    """DDPG's networks, TorchRL ``DDPGLoss``, optimisers and target updates: one update per call.
+
+    ``actor`` maps ``[..., S]`` robot states to ``[..., A]`` controls in ``[low, high]`` (a tanh
+    squashed MLP); the critic maps ``(state, action)`` to ``[..., 1]``. ``update(batch)`` takes a
+    TensorDict of ``batch_size`` transitions with keys ``observation [B, S]``, ``action [B, A]``,
+    ``("next", "observation") [B, S]``, ``("next", "reward") [B, 1]``, ``("next", "terminated")``
+    and ``("next", "done")`` (``[B, 1]`` bool; the TD(0) target bootstraps unless done) and makes
+    one critic step, one actor step (both gradients from the weights before either step) and one
+    Polyak update of the target networks; it returns ``(actor loss, value loss)`` as floats.
+    Networks are made in that order (actor, critic), so the global torch seed fixes them.
+    """
+
+    def __init__(
+        self, S: int, A: int, low: Any, high: Any, d: DDPGSettings, *, gamma: float
+    ) -> None:
+        import torch
+        from tensordict.nn import TensorDictModule
+        from torch import nn
+        from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators
+
+        scale, bias = (high - low) / 2, (high + low) / 2
+
+        class Actor(nn.Module):
+            def __init__(self) -> None:
+                super().__init__()
+                self.net = _mlp(S, A, d.hidden)
+
+            def forward(self, obs: torch.Tensor) -> torch.Tensor:
+                return torch.tanh(self.net(obs)) * scale + bias
+
+        class Critic(nn.Module):
+            def __init__(self) -> None:
+                super().__init__()
+                self.net = _mlp(S + A, 1, d.hidden)
+
+            def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+                return self.net(torch.cat([obs, action], -1))
+
+        self.actor, self.critic = Actor(), Critic()
+        actor = TensorDictModule(self.actor, in_keys=["observation"], out_keys=["action"])
+        critic = TensorDictModule(
+            self.critic, in_keys=["observation", "action"], out_keys=["state_action_value"]
+        )
+        self.loss = DDPGLoss(actor, critic, delay_actor=True, delay_value=True, loss_function="l2")
+        self.loss.make_value_estimator(ValueEstimators.TD0, gamma=gamma)
+        self.target = SoftUpdate(self.loss, tau=d.polyak_tau)
+        # fused: one kernel per step instead of per-tensor ops (the same update rule)
+        actor_params = list(self.loss.actor_network_params.values(True, True))
+        critic_params = list(self.loss.value_network_params.values(True, True))
+        self.actor_optim = torch.optim.Adam(actor_params, lr=d.actor_lr, fused=True)
+        self.critic_optim = torch.optim.Adam(critic_params, lr=d.critic_lr, fused=True)
+
+    def update(self, batch: Any) -> tuple[float, float]:
+        out = self.loss(batch)
+        self.critic_optim.zero_grad()
+        self.actor_optim.zero_grad()
+        out["loss_value"].backward()
+        out["loss_actor"].backward()  # before any step: both graphs read the weights
+        self.critic_optim.step()
+        self.actor_optim.step()
+        self.target.step()
+        return float(out["loss_actor"].detach()), float(out["loss_value"].detach())
 
 
 class _Buffer:
@@ -142,9 +207,6 @@ class _Buffer:
 def run_ddpg(cfg: Any, s: Any) -> dict[str, Any]:
     """Train with DDPG (``algo.loss=ddpg``); the run dir as ``smile-train``'s."""
     import torch
-    from tensordict.nn import TensorDictModule
-    from torch import nn
-    from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators
 
     from smile_marl.algos.episodes import batched_env, finish_run, play_episodes, summary
     from smile_marl.algos.logging import MetricLogger
@@ -157,38 +219,9 @@ def run_ddpg(cfg: Any, s: Any) -> dict[str, Any]:
     env = batched_env(s, d.num_envs, seed=s.seed)
     S, A = env.layout.state_dim, env.n_agents
     low, high = torch.as_tensor(env.ctrl_low).float(), torch.as_tensor(env.ctrl_high).float()
-    scale, bias = (high - low) / 2, (high + low) / 2
-
-    class Actor(nn.Module):
-        def __init__(self) -> None:
-            super().__init__()
-            self.net = _mlp(S, A, d.hidden)
-
-        def forward(self, obs: torch.Tensor) -> torch.Tensor:
-            return torch.tanh(self.net(obs)) * scale + bias
-
-    class Critic(nn.Module):
-        def __init__(self) -> None:
-            super().__init__()
-            self.net = _mlp(S + A, 1, d.hidden)
-
-        def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-            return self.net(torch.cat([obs, action], -1))
-
-    actor_net, critic_net = Actor(), Critic()
-    actor = TensorDictModule(actor_net, in_keys=["observation"], out_keys=["action"])
-    critic = TensorDictModule(
-        critic_net, in_keys=["observation", "action"], out_keys=["state_action_value"]
-    )
-    loss = DDPGLoss(actor, critic, delay_actor=True, delay_value=True, loss_function="l2")
-    loss.make_value_estimator(ValueEstimators.TD0, gamma=s.gamma)
-    target = SoftUpdate(loss, tau=d.polyak_tau)
-    # fused: one kernel per step instead of per-tensor ops (one update per frame makes the
-    # optimiser step a large share of DDPG's time on a CPU; the same update rule)
-    actor_params = list(loss.actor_network_params.values(True, True))
-    critic_params = list(loss.value_network_params.values(True, True))
-    actor_optim = torch.optim.Adam(actor_params, lr=d.actor_lr, fused=True)
-    critic_optim = torch.optim.Adam(critic_params, lr=d.critic_lr, fused=True)
+    scale = (high - low) / 2  # exploration noise is relative to the control range
+    learner = DDPGLearner(S, A, low, high, d, gamma=s.gamma)
+    actor_net, loss = learner.actor, learner.loss
     buffer = _Buffer(min(d.buffer_size, s.total_frames), S, A)
     gen = torch.Generator().manual_seed(s.seed + 1)
     rng = np.random.default_rng(s.seed)
@@ -200,8 +233,8 @@ def run_ddpg(cfg: Any, s: Any) -> dict[str, Any]:
     if cfg.resume:
         ck = torch.load(ckpt_path, weights_only=False)
         loss.load_state_dict(ck["loss"])
-        actor_optim.load_state_dict(ck["actor_optim"])
-        critic_optim.load_state_dict(ck["critic_optim"])
+        learner.actor_optim.load_state_dict(ck["actor_optim"])
+        learner.critic_optim.load_state_dict(ck["critic_optim"])
         buffer.load_state_dict(ck["buffer"])
         env.set_state(ck["engine"])
         gen.set_state(ck["torch_gen"])
@@ -217,8 +250,8 @@ def run_ddpg(cfg: Any, s: Any) -> dict[str, Any]:
                 "frames": frames,
                 "elapsed": elapsed,
                 "loss": loss.state_dict(),
-                "actor_optim": actor_optim.state_dict(),
-                "critic_optim": critic_optim.state_dict(),
+                "actor_optim": learner.actor_optim.state_dict(),
+                "critic_optim": learner.critic_optim.state_dict(),
                 "buffer": buffer.state_dict(),
                 "engine": env.get_state(),
                 "torch_gen": gen.get_state(),
@@ -266,16 +299,9 @@ def run_ddpg(cfg: Any, s: Any) -> dict[str, Any]:
         frames += d.num_envs
         if frames >= d.learning_starts and buffer.size >= d.batch_size:
             for _ in range(d.num_envs):  # one update per frame
-                out = loss(buffer.sample(d.batch_size, gen))
-                critic_optim.zero_grad()
-                actor_optim.zero_grad()
-                out["loss_value"].backward()
-                out["loss_actor"].backward()  # before any step: both graphs read the weights
-                critic_optim.step()
-                actor_optim.step()
-                target.step()
-                losses["actor"].append(float(out["loss_actor"].detach()))
-                losses["value"].append(float(out["loss_value"].detach()))
+                actor_loss, value_loss = learner.update(buffer.sample(d.batch_size, gen))
+                losses["actor"].append(actor_loss)
+                losses["value"].append(value_loss)
         if frames - frames_row >= d.log_every or frames >= s.total_frames:
             dt = time.perf_counter() - t_row
             elapsed += dt
