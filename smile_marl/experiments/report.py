@@ -4,14 +4,16 @@
 ``metrics.csv``) and, with ``published=``, the runs an earlier report already published there
 (``final_returns.csv`` and ``curves/``) that ``root`` no longer holds: the published results are
 an archive that a fresh checkout, whose ``runs/`` is empty, keeps adding to.
-:func:`write_results` writes into ``out`` (``docs/results/`` by default):
+:func:`write_results` writes into ``out`` (``docs/results/`` by default), from the finished runs
+only, so that what it writes is a function of what it publishes: a fresh clone's report
+regenerates the same tables and plots (runs in progress: ``smile-grid status``):
 
 =========================  ===================================================================
 file                       what
 =========================  ===================================================================
 ``final_returns.csv``      one row per finished run: ``env, method, seed, frames, return``
                            (the mean deterministic evaluation return at the end)
-``curves/<run>.csv``       per run, per iteration: ``frames, episodic_return`` (training
+``curves/<run>.csv``       per finished run, per iteration: ``frames, episodic_return`` (training
                            episodes), ``sps`` and ``update_s`` (the run's cost), and
                            ``doi_row_entropy`` (how far the learned graph is from uniform)
 ``curves_<env>.png``       training return against frames per method: the mean over seeds and
@@ -110,6 +112,16 @@ _RUN_COLUMNS = (  # metrics.csv
     "doi/row_entropy",
 )
 _CURVE_COLUMNS = ("frames", "episodic_return", "sps", "update_s", "doi_row_entropy")  # curves/
+_CURVE_FORMATS = ("d", ".4f", ".1f", ".4f", ".4f")  # how curves/ writes them
+
+
+def _published(v: str, fmt: str) -> float:
+    """``v`` as ``curves/`` publishes it (rounded to ``fmt``), so that a report from the run
+    dirs and one from the published curves alone (a fresh clone) compute the same numbers."""
+    x = _float(v)
+    if math.isnan(x):
+        return x
+    return float(int(x)) if fmt == "d" else float(format(x, fmt))
 
 
 def _read_result(
@@ -129,7 +141,8 @@ def _read_result(
         with open(path, newline="") as f:
             rows = list(csv.DictReader(f))
     frames, returns, sps, update_s, entropy = (
-        np.array([_float(r.get(name, "")) for r in rows], dtype=np.float64) for name in columns
+        np.array([_published(r.get(name, ""), fmt) for r in rows], dtype=np.float64)
+        for name, fmt in zip(columns, _CURVE_FORMATS)
     )
     return RunResult(env, method, seed, run_dir, ev, frames, returns, sps, update_s, entropy)
 
@@ -257,7 +270,10 @@ def write_results(
     ``title`` and ``source`` (what produced the runs) head the README."""
     out = Path(out)
     (out / "curves").mkdir(parents=True, exist_ok=True)
-    finished = [r for r in results if r.finished]
+    # finished runs only: what is published is then a function of the published rows and
+    # curves, and a fresh clone's `smile-grid report` regenerates it as it is (runs in progress:
+    # `smile-grid status`, and each run dir's own learning_curve.png)
+    results = finished = [r for r in results if r.finished]
     with open(out / "final_returns.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["env", "method", "seed", "frames", "return"])
@@ -265,14 +281,15 @@ def write_results(
             w.writerow([r.env, r.method, r.seed, r.eval["frames"], f"{r.eval['mean']:.4f}"])
 
     def cell(x: float, fmt: str) -> str:
-        return "" if math.isnan(x) else format(x, fmt)
+        return "" if math.isnan(x) else format(int(x) if fmt == "d" else x, fmt)
 
     curves = {r.name: r for r in results if len(r.frames)}
+    for stale in (out / "curves").glob("*.csv"):  # runs no longer in the table
+        if _parse_name(stale.stem) is not None and stale.stem not in curves:
+            stale.unlink()
     for r in curves.values():
-        rows = [
-            [int(fr), cell(ret, ".4f"), cell(sps, ".1f"), cell(upd, ".4f"), cell(h, ".4f")]
-            for fr, ret, sps, upd, h in zip(r.frames, r.returns, r.sps, r.update_s, r.row_entropy)
-        ]
+        cols = (r.frames, r.returns, r.sps, r.update_s, r.row_entropy)
+        rows = [[cell(x, fmt) for x, fmt in zip(values, _CURVE_FORMATS)] for values in zip(*cols)]
         path = out / "curves" / f"{r.name}.csv"
         tmp = path.with_suffix(".csv.tmp")  # a curve may be the one being read: write, then move
         with open(tmp, "w", newline="") as f:
@@ -287,7 +304,7 @@ def write_results(
         seen - set(methods_order or [])
     )
     lines = [
-        "| env | method | seeds finished/started | final return: mean [95% CI] | "
+        "| env | method | seeds | final return: mean [95% CI] | "
         + " | ".join(f"at {b // 1000}k" for b in BUDGETS)
         + " | frames/s | s/update | DoI row entropy |",
         "| --- | --- | --- | --- | " + " | ".join("---" for _ in BUDGETS) + " | --- | --- | --- |",
@@ -305,11 +322,11 @@ def write_results(
             budget_means = [_nan_stat(np.nanmean, c) for c in at.T]
             sps = _nan_stat(np.nanmedian, np.concatenate([r.sps[1:] for r in runs]))
             upd = _nan_stat(np.nanmedian, np.concatenate([r.update_s[1:] for r in runs]))
-            ends = [_last_finite(r.row_entropy) for r in runs if r.finished]
+            ends = [_last_finite(r.row_entropy) for r in runs]
             ent = _nan_stat(np.nanmean, np.array(ends, dtype=float))  # (0 for no graph: none)
-            ci = f"{_fmt(mean)} [{_fmt(lo)}, {_fmt(hi)}]" if done else "–"
+            ci = f"{_fmt(mean)} [{_fmt(lo)}, {_fmt(hi)}]"
             lines.append(
-                f"| {env} | {m} | {len(done)}/{len(runs)} | {ci} | "
+                f"| {env} | {m} | {len(done)} | {ci} | "
                 + " | ".join(_fmt(x) for x in budget_means)
                 + f" | {_fmt(sps)} | {_fmt(upd, 3)} | {'' if ent == 0 else _fmt(ent, 2)} |"
             )
