@@ -13,6 +13,9 @@ the machine's threads; the table also gives each method's time relative to ``non
 n and, for the growth in n, relative to its own time at n = 6.
 
     python benchmarks/coordination_cost.py [--agents 2 6 17 40] [--batch 4096] [--reps 5]
+        [--plot docs/results/coordination_cost.png]
+
+``--plot`` also draws ms per update against n on log-log axes, one line per method.
 """
 
 from __future__ import annotations
@@ -86,6 +89,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--agents", type=int, nargs="+", default=[2, 6, 17, 40])
     ap.add_argument("--batch", type=int, default=4096)
     ap.add_argument("--reps", type=int, default=5)
+    ap.add_argument("--plot", help="also draw ms per update against n into this PNG")
     args = ap.parse_args(argv)
     res = {name: {} for name in VARIANTS}
     for n in args.agents:
@@ -103,6 +107,31 @@ def main(argv: list[str] | None = None) -> None:
         cells = [f"{res[name][n]:.1f} ({res[name][n] / res['none'][n]:.0f}×)" for n in ns]
         growth = f"{res[name][40] / res[name][6]:.1f}×" if 6 in ns and 40 in ns else "–"
         print(f"| {name} | " + " | ".join(cells) + f" | {growth} |")
+    if args.plot:
+        plot(res, ns, args.plot, f"batch {args.batch}, {torch.get_num_threads()} threads")
+
+
+def plot(res: dict[str, dict[int, float]], ns: list[int], path: str, setting: str) -> None:
+    """ms per update against n, log-log, one line per method (O(n²) pairs: slope 2)."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6, 4), dpi=120)
+    ax = fig.add_subplot(1, 1, 1)
+    for name in VARIANTS:
+        ax.plot(ns, [res[name][n] for n in ns], marker="o", lw=1.3, label=name)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xticks(ns, [str(n) for n in ns])
+    ax.set_xlabel("agents n (joints)")
+    ax.set_ylabel("ms per update")
+    ax.set_title(f"Cost of one update per DoI method ({setting})", fontsize=9)
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path)
+    print(f"plot: {path}")
 
 
 if __name__ == "__main__":
