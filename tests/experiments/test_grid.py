@@ -186,3 +186,35 @@ def test_published_a_podt_variants_pin_their_settings() -> None:
                 continue
             keys = {o.split("=")[0] for o in spec["overrides"]}
             assert {"doi.kwargs.support", "doi.kwargs.tau", "doi.critic"} <= keys, (name, method)
+
+
+@pytest.mark.parametrize(
+    "grid_file, methods_file",
+    [
+        ("paper.yml", "methods.yml"),
+        ("tuning.yml", "tuning_methods.yml"),
+        ("baselines_tuning.yml", "baselines_tuning_methods.yml"),
+    ],
+)
+def test_shipped_grids_compose(grid_file: str, methods_file: str) -> None:
+    """Every run of the shipped grid files composes into a valid smile-train config (a typo in
+    an override fails here, not hours into a grid)."""
+    from hydra import compose, initialize_config_dir
+
+    from smile_marl.algos.config import derive
+    from smile_marl.algos.train import CONFIG_DIR
+
+    repo = CONFIG_DIR / "grid"
+    grid = G.load_grid(repo / grid_file)
+    runs = G.plan(grid, G.load_methods(repo / methods_file))
+    assert {r.method for r in runs} == set(grid.methods)
+    seen = set()
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
+        for r in runs:
+            if (r.env, r.method) in seen:
+                continue
+            seen.add((r.env, r.method))
+            cmd = r.command(resume=False)
+            overrides = cmd[cmd.index("smile_marl.algos.train") + 1 :]
+            s = derive(compose("config", overrides=overrides))
+            assert s.total_frames == r.frames
