@@ -26,6 +26,10 @@ cem:        # the cross-entropy method on a linear policy
   overrides: [env.view=robot, doi=none, algo=cem]
 ddpg:       # DDPG, one update per frame (TorchRL's DDPGLoss)
   overrides: [env.view=robot, doi=none, algo=ddpg]
+attention_central:  # ATTENTION with MAPPO's centralised critic, as A-PODT has since session 5
+  overrides: [doi=attention, doi.critic=centralized]
+podt_central:       # PODT with MAPPO's centralised critic, as A-PODT has since session 5
+  overrides: [doi=podt, doi.critic=centralized]
 apodt_central:  # A-PODT with MAPPO's centralised critic on the robot state (the actors unchanged)
   overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5, doi.critic=centralized]
 apodt_skip_central:  # A-PODT, ŝ_i also holding the raw s_i, and the centralised critic
