@@ -19,6 +19,7 @@ from smile_marl.experiments.grid import (
     DEFAULT_METHODS,
     Grid,
     RunSpec,
+    describe_changes,
     load_grid,
     load_methods,
     plan,
@@ -57,6 +58,24 @@ def _plan(args: argparse.Namespace) -> tuple[Grid, list[RunSpec]]:
     return grid, plan(grid, load_methods(args.methods_file))
 
 
+def _warn_other_config(runs: list, methods: dict) -> None:
+    """Say which reported run dirs hold other settings than their method asks for now."""
+    import sys
+
+    for r in runs:
+        if r.method not in methods or not (r.run_dir / "config.yaml").is_file():
+            continue
+        spec = methods[r.method]
+        overrides = (*spec["overrides"], *spec["per_env"].get(r.env, []))
+        changes = RunSpec(r.env, r.method, r.seed, 0, overrides, r.run_dir).config_changes()
+        if changes:
+            print(
+                f"smile-grid report: warning: {r.run_dir} is reported as {r.method!r} but was "
+                f"run with other settings ({describe_changes(changes)})",
+                file=sys.stderr,
+            )
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog="smile-grid", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -82,8 +101,10 @@ def main(argv: list[str] | None = None) -> None:
         if args.command == "report":
             from smile_marl.experiments.report import collect, write_results
 
-            order = list(load_methods(args.methods_file))
+            methods = load_methods(args.methods_file)
+            order = list(methods)
             runs = collect(args.root, published=None if args.fresh else args.out)
+            _warn_other_config(runs, methods)
             extra = {"title": args.title} if args.title else {}
             if args.source:
                 extra["source"] = args.source
@@ -94,7 +115,7 @@ def main(argv: list[str] | None = None) -> None:
         grid, runs = _plan(args)
         if args.command == "status":
             for r in runs:
-                print(f"{r.state():9s} {r.name}")
+                print(f"{r.state():12s} {r.name}")
             done = sum(r.finished for r in runs)
             print(f"smile-grid: {done}/{len(runs)} done in {grid.root}")
             return
@@ -102,7 +123,7 @@ def main(argv: list[str] | None = None) -> None:
             outcome = run_grid(runs, jobs=args.jobs, threads=args.threads)
         except KeyboardInterrupt:
             raise SystemExit(130) from None
-        skipped = ("done", "running elsewhere", "other budget")
+        skipped = ("done", "running elsewhere", "other budget", "other config")
         failed = [k for k, v in outcome.items() if v not in skipped]
         if failed:
             raise SystemExit(f"smile-grid: {len(failed)} run(s) failed: {failed}; see their .log")

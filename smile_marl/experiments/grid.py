@@ -25,6 +25,7 @@ another live ``smile-grid`` is running (its ``.<run>.lock`` names a live process
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import signal
@@ -78,8 +79,11 @@ class RunSpec:
         return True
 
     def state(self) -> str:
-        """``done``, ``published``, ``partial``, ``new``, or ``other budget`` (the run dir holds a
-        run started with another ``total_frames``: left alone, never resumed to this budget)."""
+        """``done``, ``published``, ``partial``, ``new``, ``other budget`` (the run dir holds a
+        run started with another ``total_frames``: left alone, never resumed to this budget) or
+        ``other config`` (the run dir holds a run whose settings differ from what the methods
+        file asks for now: left alone, neither counted as done nor resumed; see
+        :meth:`config_changes`)."""
         ev = self.run_dir / "eval.json"
         if ev.is_file():
             try:
@@ -87,9 +91,11 @@ class RunSpec:
             except (OSError, ValueError):
                 frames = 0
             if frames >= self.frames:
-                return "done"
+                return "other config" if self.config_changes() else "done"
         if (self.run_dir / "checkpoint.pt").is_file():
-            return "other budget" if self._saved_frames() not in (None, self.frames) else "partial"
+            if self._saved_frames() not in (None, self.frames):
+                return "other budget"
+            return "other config" if self.config_changes() else "partial"
         if self.published_frames is not None and self.published_frames >= self.frames:
             return "published"
         return "new"
@@ -97,6 +103,30 @@ class RunSpec:
     @property
     def finished(self) -> bool:
         return self.state() in ("done", "published")
+
+    def config_changes(self) -> dict[str, tuple[Any, Any]]:
+        """``{key: (saved, wanted)}`` for each setting of ``env``, ``doi``, ``algo`` and ``seed``
+        where the run dir's ``config.yaml`` differs from what this run's overrides compose to
+        now (a methods file edited since the run, or a changed default). Keys only one side has
+        (settings added to smile-train since the run) are not compared; no readable
+        ``config.yaml``: nothing to compare."""
+        from omegaconf import OmegaConf
+
+        try:
+            saved = OmegaConf.to_container(
+                OmegaConf.load(self.run_dir / "config.yaml"), resolve=True
+            )
+        except Exception:  # noqa: BLE001 - no readable config: nothing to compare
+            return {}
+        if not isinstance(saved, dict):
+            return {}
+        have = _flatten({k: saved.get(k, {}) for k in _COMPARED})
+        want = _composed(self.env, self.overrides)
+        changes = {k: (have[k], want[k]) for k in sorted(want.keys() & have.keys())}
+        changes = {k: v for k, v in changes.items() if v[0] != v[1]}
+        if "seed" in saved and saved["seed"] != self.seed:
+            changes["seed"] = (saved["seed"], self.seed)
+        return changes
 
     def _saved_frames(self) -> int | None:
         try:
@@ -120,6 +150,36 @@ class RunSpec:
             "logger=csv",
             *([f"threads={threads}"] if threads else []),
         ]
+
+
+_COMPARED = ("env", "doi", "algo")  # the sections of a run's config that define the run
+
+
+def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def describe_changes(changes: dict[str, tuple[Any, Any]]) -> str:
+    """:meth:`RunSpec.config_changes` in words."""
+    return ", ".join(f"{k}: {a!r} there, {b!r} asked" for k, (a, b) in changes.items())
+
+
+@functools.lru_cache(maxsize=512)
+def _composed(env: str, overrides: tuple[str, ...]) -> dict[str, Any]:
+    """The ``env``, ``doi`` and ``algo`` settings that ``smile-train env=<env> <overrides>``
+    runs with, flattened to dotted keys."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
+        cfg = compose("config", overrides=[f"env={env}", *overrides])
+    return _flatten({k: OmegaConf.to_container(cfg[k], resolve=True) for k in _COMPARED})
 
 
 @dataclass
@@ -257,14 +317,23 @@ def run_grid(
                     outcome[spec.name] = "running elsewhere"
                     log(f"  skip   {spec.name} (another smile-grid is running it)")
                     continue
-                if spec.state() == "other budget":
+                state = spec.state()
+                if state == "other budget":
                     outcome[spec.name] = "other budget"
                     log(
                         f"  skip   {spec.name} (its run dir holds a run with total_frames="
                         f"{spec._saved_frames()}; move it away to run {spec.frames} frames)"
                     )
                     continue
-                resume = spec.state() == "partial"
+                if state == "other config":
+                    outcome[spec.name] = "other config"
+                    log(
+                        f"  skip   {spec.name} (its run dir holds a run with other settings: "
+                        f"{describe_changes(spec.config_changes())}; move it away to run it as "
+                        "asked)"
+                    )
+                    continue
+                resume = state == "partial"
                 spec.run_dir.parent.mkdir(parents=True, exist_ok=True)
                 spec.lock.write_text(str(os.getpid()))
                 out = open(spec.run_dir.parent / f"{spec.name}.log", "a")

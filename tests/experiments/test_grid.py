@@ -80,6 +80,58 @@ def test_states_skip_done_and_resume_partial(tmp_path: Path) -> None:
     assert "resume=true" in partial.command(resume=True)
 
 
+def test_a_run_with_other_settings_is_left_alone(tmp_path: Path, capsys) -> None:
+    """A run dir whose saved settings differ from what its method asks for now (a methods file
+    edited since) is neither done nor resumed; a setting smile-train added since is no change."""
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from smile_marl.algos.train import CONFIG_DIR
+    from smile_marl.experiments import cli
+
+    gfile, mfile = _files(tmp_path)
+    runs = G.plan(G.load_grid(gfile), G.load_methods(mfile))
+    ppo = runs[1]  # hopper: algo.lr=0.001 from per_env
+    cmd = ppo.command(resume=False)
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
+        cfg = compose("config", overrides=cmd[cmd.index("smile_marl.algos.train") + 1 :])
+    saved = OmegaConf.to_container(cfg, resolve=True)
+    del saved["algo"]["clip_epsilon"]  # a key the run's smile-train did not have yet
+    ppo.run_dir.mkdir(parents=True)
+    (ppo.run_dir / "config.yaml").write_text(OmegaConf.to_yaml(saved))
+    (ppo.run_dir / "eval.json").write_text(json.dumps({"frames": 512, "mean": 1.0}))
+    assert ppo.config_changes() == {} and ppo.state() == "done"
+
+    saved["algo"]["lr"], saved["seed"] = 3e-4, 0  # run before per_env asked for 1e-3
+    (ppo.run_dir / "config.yaml").write_text(OmegaConf.to_yaml(saved))
+    assert ppo.config_changes() == {"algo.lr": (3e-4, 0.001)}
+    assert ppo.state() == "other config" and not ppo.finished
+    said: list[str] = []
+    assert G.run_grid([ppo], log=said.append) == {ppo.name: "other config"}
+    assert any("algo.lr: 0.0003 there, 0.001 asked" in s for s in said)
+    (ppo.run_dir / "eval.json").unlink()
+    (ppo.run_dir / "checkpoint.pt").write_bytes(b"x")
+    assert ppo.state() == "other config"  # never resumed under other settings either
+
+    (ppo.run_dir / "checkpoint.pt").unlink()
+    (ppo.run_dir / "eval.json").write_text(json.dumps({"frames": 512, "mean": 1.0}))
+    (ppo.run_dir / "metrics.csv").write_text("iteration,frames\n1,512\n")
+    cli.main(
+        [
+            "report",
+            "--root",
+            str(ppo.run_dir.parent),
+            "--out",
+            str(tmp_path / "out"),
+            "--methods-file",
+            str(mfile),
+        ]
+    )
+    err = capsys.readouterr().err
+    assert "hopper__ppo__0 is reported as 'ppo' but was run with other settings" in err
+    assert "algo.lr: 0.0003 there, 0.001 asked" in err
+
+
 def test_published_runs_count_as_done(tmp_path: Path) -> None:
     """A run published in the grid's results folder (and absent from its root) is not rerun,
     unless it was published with a smaller budget; a run dir of the same name takes precedence."""
