@@ -6,13 +6,19 @@ a2c_lr2.5e-4:
   overrides: [env.view=robot, doi=none, algo=a2c, algo.lr=2.5e-4]
 a2c_lr2e-3:
   overrides: [env.view=robot, doi=none, algo=a2c, algo.lr=2.0e-3]
+a2c_lr6e-3:        # the sweep extended: 2e-3, its edge, won on three robots
+  overrides: [env.view=robot, doi=none, algo=a2c, algo.lr=6.0e-3]
 reinforce:         # the default: lr 1e-3 (linearly annealed), 16 robots x 128 steps per update
   overrides: [env.view=robot, doi=none, algo=reinforce]
 reinforce_lr3e-4:
   overrides: [env.view=robot, doi=none, algo=reinforce, algo.lr=3.0e-4]
 reinforce_lr3e-3:
   overrides: [env.view=robot, doi=none, algo=reinforce, algo.lr=3.0e-3]
+reinforce_lr1e-2:  # the sweep extended: 3e-3, its edge, won on HalfCheetah
+  overrides: [env.view=robot, doi=none, algo=reinforce, algo.lr=1.0e-2]
 cem:               # the default: 16 candidates per generation, the best 4 refit
   overrides: [env.view=robot, doi=none, algo=cem]
 cem_pop64:         # 64 candidates, the best 16 (the same elite fraction), 4x fewer generations
   overrides: [env.view=robot, doi=none, algo=cem, algo.cem.population=64]
+cem_pop128:        # the sweep extended: 64, its edge, won on every robot
+  overrides: [env.view=robot, doi=none, algo=cem, algo.cem.population=128]
