@@ -6,8 +6,16 @@ ppo:        # single-agent PPO on the whole robot (Gymnasium v5 dynamics)
   overrides: [env.view=robot, doi=none]
 a2c:        # the paper's actor-critic ("AC"), TorchRL's A2CLoss
   overrides: [env.view=robot, doi=none, algo=a2c]
+  per_env:    # each robot's best learning rate in session 6's tuning run (docs/tuning/baselines)
+    halfcheetah: [algo.lr=6.0e-3]
+    hopper: [algo.lr=2.0e-3]
+    walker2d: [algo.lr=2.0e-3]
+    swimmer: [algo.lr=2.5e-4]
 reinforce:  # REINFORCE with a value baseline, TorchRL's ReinforceLoss
   overrides: [env.view=robot, doi=none, algo=reinforce]
+  per_env:    # the tuning run's best where it was not the default's 1e-3
+    halfcheetah: [algo.lr=3.0e-3]
+    swimmer: [algo.lr=3.0e-4]
 ippo:       # one PPO agent per joint, no coordination
   overrides: [doi=none]
 mappo:      # one PPO agent per joint, centralised critic on the robot state
@@ -22,8 +30,8 @@ apodt_decentral:  # A-PODT's default in session 4: the same with a decentralised
   overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, doi.critic=decentralized]
 apodt_sparse:  # A-PODT's default before session 4: attention over the PODT links only, tau = 0.5
   overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5, doi.critic=decentralized]
-cem:        # the cross-entropy method on a linear policy
-  overrides: [env.view=robot, doi=none, algo=cem]
+cem:        # the cross-entropy method on a linear policy; 64 candidates per generation won on
+  overrides: [env.view=robot, doi=none, algo=cem, algo.cem.population=64]  # every robot (tuning)
 ddpg:       # DDPG, one update per frame (TorchRL's DDPGLoss)
   overrides: [env.view=robot, doi=none, algo=ddpg]
 attention_central:  # ATTENTION with MAPPO's centralised critic, as A-PODT has since session 5
