@@ -354,9 +354,12 @@ def write_results(
         "`bootstrap_estimate`, 10,000 resamples); `at Nk`: the training episode return around "
         "N frames, mean over seeds; frames/s and s/update: medians over iterations.\n\n"
         + "\n".join(lines)
-        + "\n\nPaired by seed (TorchRL `paired_comparison`):\n\n"
-        + "\n".join(comp)
         + "\n"
+        + (  # no reference method among the runs: no comparisons
+            "\nPaired by seed (TorchRL `paired_comparison`):\n\n" + "\n".join(comp) + "\n"
+            if len(comp) > 2
+            else ""
+        )
     )
     md = out / "README.md"
     old = md.read_text() if md.exists() else ""

@@ -62,6 +62,7 @@ def test_tables_cis_and_files(tmp_path: Path) -> None:
     assert "| hopper | ippo | 1 | 500 [–, –] |" in text
     # paired by seed: a constant difference of 100, apodt better on every seed
     assert "| hopper | ppo | 3 | 100 [100, 100] | 1.00 |" in text
+    assert "Paired by seed" in text
     # the return at fixed budgets comes from the training curve
     assert "| 1400 |" in text or "1400" in text.split("apodt")[1]
     # the DoI row entropy at the end: the finished runs' last value; blank without a graph
@@ -96,6 +97,7 @@ def test_reading_survives_regeneration(tmp_path: Path) -> None:
     write_results(collect(root), out)
     text = md.read_text()
     assert "PPO wins, frankly." in text and "| hopper | ppo | 2 |" in text
+    assert "Paired by seed" not in text  # no apodt runs: nothing to compare with it
     assert "![hopper](curves_hopper.png)" in text
 
 
