@@ -114,6 +114,7 @@ def main(argv: list[str] | None = None) -> None:
 def plot(res: dict[str, dict[int, float]], ns: list[int], path: str, setting: str) -> None:
     """ms per update against n, log-log, one line per method (O(n²) pairs: slope 2)."""
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg", force=False)
     from matplotlib.figure import Figure
@@ -125,6 +126,7 @@ def plot(res: dict[str, dict[int, float]], ns: list[int], path: str, setting: st
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xticks(ns, [str(n) for n in ns])
+    ax.xaxis.set_minor_locator(matplotlib.ticker.NullLocator())  # only the measured n
     ax.set_xlabel("agents n (joints)")
     ax.set_ylabel("ms per update")
     ax.set_title(f"Cost of one update per DoI method ({setting})", fontsize=9)
