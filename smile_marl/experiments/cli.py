@@ -19,9 +19,11 @@ from smile_marl.experiments.grid import (
     DEFAULT_METHODS,
     Grid,
     RunSpec,
+    config_changes,
     describe_changes,
     load_grid,
     load_methods,
+    method_overrides,
     plan,
     run_grid,
 )
@@ -63,11 +65,10 @@ def _warn_other_config(runs: list, methods: dict) -> None:
     import sys
 
     for r in runs:
-        if r.method not in methods or not (r.run_dir / "config.yaml").is_file():
+        if r.method not in methods:
             continue
-        spec = methods[r.method]
-        overrides = (*spec["overrides"], *spec["per_env"].get(r.env, []))
-        changes = RunSpec(r.env, r.method, r.seed, 0, overrides, r.run_dir).config_changes()
+        overrides = method_overrides(methods[r.method], r.env)
+        changes = config_changes(r.run_dir, r.env, r.seed, overrides)
         if changes:
             print(
                 f"smile-grid report: warning: {r.run_dir} is reported as {r.method!r} but was "

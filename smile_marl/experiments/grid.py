@@ -105,36 +105,11 @@ class RunSpec:
         return self.state() in ("done", "published")
 
     def config_changes(self) -> dict[str, tuple[Any, Any]]:
-        """``{key: (saved, wanted)}`` for each setting of ``env``, ``doi``, ``algo`` and ``seed``
-        where the run dir's ``config.yaml`` differs from what this run's overrides compose to
-        now (a methods file edited since the run, or a changed default). Keys only one side has
-        (settings added to smile-train since the run) are not compared; no readable
-        ``config.yaml``: nothing to compare."""
-        from omegaconf import OmegaConf
-
-        try:
-            saved = OmegaConf.to_container(
-                OmegaConf.load(self.run_dir / "config.yaml"), resolve=True
-            )
-        except Exception:  # noqa: BLE001 - no readable config: nothing to compare
-            return {}
-        if not isinstance(saved, dict):
-            return {}
-        have = _flatten({k: saved.get(k, {}) for k in _COMPARED})
-        want = _composed(self.env, self.overrides)
-        changes = {k: (have[k], want[k]) for k in sorted(want.keys() & have.keys())}
-        changes = {k: v for k, v in changes.items() if v[0] != v[1]}
-        if "seed" in saved and saved["seed"] != self.seed:
-            changes["seed"] = (saved["seed"], self.seed)
-        return changes
+        """:func:`config_changes` of this run's dir against its env, seed and overrides."""
+        return config_changes(self.run_dir, self.env, self.seed, self.overrides)
 
     def _saved_frames(self) -> int | None:
-        try:
-            from omegaconf import OmegaConf
-
-            return OmegaConf.select(OmegaConf.load(self.run_dir / "config.yaml"), "total_frames")
-        except Exception:  # noqa: BLE001 - no readable config: nothing to compare
-            return None
+        return (_saved_config(self.run_dir) or {}).get("total_frames")
 
     def command(self, *, resume: bool, threads: int | None = None) -> list[str]:
         return [
@@ -153,6 +128,42 @@ class RunSpec:
 
 
 _COMPARED = ("env", "doi", "algo")  # the sections of a run's config that define the run
+
+
+def method_overrides(spec: dict[str, Any], env: str) -> tuple[str, ...]:
+    """A methods-file entry's ``smile-train`` overrides on ``env``: its own, then ``per_env``'s."""
+    return (*spec["overrides"], *spec["per_env"].get(env, []))
+
+
+def _saved_config(run_dir: Path) -> dict[str, Any] | None:
+    """The run dir's resolved ``config.yaml`` (None: missing or unreadable)."""
+    from omegaconf import OmegaConf
+
+    try:
+        saved = OmegaConf.to_container(OmegaConf.load(run_dir / "config.yaml"), resolve=True)
+    except Exception:  # noqa: BLE001 - no readable config: nothing to compare
+        return None
+    return saved if isinstance(saved, dict) else None
+
+
+def config_changes(
+    run_dir: Path, env: str, seed: int, overrides: tuple[str, ...]
+) -> dict[str, tuple[Any, Any]]:
+    """``{key: (saved, wanted)}`` for each setting of ``env``, ``doi``, ``algo`` and ``seed``
+    where ``run_dir``'s ``config.yaml`` differs from what ``smile-train env=<env> <overrides>
+    seed=<seed>`` composes to now (a methods file edited since the run, or a changed default).
+    Keys only one side has (settings added to smile-train since the run) are not compared; no
+    readable ``config.yaml``: nothing to compare."""
+    saved = _saved_config(run_dir)
+    if saved is None:
+        return {}
+    have = _flatten({k: saved.get(k, {}) for k in _COMPARED})
+    want = _composed(env, tuple(overrides))
+    changes = {k: (have[k], want[k]) for k in sorted(want.keys() & have.keys())}
+    changes = {k: v for k, v in changes.items() if v[0] != v[1]}
+    if "seed" in saved and saved["seed"] != seed:
+        changes["seed"] = (saved["seed"], seed)
+    return changes
 
 
 def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -277,8 +288,7 @@ def plan(grid: Grid, methods: dict[str, dict[str, Any]]) -> list[RunSpec]:
                 wanted = set(grid.seeds) | set(grid.extra_seeds.get(env, {}).get(method, []))
                 if seed not in wanted:
                     continue
-                spec = methods[method]
-                overrides = (*spec["overrides"], *spec["per_env"].get(env, []))
+                overrides = method_overrides(methods[method], env)
                 name = f"{env}__{method}__{seed}"
                 runs.append(
                     RunSpec(
@@ -286,7 +296,7 @@ def plan(grid: Grid, methods: dict[str, dict[str, Any]]) -> list[RunSpec]:
                         method=method,
                         seed=seed,
                         frames=grid.method_frames.get(method, grid.frames),
-                        overrides=tuple(overrides),
+                        overrides=overrides,
                         run_dir=grid.root / name,
                         published_frames=published.get(name),
                     )

@@ -273,11 +273,11 @@ def write_results(
     # finished runs only: what is published is then a function of the published rows and
     # curves, and a fresh clone's `smile-grid report` regenerates it as it is (runs in progress:
     # `smile-grid status`, and each run dir's own learning_curve.png)
-    results = finished = [r for r in results if r.finished]
+    results = [r for r in results if r.finished]
     with open(out / "final_returns.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["env", "method", "seed", "frames", "return"])
-        for r in sorted(finished, key=lambda r: (r.env, r.method, r.seed)):
+        for r in sorted(results, key=lambda r: (r.env, r.method, r.seed)):
             w.writerow([r.env, r.method, r.seed, r.eval["frames"], f"{r.eval['mean']:.4f}"])
 
     def cell(x: float, fmt: str) -> str:
@@ -315,7 +315,7 @@ def write_results(
             runs = [r for r in results if r.env == env and r.method == m]
             if not runs:
                 continue
-            done = {r.seed: float(r.eval["mean"]) for r in runs if r.finished}
+            done = {r.seed: float(r.eval["mean"]) for r in runs}
             finals[(env, m)] = done
             mean, lo, hi = final_ci(list(done.values()))
             at = np.array([r.curve_at(np.array(BUDGETS, dtype=float)) for r in runs])
