@@ -19,8 +19,9 @@ file                       what
 ``curves_<env>.png``       training return against frames per method: the mean over seeds and
                            a 95% bootstrap band of that mean
 ``final_returns.png``      the final return per method and robot, with 95% bootstrap CIs
-``README.md``              the tables: per env × method, seeds, mean and 95% CI of the final
-                           return, the return at fixed frame budgets, frames/s, seconds per
+``README.md``              the tables: per env × method, seeds, the frames the runs ended at,
+                           mean and 95% CI of the final return, the return at fixed frame
+                           budgets (equal-frames comparisons across budgets), frames/s, seconds per
                            update and the DoI row entropy at the end; paired comparisons of
                            ``apodt`` with the others; the plots; and a hand-written
                            ``## Reading`` section, kept on regeneration
@@ -38,6 +39,7 @@ import csv
 import json
 import math
 import warnings
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -256,6 +258,19 @@ def _fmt(x: float, digits: int = 0) -> str:
     return "–" if not math.isfinite(x) else f"{x:.{digits}f}"
 
 
+def _fmt_frames(frames: list[int]) -> str:
+    """The frame budget that runs ended at, to two figures: ``1.0M``, ``300k``; a range
+    (``300k–1.0M``) where the seeds' budgets differ by more than rounding."""
+
+    def one(n: float) -> str:
+        return f"{n / 1e6:.1f}M" if n >= 995_000 else f"{n / 1e3:.0f}k"
+
+    labels = sorted(
+        {one(n) for n in frames}, key=lambda t: float(t[:-1]) * (1e6 if t[-1] == "M" else 1e3)
+    )
+    return labels[0] if len(labels) == 1 else f"{labels[0]}–{labels[-1]}"
+
+
 def write_results(
     results: list[RunResult],
     out: str | Path,
@@ -304,12 +319,15 @@ def write_results(
         seen - set(methods_order or [])
     )
     lines = [
-        "| env | method | seeds | final return: mean [95% CI] | "
+        "| env | method | seeds | frames | final return: mean [95% CI] | "
         + " | ".join(f"at {b // 1000}k" for b in BUDGETS)
         + " | frames/s | s/update | DoI row entropy |",
-        "| --- | --- | --- | --- | " + " | ".join("---" for _ in BUDGETS) + " | --- | --- | --- |",
+        "| --- | --- | --- | --- | --- | "
+        + " | ".join("---" for _ in BUDGETS)
+        + " | --- | --- | --- |",
     ]
     finals: dict[tuple[str, str], dict[int, float]] = {}
+    budgets: dict[tuple[str, str], str] = {}  # the frames the final returns are at
     for env in envs:
         for m in order:
             runs = [r for r in results if r.env == env and r.method == m]
@@ -317,6 +335,7 @@ def write_results(
                 continue
             done = {r.seed: float(r.eval["mean"]) for r in runs}
             finals[(env, m)] = done
+            budgets[(env, m)] = _fmt_frames([int(r.eval["frames"]) for r in runs])
             mean, lo, hi = final_ci(list(done.values()))
             at = np.array([r.curve_at(np.array(BUDGETS, dtype=float)) for r in runs])
             budget_means = [_nan_stat(np.nanmean, c) for c in at.T]
@@ -326,13 +345,14 @@ def write_results(
             ent = _nan_stat(np.nanmean, np.array(ends, dtype=float))  # (0 for no graph: none)
             ci = f"{_fmt(mean)} [{_fmt(lo)}, {_fmt(hi)}]"
             lines.append(
-                f"| {env} | {m} | {len(done)} | {ci} | "
+                f"| {env} | {m} | {len(done)} | {budgets[(env, m)]} | {ci} | "
                 + " | ".join(_fmt(x) for x in budget_means)
                 + f" | {_fmt(sps)} | {_fmt(upd, 3)} | {'' if ent == 0 else _fmt(ent, 2)} |"
             )
     comp = [
-        f"| env | {reference} − method | seeds | difference [95% CI] | P({reference} > method) |",
-        "| --- | --- | --- | --- | --- |",
+        f"| env | {reference} − method | seeds | frames | difference [95% CI] | "
+        f"P({reference} > method) |",
+        "| --- | --- | --- | --- | --- | --- |",
     ]
     for env in envs:
         ref = finals.get((env, reference))
@@ -344,15 +364,19 @@ def write_results(
             p = _paired(ref, finals[(env, m)])
             if p is None:
                 continue
+            a, b = budgets[(env, reference)], budgets[(env, m)]
             comp.append(
-                f"| {env} | {m} | {p['seeds']} | {p['difference']:.0f} "
+                f"| {env} | {m} | {p['seeds']} | {a if a == b else f'{a} vs {b}'} | "
+                f"{p['difference']:.0f} "
                 f"[{p['ci_low']:.0f}, {p['ci_high']:.0f}] | {p['p_improvement']:.2f} |"
             )
     text = (
         "Final return: the mean over seeds of each run's deterministic evaluation at the end "
         "(5 episodes), with a 95% percentile-bootstrap CI of that mean (TorchRL "
-        "`bootstrap_estimate`, 10,000 resamples); `at Nk`: the training episode return around "
-        "N frames, mean over seeds; frames/s and s/update: medians over iterations.\n\n"
+        "`bootstrap_estimate`, 10,000 resamples), at the frames the runs ended at (`frames`: a "
+        "method budgeted otherwise is compared at its own budget, and its `at Nk` columns compare "
+        "it at equal frames); `at Nk`: the training episode return around N frames, mean over "
+        "seeds; frames/s and s/update: medians over iterations.\n\n"
         + "\n".join(lines)
         + "\n"
         + (  # no reference method among the runs: no comparisons
@@ -374,13 +398,14 @@ def write_results(
         f"Generated by `smile-grid report` from the runs of {source}; per-run rows in "
         "`final_returns.csv`, per-run curves in `curves/`.\n\n" + text + "\n" + plots + reading
     )
-    _plots(results, finals, envs, order, out)
+    _plots(results, finals, budgets, envs, order, out)
     return text
 
 
 def _plots(
     results: list[RunResult],
     finals: dict[tuple[str, str], dict[int, float]],
+    budgets: dict[tuple[str, str], str],
     envs: list[str],
     order: list[str],
     out: Path,
@@ -418,13 +443,17 @@ def _plots(
     for k, env in enumerate(envs):
         ax = fig.add_subplot(1, len(envs), k + 1)
         names = [m for m in order if finals.get((env, m))]
+        # a method budgeted otherwise than most says so under its bar
+        common = Counter(budgets[(env, m)] for m in names).most_common(1)
+        usual = common[0][0] if common else ""
+        ticks = [m if budgets[(env, m)] == usual else f"{m} ({budgets[(env, m)]})" for m in names]
         for i, m in enumerate(names):
             vals = list(finals[(env, m)].values())
             mean, lo, hi = final_ci(vals)
             err = None if not math.isfinite(lo) else [[mean - lo], [hi - mean]]
             ax.bar(i, mean, color=colours[m], yerr=err, capsize=3)
             ax.scatter([i] * len(vals), vals, s=8, color="k", zorder=3)
-        ax.set_xticks(range(len(names)), names, rotation=60, fontsize=7)
+        ax.set_xticks(range(len(names)), ticks, rotation=60, fontsize=7)
         ax.set_title(env, fontsize=9)
     fig.suptitle("final return (mean, 95% CI; dots: seeds)", fontsize=9)
     fig.tight_layout()

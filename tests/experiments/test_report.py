@@ -14,10 +14,12 @@ pytest.importorskip("torchrl")
 from smile_marl.experiments.report import collect, final_ci, write_results
 
 
-def _fake_run(root: Path, env: str, method: str, seed: int, final: float, *, done=True) -> None:
+def _fake_run(
+    root: Path, env: str, method: str, seed: int, final: float, *, done=True, total=1_000_000
+) -> None:
     d = root / f"{env}__{method}__{seed}"
     d.mkdir(parents=True)
-    frames = np.arange(1, 11) * 100_000
+    frames = np.arange(1, 11) * (total // 10)
     with open(d / "metrics.csv", "w", newline="") as f:
         w = csv.writer(f)
         cols = ["iteration", "frames", "charts/episodic_return", "charts/SPS", "time/update"]
@@ -27,7 +29,7 @@ def _fake_run(root: Path, env: str, method: str, seed: int, final: float, *, don
             entropy = 0.0 if method in ("ppo", "ippo") else 1.0 - 0.05 * i  # no graph: 0
             w.writerow([i + 1, fr, ret, 1000 + seed, 0.5, entropy])
     if done:
-        ev = {"frames": 1_000_000, "mean": final, "std": 1.0, "returns": [final] * 5}
+        ev = {"frames": int(frames[-1]), "mean": final, "std": 1.0, "returns": [final] * 5}
         (d / "eval.json").write_text(json.dumps(ev))
 
 
@@ -58,10 +60,10 @@ def test_tables_cis_and_files(tmp_path: Path) -> None:
 
     mean, lo, hi = final_ci([1000.0, 1200.0, 1400.0])
     assert mean == pytest.approx(1200.0) and 1000 <= lo < 1200 < hi <= 1400
-    assert "| hopper | apodt | 3 | 1200 [" in text
-    assert "| hopper | ippo | 1 | 500 [–, –] |" in text
+    assert "| hopper | apodt | 3 | 1.0M | 1200 [" in text
+    assert "| hopper | ippo | 1 | 1.0M | 500 [–, –] |" in text
     # paired by seed: a constant difference of 100, apodt better on every seed
-    assert "| hopper | ppo | 3 | 100 [100, 100] | 1.00 |" in text
+    assert "| hopper | ppo | 3 | 1.0M | 100 [100, 100] | 1.00 |" in text
     assert "Paired by seed" in text
     # the return at fixed budgets comes from the training curve
     assert "| 1400 |" in text or "1400" in text.split("apodt")[1]
@@ -71,6 +73,32 @@ def test_tables_cis_and_files(tmp_path: Path) -> None:
     )
     ppo_row = next(line for line in text.splitlines() if line.startswith("| hopper | ppo | 3 |"))
     assert apodt_row.endswith("| 0.55 |") and ppo_row.endswith("|  |")
+
+
+def test_a_method_on_another_budget_says_so(tmp_path: Path) -> None:
+    """DDPG's rows end at 300k frames: the tables and the final-return chart say so, the paired
+    table names both budgets, and the `at Nk` columns compare it at equal frames."""
+    root = tmp_path / "runs"
+    for s in range(2):
+        _fake_run(root, "hopper", "apodt", s, 1000.0 + s)
+        _fake_run(root, "hopper", "ddpg", s, 900.0, total=300_000)
+    text = write_results(collect(root), tmp_path / "out", methods_order=["ddpg", "apodt"])
+    ddpg = next(line for line in text.splitlines() if line.startswith("| hopper | ddpg |"))
+    cells = [c.strip() for c in ddpg.split("|")[1:-1]]
+    assert cells[3] == "300k" and cells[4].startswith("900 [")
+    at_250k, at_500k = cells[5], cells[6]
+    assert at_250k != "–" and at_500k == "–"  # its curve ends at 300k
+    assert "| hopper | apodt | 2 | 1.0M |" in text
+    assert "| hopper | ddpg | 2 | 1.0M vs 300k | 100 [" in text
+
+
+def test_frames_labels() -> None:
+    from smile_marl.experiments.report import _fmt_frames
+
+    assert _fmt_frames([1_003_520, 1_040_425]) == "1.0M"
+    assert _fmt_frames([300_000]) == "300k"
+    assert _fmt_frames([300_000, 1_000_064]) == "300k–1.0M"
+    assert _fmt_frames([2_000_000]) == "2.0M"
 
 
 def test_ci_edge_cases() -> None:
