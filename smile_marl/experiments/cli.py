@@ -2,16 +2,20 @@
 
     smile-grid run [--grid FILE] [--envs …] [--methods …] [--seeds …] [--frames N] [--jobs K]
     smile-grid status [same selection options]
+    smile-grid stop [--grid FILE | --root DIR] [--now]
     smile-grid report [--root runs/grid] [--out docs/results]
 
 ``run`` skips finished runs (and those already published in the results folder), resumes partial
-ones and starts the rest, ``--jobs`` at a time; Ctrl-C stops them cleanly, and the next ``run``
-continues. ``report`` aggregates whatever has finished, keeping what was published before.
+ones and starts the rest, ``--jobs`` at a time; Ctrl-C or SIGTERM stops them cleanly, and the
+next ``run`` continues. ``stop`` asks the grids running under a root to start nothing new and
+exit when their running runs end (``--now``: stop those too, to be resumed). ``report``
+aggregates whatever has finished, keeping what was published before.
 """
 
 from __future__ import annotations
 
 import argparse
+from collections import Counter
 from pathlib import Path
 
 from smile_marl.experiments.grid import (
@@ -25,6 +29,7 @@ from smile_marl.experiments.grid import (
     load_methods,
     method_overrides,
     plan,
+    request_stop,
     run_grid,
 )
 
@@ -86,6 +91,14 @@ def main(argv: list[str] | None = None) -> None:
     run.add_argument("--threads", type=int, help="threads per run (default: cores / jobs)")
     status = sub.add_parser("status", help="list the runs and their state")
     _selection(status)
+    stop = sub.add_parser("stop", help="let the running grids finish their runs and start no more")
+    stop.add_argument("--grid", default=str(DEFAULT_GRID), help="grid file (default: the paper's)")
+    stop.add_argument("--root", help="runs folder (default: the grid file's root)")
+    stop.add_argument(
+        "--now",
+        action="store_true",
+        help="stop the running runs too (they resume from their last checkpoint next time)",
+    )
     rep = sub.add_parser("report", help="aggregate finished runs into tables and plots")
     rep.add_argument("--root", default="runs/grid")
     rep.add_argument("--out", default="docs/results")
@@ -113,6 +126,17 @@ def main(argv: list[str] | None = None) -> None:
             print(text)
             print(f"smile-grid: results in {Path(args.out)}")
             return
+        if args.command == "stop":
+            root = Path(args.root) if args.root else load_grid(args.grid).root
+            pids = request_stop(root, now=args.now)
+            if not pids:
+                print(f"smile-grid: no grid is running in {root}")
+                return
+            what = "stopping now" if args.now else "to stop when their running runs end"
+            print(
+                f"smile-grid: {len(pids)} grid(s) in {root} {what}: pid {', '.join(map(str, pids))}"
+            )
+            return
         grid, runs = _plan(args)
         if args.command == "status":
             for r in runs:
@@ -124,11 +148,17 @@ def main(argv: list[str] | None = None) -> None:
             outcome = run_grid(runs, jobs=args.jobs, threads=args.threads)
         except KeyboardInterrupt:
             raise SystemExit(130) from None
-        skipped = ("done", "running elsewhere", "other budget", "other config")
+        skipped = ("done", "running elsewhere", "other budget", "other config", "stopped")
         failed = [k for k, v in outcome.items() if v not in skipped]
         if failed:
             raise SystemExit(f"smile-grid: {len(failed)} run(s) failed: {failed}; see their .log")
-        print(f"smile-grid: all {len(outcome)} runs done in {grid.root}")
+        done = sum(v == "done" for v in outcome.values())
+        if done == len(outcome):
+            print(f"smile-grid: all {len(outcome)} runs done in {grid.root}")
+            return
+        left = Counter(v for v in outcome.values() if v != "done")
+        why = ", ".join(f"{n} {v}" for v, n in sorted(left.items()))
+        print(f"smile-grid: {done}/{len(outcome)} runs done in {grid.root}; not run: {why}")
     except ValueError as err:
         raise SystemExit(f"smile-grid: {err}") from None
 

@@ -21,6 +21,11 @@ resumed with ``resume=true``) or ``new``.
 its output in ``<root>/<name>.log``; an interrupted grid (Ctrl-C, a killed machine) loses at most
 the iterations since each run's last checkpoint, and the next ``run_grid`` resumes it. A run
 another live ``smile-grid`` is running (its ``.<run>.lock`` names a live process) is skipped.
+
+A running grid announces itself in ``<root>/.runner.<pid>``; :func:`request_stop` (``smile-grid
+stop``) asks the grids running there to start no new run and to exit when their running runs
+end, or (``now=True``) to stop those too at once (SIGTERM; they resume from their last checkpoint
+next time). A grid stops the same way on SIGTERM as on Ctrl-C.
 """
 
 from __future__ import annotations
@@ -31,12 +36,22 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ["Grid", "RunSpec", "load_grid", "load_methods", "plan", "run_grid"]
+__all__ = [
+    "Grid",
+    "RunSpec",
+    "live_runners",
+    "load_grid",
+    "load_methods",
+    "plan",
+    "request_stop",
+    "run_grid",
+]
 
 from smile_marl.algos.train import CONFIG_DIR
 
@@ -304,12 +319,56 @@ def plan(grid: Grid, methods: dict[str, dict[str, Any]]) -> list[RunSpec]:
     return runs
 
 
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # alive, someone else's
+    return True
+
+
+def live_runners(root: str | Path) -> list[int]:
+    """The pids of the live ``smile-grid run`` processes running runs under ``root``."""
+    root = Path(root)
+    pids = []
+    for f in sorted(root.glob(".runner.*")) if root.is_dir() else []:
+        suffix = f.name.rsplit(".", 1)[-1]
+        if suffix.isdigit() and _pid_alive(int(suffix)):
+            pids.append(int(suffix))
+    return pids
+
+
+def request_stop(root: str | Path, *, now: bool = False) -> list[int]:
+    """Ask the grids running under ``root`` to stop; returns their pids (empty: none runs).
+
+    By default each starts no new run and exits when its running runs end; ``now``: each stops
+    its running runs at once (they resume from their last checkpoint next time)."""
+    root = Path(root)
+    pids = live_runners(root)
+    for pid in pids:
+        if now:
+            os.kill(pid, signal.SIGTERM)
+        else:
+            (root / f".stop.{pid}").write_text("stop after the running runs\n")
+    return pids
+
+
+class _Terminated(Exception):
+    """SIGTERM reached a running grid."""
+
+
 def run_grid(
     runs: list[RunSpec], *, jobs: int = 1, threads: int | None = None, log: Any = print
 ) -> dict[str, str]:
     """Run every run that is not done, ``jobs`` at a time; returns ``{name: outcome}``.
 
     ``threads``: torch/OpenMP threads per run (default: the machine's cores / ``jobs``).
+    Outcomes: ``done``, ``failed (exit N)``, or why a run was not started: ``running
+    elsewhere``, ``other budget``, ``other config``, ``stopped`` (a stop was requested).
+    Ctrl-C and SIGTERM stop the running runs (they resume next time) and re-raise
+    :class:`KeyboardInterrupt`.
     """
     if not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs: expected an int >= 1, got {jobs!r}")
@@ -319,8 +378,33 @@ def run_grid(
     log(f"smile-grid: {len(runs)} runs, {len(outcome)} done, {len(todo)} to run, {jobs} at a time")
     env = {**os.environ, "OMP_NUM_THREADS": str(threads), "MKL_NUM_THREADS": str(threads)}
     running: dict[subprocess.Popen, tuple[RunSpec, Any, float]] = {}
+    roots = sorted({r.run_dir.parent for r in todo})
+    pid = os.getpid()
+    announced = []
+    for root in roots:
+        root.mkdir(parents=True, exist_ok=True)
+        (root / f".stop.{pid}").unlink(missing_ok=True)  # an old request to a reused pid
+        (root / f".runner.{pid}").write_text(f"{len(todo)} runs to run\n")
+        announced.append(root / f".runner.{pid}")
+
+    def stop_requested() -> bool:
+        return any((root / f".stop.{pid}").exists() for root in roots)
+
+    def on_sigterm(signum: int, frame: Any) -> None:
+        raise _Terminated
+
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, on_sigterm) if main_thread else None
     try:
         while todo or running:
+            if todo and stop_requested():
+                log(
+                    f"smile-grid: stop requested; {len(todo)} run(s) not started, waiting for "
+                    f"the {len(running)} running"
+                )
+                outcome.update({spec.name: "stopped" for spec in todo})
+                todo = []
+                continue
             while todo and len(running) < jobs:
                 spec = todo.pop(0)
                 if spec.running_elsewhere():
@@ -364,7 +448,7 @@ def run_grid(
                 outcome[spec.name] = "done" if ok else f"failed (exit {proc.returncode})"
                 minutes = (time.time() - t0) / 60
                 log(f"  {'done ' if ok else 'FAIL '}  {spec.name} ({minutes:.1f} min)")
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, _Terminated) as err:
         log("smile-grid: interrupted; stopping the running runs (they resume next time)")
         for proc in running:
             proc.send_signal(signal.SIGTERM)
@@ -376,5 +460,13 @@ def run_grid(
             out.close()
             spec.lock.unlink(missing_ok=True)
             outcome[spec.name] = "interrupted"
+        if isinstance(err, _Terminated):
+            raise KeyboardInterrupt from None
         raise
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
+        for f in announced:
+            f.unlink(missing_ok=True)
+            (f.parent / f".stop.{pid}").unlink(missing_ok=True)
     return outcome

@@ -196,6 +196,74 @@ def test_run_kill_and_resume_in_parallel(tmp_path: Path) -> None:
     assert "3 done, 0 to run" in said[0]
 
 
+def _grid_cli(gfile: Path, mfile: Path, *extra: str) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "smile_marl.experiments", "run", "--grid", str(gfile)]
+    cmd += ["--methods-file", str(mfile), "--threads", "1", *extra]
+    return subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
+    )
+
+
+def _wait_for(pattern: str, root: Path, timeout: float = 240) -> None:
+    deadline = time.time() + timeout
+    while not list(root.glob(pattern)):
+        assert time.time() < deadline, f"nothing matched {pattern} in {timeout} s"
+        time.sleep(0.1)
+
+
+def test_stop_lets_the_running_run_finish_and_starts_no_more(tmp_path: Path) -> None:
+    gfile, mfile = _files(tmp_path)
+    root = tmp_path / "runs"
+    assert G.request_stop(root) == []  # nothing runs there: nothing asked
+    proc = _grid_cli(gfile, mfile)
+    try:
+        _wait_for(".*.lock", root)  # the first run has started
+        pids = G.live_runners(root)
+        assert pids == [proc.pid]
+        assert G.request_stop(root) == pids
+        out, _ = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 0, out
+    assert "stop requested; 2 run(s) not started" in out
+    assert "1/3 runs done" in out and "2 stopped" in out
+    states = [r.state() for r in G.plan(G.load_grid(gfile), G.load_methods(mfile))]
+    assert states == ["done", "new", "new"]
+    assert not list(root.glob(".runner.*")) and not list(root.glob(".stop.*"))
+    assert not list(root.glob(".*.lock"))
+
+
+def test_stop_now_and_sigterm_stop_the_running_runs_for_a_resume(tmp_path: Path) -> None:
+    gfile, mfile = _files(tmp_path, frames=4096)
+    root = tmp_path / "runs"
+    proc = _grid_cli(gfile, mfile, "--jobs", "2")
+    try:
+        _wait_for("*/checkpoint.pt", root)
+        assert G.request_stop(root, now=True) == [proc.pid]  # SIGTERM to the grid
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, out
+    assert "interrupted; stopping the running runs" in out
+    states = [r.state() for r in G.plan(G.load_grid(gfile), G.load_methods(mfile))]
+    assert "partial" in states and "done" not in states, states
+    assert not list(root.glob(".*.lock")) and not list(root.glob(".runner.*"))
+    # the trainings went with the grid: nothing is left running
+    time.sleep(1)
+    assert subprocess.run(["pgrep", "-s", str(proc.pid)], capture_output=True).stdout == b""
+
+
+def test_stale_runner_files_are_ignored(tmp_path: Path) -> None:
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    (tmp_path / f".runner.{dead.pid}").write_text("")
+    (tmp_path / ".runner.notapid").write_text("")
+    assert G.live_runners(tmp_path) == [] and G.request_stop(tmp_path) == []
+    assert not list(tmp_path.glob(".stop.*"))
+
+
 def test_failed_run_is_reported(tmp_path: Path) -> None:
     mfile = tmp_path / "m.yaml"
     mfile.write_text("broken:\n  overrides: [algo.minibatch_size=100000]\n")
