@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -40,6 +42,29 @@ def _files(tmp_path: Path, frames: int = 512, methods=("ippo", "ppo")) -> tuple[
         f"methods: [{', '.join(methods)}]\nseeds: [0]\nextra_seeds: {{hopper: {{ippo: [1]}}}}\n"
     )
     return gfile, mfile
+
+
+@contextlib.contextmanager
+def _grid_cli(gfile: Path, mfile: Path, *extra: str) -> Iterator[subprocess.Popen]:
+    """``smile-grid run`` in its own session; whatever is left of it is killed on the way out."""
+    cmd = [sys.executable, "-m", "smile_marl.experiments", "run", "--grid", str(gfile)]
+    cmd += ["--methods-file", str(mfile), "--threads", "1", *extra]
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
+    )
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+def _wait_for(pattern: str, root: Path, timeout: float = 240) -> None:
+    deadline = time.time() + timeout
+    while not list(root.glob(pattern)):
+        assert time.time() < deadline, f"nothing matched {pattern} in {timeout} s"
+        time.sleep(0.1)
 
 
 def test_plan_order_overrides_and_errors(tmp_path: Path) -> None:
@@ -154,31 +179,8 @@ def test_published_runs_count_as_done(tmp_path: Path) -> None:
 def test_run_kill_and_resume_in_parallel(tmp_path: Path) -> None:
     """A grid killed mid-run resumes its partial runs, skips finished ones, and completes."""
     gfile, mfile = _files(tmp_path, frames=1024)
-    cmd = [
-        sys.executable,
-        "-m",
-        "smile_marl.experiments",
-        "run",
-        "--grid",
-        str(gfile),
-        "--methods-file",
-        str(mfile),
-        "--jobs",
-        "2",
-        "--threads",
-        "1",
-    ]
-    proc = subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
-    )
-    runs_root = tmp_path / "runs"
-    deadline = time.time() + 240
-    while time.time() < deadline:  # wait for a first checkpoint, then kill everything
-        if list(runs_root.glob("*/checkpoint.pt")):
-            break
-        time.sleep(0.2)
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
+    with _grid_cli(gfile, mfile, "--jobs", "2"):
+        _wait_for("*/checkpoint.pt", tmp_path / "runs")  # then kill everything (on the way out)
     runs = G.plan(G.load_grid(gfile), G.load_methods(mfile))
     states = [r.state() for r in runs]
     assert "partial" in states and "done" not in states, states
@@ -196,35 +198,16 @@ def test_run_kill_and_resume_in_parallel(tmp_path: Path) -> None:
     assert "3 done, 0 to run" in said[0]
 
 
-def _grid_cli(gfile: Path, mfile: Path, *extra: str) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", "smile_marl.experiments", "run", "--grid", str(gfile)]
-    cmd += ["--methods-file", str(mfile), "--threads", "1", *extra]
-    return subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
-    )
-
-
-def _wait_for(pattern: str, root: Path, timeout: float = 240) -> None:
-    deadline = time.time() + timeout
-    while not list(root.glob(pattern)):
-        assert time.time() < deadline, f"nothing matched {pattern} in {timeout} s"
-        time.sleep(0.1)
-
-
 def test_stop_lets_the_running_run_finish_and_starts_no_more(tmp_path: Path) -> None:
     gfile, mfile = _files(tmp_path)
     root = tmp_path / "runs"
     assert G.request_stop(root) == []  # nothing runs there: nothing asked
-    proc = _grid_cli(gfile, mfile)
-    try:
+    with _grid_cli(gfile, mfile) as proc:
         _wait_for(".*.lock", root)  # the first run has started
         pids = G.live_runners(root)
         assert pids == [proc.pid]
         assert G.request_stop(root) == pids
         out, _ = proc.communicate(timeout=300)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 0, out
     assert "stop requested; 2 run(s) not started" in out
     assert "1/3 runs done" in out and "2 stopped" in out
@@ -237,14 +220,10 @@ def test_stop_lets_the_running_run_finish_and_starts_no_more(tmp_path: Path) -> 
 def test_stop_now_and_sigterm_stop_the_running_runs_for_a_resume(tmp_path: Path) -> None:
     gfile, mfile = _files(tmp_path, frames=4096)
     root = tmp_path / "runs"
-    proc = _grid_cli(gfile, mfile, "--jobs", "2")
-    try:
+    with _grid_cli(gfile, mfile, "--jobs", "2") as proc:
         _wait_for("*/checkpoint.pt", root)
         assert G.request_stop(root, now=True) == [proc.pid]  # SIGTERM to the grid
         out, _ = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 130, out
     assert "interrupted; stopping the running runs" in out
     states = [r.state() for r in G.plan(G.load_grid(gfile), G.load_methods(mfile))]
