@@ -140,7 +140,12 @@ def main(argv: list[str] | None = None) -> None:
         grid, runs = _plan(args)
         if args.command == "status":
             for r in runs:
-                print(f"{r.state():12s} {r.name}")
+                state, note = r.state(), ""
+                if state in ("partial", "other budget", "other config") or r.running_elsewhere():
+                    logged = r.frames_logged()
+                    note = f"  {logged or 0:,}/{r.frames:,} frames" if state == "partial" else ""
+                    note += "  (running)" if r.running_elsewhere() else ""
+                print(f"{state:12s} {r.name}{note}")
             done = sum(r.finished for r in runs)
             print(f"smile-grid: {done}/{len(runs)} done in {grid.root}")
             return

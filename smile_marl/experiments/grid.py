@@ -83,15 +83,21 @@ class RunSpec:
             pid = int(self.lock.read_text().strip())
         except (OSError, ValueError):
             return False
-        if pid == os.getpid():
-            return False
+        return pid != os.getpid() and _pid_alive(pid)  # a dead pid: a stale lock, ignored
+
+    def frames_logged(self) -> int | None:
+        """The frames of the last row of the run dir's ``metrics.csv`` (None: none yet)."""
+        path = self.run_dir / "metrics.csv"
         try:
-            os.kill(pid, 0)
-        except ProcessLookupError:
-            return False  # a stale lock from a killed grid
-        except PermissionError:
-            return True
-        return True
+            with open(path, "rb") as f:
+                f.seek(0, os.SEEK_END)
+                f.seek(max(0, f.tell() - 4096))
+                lines = f.read().decode(errors="replace").strip().splitlines()
+            header = path.open().readline().strip().split(",")
+            last = lines[-1].split(",")
+            return int(float(last[header.index("frames")])) if len(lines) > 1 else None
+        except (OSError, ValueError, IndexError):
+            return None
 
     def state(self) -> str:
         """``done``, ``published``, ``partial``, ``new``, ``other budget`` (the run dir holds a

@@ -94,6 +94,12 @@ def test_states_skip_done_and_resume_partial(tmp_path: Path) -> None:
     partial.run_dir.mkdir(parents=True)
     (partial.run_dir / "checkpoint.pt").write_bytes(b"x")
     assert [r.state() for r in runs] == ["done", "partial", "new"]
+    assert partial.frames_logged() is None  # no metrics.csv yet
+    rows = "".join(f"{i},{i * 128},0.1,\n" for i in range(1, 300))  # longer than the tail read
+    (partial.run_dir / "metrics.csv").write_text("iteration,frames,time,loss\n" + rows)
+    assert partial.frames_logged() == 299 * 128
+    (partial.run_dir / "metrics.csv").write_text("iteration,frames,time,loss\n")
+    assert partial.frames_logged() is None  # a header only
     (done.run_dir / "eval.json").write_text(json.dumps({"frames": 256, "mean": 1.0}))
     assert done.state() == "new"  # a shorter budget is not this grid's run
     (partial.run_dir / "config.yaml").write_text("total_frames: 256\n")
