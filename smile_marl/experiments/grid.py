@@ -9,6 +9,7 @@ A grid is a YAML file (``configs/grid/paper.yml``)::
     seeds: [0, 1, 2]
     extra_seeds: {halfcheetah: {apodt: [3, 4]}}
     method_frames: {ddpg: 300000}   # a smaller budget for a method, stated in the results
+    method_envs: {ppo_lr1e-2: [halfcheetah]}  # a method on these robots only
     results: docs/results      # published results: runs finished there count as done
 
 and a method is a list of ``smile-train`` overrides (plus optional per-robot overrides) in the
@@ -223,6 +224,7 @@ class Grid:
     seeds: list[int]
     extra_seeds: dict[str, dict[str, list[int]]] = field(default_factory=dict)
     method_frames: dict[str, int] = field(default_factory=dict)
+    method_envs: dict[str, list[str]] = field(default_factory=dict)  # a method on some robots only
     results: Path | None = None  # published results (smile-grid report's --out)
 
 
@@ -271,8 +273,15 @@ def load_grid(path: str | Path = DEFAULT_GRID, **changes: Any) -> Grid:
         seeds=[int(s) for s in raw["seeds"]],
         extra_seeds=raw.get("extra_seeds") or {},
         method_frames={str(k): int(v) for k, v in (raw.get("method_frames") or {}).items()},
+        method_envs=_method_envs(raw.get("method_envs") or {}),
         results=Path(raw["results"]) if raw.get("results") else None,
     )
+
+
+def _method_envs(raw: Any) -> dict[str, list[str]]:
+    if not isinstance(raw, dict) or not all(isinstance(v, list) for v in raw.values()):
+        raise ValueError(f"grid method_envs: expected {{method: [env, …]}}, got {raw!r}")
+    return {str(m): [str(e) for e in envs] for m, envs in raw.items()}
 
 
 def published_frames(results: Path | None) -> dict[str, int]:
@@ -297,6 +306,13 @@ def plan(grid: Grid, methods: dict[str, dict[str, Any]]) -> list[RunSpec]:
             raise ValueError(
                 f"grid methods: unknown method {m!r}; expected one of {sorted(methods)}"
             )
+    for m, envs in grid.method_envs.items():
+        unknown = [e for e in envs if e not in envs_known]
+        if unknown:
+            raise ValueError(
+                f"grid method_envs: method {m!r}: unknown env(s) {unknown}; expected some of "
+                f"{envs_known}"
+            )
     published = published_frames(grid.results)
     seeds = sorted(
         set(grid.seeds)
@@ -307,7 +323,7 @@ def plan(grid: Grid, methods: dict[str, dict[str, Any]]) -> list[RunSpec]:
         for method in grid.methods:
             for env in grid.envs:
                 wanted = set(grid.seeds) | set(grid.extra_seeds.get(env, {}).get(method, []))
-                if seed not in wanted:
+                if seed not in wanted or env not in grid.method_envs.get(method, [env]):
                     continue
                 overrides = method_overrides(methods[method], env)
                 name = f"{env}__{method}__{seed}"

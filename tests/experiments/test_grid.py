@@ -85,6 +85,22 @@ def test_plan_order_overrides_and_errors(tmp_path: Path) -> None:
         G.load_methods(tmp_path / "nope.yaml")
 
 
+def test_a_method_on_some_robots_only(tmp_path: Path) -> None:
+    gfile, mfile = _files(tmp_path)
+    grid = G.load_grid(gfile, envs=["hopper", "swimmer"])
+    grid.method_envs = {"ppo": ["swimmer"]}
+    names = [r.name for r in G.plan(grid, G.load_methods(mfile))]
+    assert names == ["hopper__ippo__0", "swimmer__ippo__0", "swimmer__ppo__0", "hopper__ippo__1"]
+    gfile.write_text(gfile.read_text() + "method_envs: {ppo: [cartpole]}\n")
+    with pytest.raises(
+        ValueError, match=r"method_envs: method 'ppo': unknown env\(s\) \['cartpole'\]"
+    ):
+        G.plan(G.load_grid(gfile), G.load_methods(mfile))
+    gfile.write_text(gfile.read_text().replace("[cartpole]", "swimmer"))
+    with pytest.raises(ValueError, match=r"method_envs: expected \{method: \[env, …\]\}"):
+        G.load_grid(gfile)
+
+
 def test_states_skip_done_and_resume_partial(tmp_path: Path) -> None:
     gfile, mfile = _files(tmp_path)
     runs = G.plan(G.load_grid(gfile), G.load_methods(mfile))
