@@ -91,10 +91,10 @@ class RunSpec:
         path = self.run_dir / "metrics.csv"
         try:
             with open(path, "rb") as f:
+                header = f.readline().decode().strip().split(",")
                 f.seek(0, os.SEEK_END)
                 f.seek(max(0, f.tell() - 4096))
                 lines = f.read().decode(errors="replace").strip().splitlines()
-            header = path.open().readline().strip().split(",")
             last = lines[-1].split(",")
             return int(float(last[header.index("frames")])) if len(lines) > 1 else None
         except (OSError, ValueError, IndexError):
@@ -471,6 +471,8 @@ def run_grid(
                 minutes = (time.time() - t0) / 60
                 log(f"  {'done ' if ok else 'FAIL '}  {spec.name} ({minutes:.1f} min)")
     except (KeyboardInterrupt, _Terminated) as err:
+        if main_thread:  # a second SIGTERM must not cut the clean-up short
+            signal.signal(signal.SIGTERM, signal.SIG_IGN)
         log("smile-grid: interrupted; stopping the running runs (they resume next time)")
         for proc in running:
             proc.send_signal(signal.SIGTERM)
