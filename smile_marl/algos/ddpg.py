@@ -268,7 +268,7 @@ def run_ddpg(cfg: Any, s: Any) -> dict[str, Any]:
     ended_returns: list[float] = []
     ended_lengths: list[int] = []
     losses: dict[str, list[float]] = {"actor": [], "value": []}
-    t_row = time.perf_counter()
+    t_row, update_s = time.perf_counter(), 0.0
     frames_row = frames
     last = None
     while frames < s.total_frames:
@@ -298,10 +298,12 @@ def run_ddpg(cfg: Any, s: Any) -> dict[str, Any]:
             env.reset(ended)
         frames += d.num_envs
         if frames >= d.learning_starts and buffer.size >= d.batch_size:
+            t_update = time.perf_counter()
             for _ in range(d.num_envs):  # one update per frame
                 actor_loss, value_loss = learner.update(buffer.sample(d.batch_size, gen))
                 losses["actor"].append(actor_loss)
                 losses["value"].append(value_loss)
+            update_s += time.perf_counter() - t_update
         if frames - frames_row >= d.log_every or frames >= s.total_frames:
             dt = time.perf_counter() - t_row
             elapsed += dt
@@ -328,12 +330,17 @@ def run_ddpg(cfg: Any, s: Any) -> dict[str, Any]:
                     "losses/value_loss": float(np.mean(losses["value"]))
                     if losses["value"]
                     else None,
+                    # seconds per gradient update (a sampled batch and one step of both nets),
+                    # and the row's seconds outside the updates (stepping, acting, the buffer)
+                    "time/update": update_s / len(losses["value"]) if losses["value"] else None,
+                    "time/collect": dt - update_s,
                 }
             )
             est = math.ceil(s.total_frames / d.log_every)
             _progress(it, est, frames, (frames - frames_row) / dt, last)
             ended_returns, ended_lengths = [], []
             losses = {"actor": [], "value": []}
+            update_s = 0.0
             if it % s.checkpoint_every == 0 or frames >= s.total_frames:
                 checkpoint()
             t_row, frames_row = time.perf_counter(), frames

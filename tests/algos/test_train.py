@@ -294,6 +294,9 @@ def test_ddpg_baseline_and_resume(tiny_cfg, tmp_path, monkeypatch) -> None:
     assert rows[0]["losses/value_loss"] != "" and math.isfinite(
         float(rows[-1]["losses/value_loss"])
     )
+    # seconds per gradient update, and the rest of the row's time
+    upd, col = float(rows[-1]["time/update"]), float(rows[-1]["time/collect"])
+    assert 0 < upd < 1 and col > 0
 
     real, calls = ddpg._Buffer.add, {"n": 0}
 
