@@ -22,8 +22,19 @@ mappo:      # one PPO agent per joint, centralised critic on the robot state
   overrides: [doi=none, doi.critic=centralized]
 attention:  # SMILE: dense attention graph
   overrides: [doi=attention]
+  per_env:    # MAPPO's centralised critic where it won on seeds 0-1 (session 7's probes)
+    halfcheetah: [doi.critic=centralized]
+    walker2d: [doi.critic=centralized]
+    swimmer: [doi.critic=centralized]
 podt:       # SMILE: prediction-error graph
   overrides: [doi=podt]
+  per_env:    # MAPPO's centralised critic where it won on seeds 0-1 (session 7's probes)
+    hopper: [doi.critic=centralized]
+    walker2d: [doi.critic=centralized]
+attention_decentral:  # ATTENTION with each agent's critic on its ŝ_i, on every robot (the default
+  overrides: [doi=attention, doi.critic=decentralized]  # until session 7)
+podt_decentral:       # PODT with each agent's critic on its ŝ_i, on every robot (the default
+  overrides: [doi=podt, doi.critic=decentralized]       # until session 7)
 apodt:      # SMILE: attention pulled toward the PODT graph (configs/doi/apodt.yaml: all joints,
   overrides: [doi=apodt]  # tau = 0.1 and, since session 5, MAPPO's centralised critic)
 apodt_decentral:  # A-PODT's default in session 4: the same with a decentralised critic on each ŝ_i
@@ -34,10 +45,10 @@ cem:        # the cross-entropy method on a linear policy; 64 candidates per gen
   overrides: [env.view=robot, doi=none, algo=cem, algo.cem.population=64]  # every robot (tuning)
 ddpg:       # DDPG, one update per frame (TorchRL's DDPGLoss)
   overrides: [env.view=robot, doi=none, algo=ddpg]
-attention_central:  # ATTENTION with MAPPO's centralised critic, as A-PODT has since session 5
-  overrides: [doi=attention, doi.critic=centralized]
-podt_central:       # PODT with MAPPO's centralised critic, as A-PODT has since session 5
-  overrides: [doi=podt, doi.critic=centralized]
+attention_central:  # ATTENTION with MAPPO's centralised critic, as A-PODT has since session 5, on
+  overrides: [doi=attention, doi.critic=centralized]  # every robot (probe, sessions 6-7)
+podt_central:       # PODT with MAPPO's centralised critic, as A-PODT has since session 5, on
+  overrides: [doi=podt, doi.critic=centralized]       # every robot (probe, sessions 6-7)
 apodt_central:  # A-PODT with MAPPO's centralised critic on the robot state (the actors unchanged)
   overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5, doi.critic=centralized]
 apodt_skip_central:  # A-PODT, ŝ_i also holding the raw s_i, and the centralised critic
