@@ -10,7 +10,7 @@ a2c:        # the paper's actor-critic ("AC"), TorchRL's A2CLoss
     halfcheetah: [algo.lr=6.0e-3]
     hopper: [algo.lr=2.0e-3]
     walker2d: [algo.lr=2.0e-3]
-    swimmer: [algo.lr=2.5e-4]
+    swimmer: [algo.lr=8.0e-5]   # session 7: the sweep extended once more on Swimmer
 reinforce:  # REINFORCE with a value baseline, TorchRL's ReinforceLoss
   overrides: [env.view=robot, doi=none, algo=reinforce]
   per_env:    # the tuning run's best where it was not the default's 1e-3
