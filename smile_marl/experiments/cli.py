@@ -103,6 +103,12 @@ def main(argv: list[str] | None = None) -> None:
     rep.add_argument("--root", default="runs/grid")
     rep.add_argument("--out", default="docs/results")
     rep.add_argument("--methods-file", default=str(DEFAULT_METHODS))
+    rep.add_argument(
+        "--grid",
+        default=str(DEFAULT_GRID),
+        help="grid file whose methods get learning curves (default: the paper's; the tables "
+        "hold every method)",
+    )
     rep.add_argument("--title", help="the README's title (default: the comparison's)")
     rep.add_argument("--source", help="what produced the runs, for the README's first line")
     rep.add_argument(
@@ -122,7 +128,8 @@ def main(argv: list[str] | None = None) -> None:
             extra = {"title": args.title} if args.title else {}
             if args.source:
                 extra["source"] = args.source
-            text = write_results(runs, args.out, methods_order=order, **extra)
+            curves = load_grid(args.grid).methods
+            text = write_results(runs, args.out, methods_order=order, curve_methods=curves, **extra)
             print(text)
             print(f"smile-grid: results in {Path(args.out)}")
             return

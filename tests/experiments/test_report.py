@@ -92,6 +92,25 @@ def test_a_method_on_another_budget_says_so(tmp_path: Path) -> None:
     assert "| hopper | ddpg | 2 | 1.0M vs 300k | 100 [" in text
 
 
+def test_curves_draw_the_grid_methods_only(tmp_path: Path, monkeypatch) -> None:
+    from smile_marl.experiments import report
+
+    root = tmp_path / "runs"
+    for m in ("ppo", "apodt", "apodt_probe"):
+        _fake_run(root, "hopper", m, 0, 100.0)
+    seen = []
+    monkeypatch.setattr(report, "_plots", lambda *a: seen.append(a[5]))
+    order = ["ppo", "apodt", "apodt_probe"]
+    text = write_results(
+        collect(root), tmp_path / "o", methods_order=order, curve_methods=order[:2]
+    )
+    assert seen[-1] == ["ppo", "apodt"] and "| hopper | apodt_probe |" in text  # tables: all
+    write_results(collect(root), tmp_path / "o", methods_order=order, curve_methods=["sac"])
+    assert seen[-1] == order  # none of them ran: every method
+    write_results(collect(root), tmp_path / "o", methods_order=order)
+    assert seen[-1] == order
+
+
 def test_frames_labels() -> None:
     from smile_marl.experiments.report import _fmt_frames
 
