@@ -3,7 +3,7 @@
     smile-grid run [--grid FILE] [--envs …] [--methods …] [--seeds …] [--frames N] [--jobs K]
     smile-grid status [same selection options]
     smile-grid stop [--grid FILE | --root DIR] [--now]
-    smile-grid report [--root runs/grid] [--out docs/results]
+    smile-grid report [--grid FILE] [--root DIR] [--out DIR]   (default: the grid file's)
 
 ``run`` skips finished runs (and those already published in the results folder), resumes partial
 ones and starts the rest, ``--jobs`` at a time; Ctrl-C or SIGTERM stops them cleanly, and the
@@ -100,15 +100,15 @@ def main(argv: list[str] | None = None) -> None:
         help="stop the running runs too (they resume from their last checkpoint next time)",
     )
     rep = sub.add_parser("report", help="aggregate finished runs into tables and plots")
-    rep.add_argument("--root", default="runs/grid")
-    rep.add_argument("--out", default="docs/results")
-    rep.add_argument("--methods-file", default=str(DEFAULT_METHODS))
     rep.add_argument(
         "--grid",
         default=str(DEFAULT_GRID),
-        help="grid file whose methods get learning curves (default: the paper's; the tables "
-        "hold every method)",
+        help="grid file: the default --root and --out, and the methods that get learning curves "
+        "(default: the paper's; the tables hold every method)",
     )
+    rep.add_argument("--root", help="runs folder (default: the grid file's root)")
+    rep.add_argument("--out", help="results folder (default: the grid file's results)")
+    rep.add_argument("--methods-file", default=str(DEFAULT_METHODS))
     rep.add_argument("--title", help="the README's title (default: the comparison's)")
     rep.add_argument("--source", help="what produced the runs, for the README's first line")
     rep.add_argument(
@@ -123,13 +123,17 @@ def main(argv: list[str] | None = None) -> None:
 
             methods = load_methods(args.methods_file)
             order = list(methods)
+            grid = load_grid(args.grid)
+            args.root = args.root or grid.root
+            args.out = args.out or grid.results or "docs/results"
             runs = collect(args.root, published=None if args.fresh else args.out)
             _warn_other_config(runs, methods)
             extra = {"title": args.title} if args.title else {}
             if args.source:
                 extra["source"] = args.source
-            curves = load_grid(args.grid).methods
-            text = write_results(runs, args.out, methods_order=order, curve_methods=curves, **extra)
+            text = write_results(
+                runs, args.out, methods_order=order, curve_methods=grid.methods, **extra
+            )
             print(text)
             print(f"smile-grid: results in {Path(args.out)}")
             return

@@ -178,6 +178,12 @@ def test_a_run_with_other_settings_is_left_alone(tmp_path: Path, capsys) -> None
     assert "hopper__ppo__0 is reported as 'ppo' but was run with other settings" in err
     assert "algo.lr: 0.0003 there, 0.001 asked" in err
 
+    # without --root/--out the grid file's root and results folder are used
+    gfile.write_text(gfile.read_text() + f"results: {tmp_path / 'published'}\n")
+    cli.main(["report", "--grid", str(gfile), "--methods-file", str(mfile)])
+    rows = (tmp_path / "published" / "final_returns.csv").read_text().splitlines()
+    assert rows[1].startswith("hopper,ppo,0,512,")
+
 
 def test_published_runs_count_as_done(tmp_path: Path) -> None:
     """A run published in the grid's results folder (and absent from its root) is not rerun,
