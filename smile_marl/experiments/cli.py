@@ -152,10 +152,10 @@ def main(argv: list[str] | None = None) -> None:
         if args.command == "status":
             for r in runs:
                 state, note = r.state(), ""
-                if state in ("partial", "other budget", "other config") or r.running_elsewhere():
-                    logged = r.frames_logged()
-                    note = f"  {logged or 0:,}/{r.frames:,} frames" if state == "partial" else ""
-                    note += "  (running)" if r.running_elsewhere() else ""
+                if state == "partial":  # how far it got
+                    note = f"  {r.frames_logged() or 0:,}/{r.frames:,} frames"
+                if r.running_elsewhere():
+                    note += "  (running)"
                 print(f"{state:12s} {r.name}{note}")
             done = sum(r.finished for r in runs)
             print(f"smile-grid: {done}/{len(runs)} done in {grid.root}")
