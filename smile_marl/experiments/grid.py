@@ -377,10 +377,6 @@ def request_stop(root: str | Path, *, now: bool = False) -> list[int]:
     return pids
 
 
-class _Terminated(Exception):
-    """SIGTERM reached a running grid."""
-
-
 def run_grid(
     runs: list[RunSpec], *, jobs: int = 1, threads: int | None = None, log: Any = print
 ) -> dict[str, str]:
@@ -402,18 +398,16 @@ def run_grid(
     running: dict[subprocess.Popen, tuple[RunSpec, Any, float]] = {}
     roots = sorted({r.run_dir.parent for r in todo})
     pid = os.getpid()
-    announced = []
     for root in roots:
         root.mkdir(parents=True, exist_ok=True)
         (root / f".stop.{pid}").unlink(missing_ok=True)  # an old request to a reused pid
         (root / f".runner.{pid}").write_text(f"{len(todo)} runs to run\n")
-        announced.append(root / f".runner.{pid}")
 
     def stop_requested() -> bool:
         return any((root / f".stop.{pid}").exists() for root in roots)
 
     def on_sigterm(signum: int, frame: Any) -> None:
-        raise _Terminated
+        raise KeyboardInterrupt  # SIGTERM stops a grid as Ctrl-C does
 
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, on_sigterm) if main_thread else None
@@ -470,7 +464,7 @@ def run_grid(
                 outcome[spec.name] = "done" if ok else f"failed (exit {proc.returncode})"
                 minutes = (time.time() - t0) / 60
                 log(f"  {'done ' if ok else 'FAIL '}  {spec.name} ({minutes:.1f} min)")
-    except (KeyboardInterrupt, _Terminated) as err:
+    except KeyboardInterrupt:
         if main_thread:  # a second SIGTERM must not cut the clean-up short
             signal.signal(signal.SIGTERM, signal.SIG_IGN)
         log("smile-grid: interrupted; stopping the running runs (they resume next time)")
@@ -484,13 +478,11 @@ def run_grid(
             out.close()
             spec.lock.unlink(missing_ok=True)
             outcome[spec.name] = "interrupted"
-        if isinstance(err, _Terminated):
-            raise KeyboardInterrupt from None
         raise
     finally:
         if main_thread:
             signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
-        for f in announced:
-            f.unlink(missing_ok=True)
-            (f.parent / f".stop.{pid}").unlink(missing_ok=True)
+        for root in roots:
+            (root / f".runner.{pid}").unlink(missing_ok=True)
+            (root / f".stop.{pid}").unlink(missing_ok=True)
     return outcome

@@ -266,9 +266,7 @@ def _fmt_frames(frames: list[int]) -> str:
     def one(n: float) -> str:
         return f"{n / 1e6:.1f}M" if n >= 995_000 else f"{n / 1e3:.0f}k"
 
-    labels = sorted(
-        {one(n) for n in frames}, key=lambda t: float(t[:-1]) * (1e6 if t[-1] == "M" else 1e3)
-    )
+    labels = list(dict.fromkeys(one(n) for n in sorted(frames)))  # distinct, smallest first
     return labels[0] if len(labels) == 1 else f"{labels[0]}–{labels[-1]}"
 
 
@@ -331,6 +329,7 @@ def write_results(
         + " | --- | --- | --- |",
     ]
     finals: dict[tuple[str, str], dict[int, float]] = {}
+    cis: dict[tuple[str, str], tuple[float, float, float]] = {}  # final_ci of each
     budgets: dict[tuple[str, str], str] = {}  # the frames the final returns are at
     for env in envs:
         for m in order:
@@ -340,7 +339,7 @@ def write_results(
             done = {r.seed: float(r.eval["mean"]) for r in runs}
             finals[(env, m)] = done
             budgets[(env, m)] = _fmt_frames([int(r.eval["frames"]) for r in runs])
-            mean, lo, hi = final_ci(list(done.values()))
+            mean, lo, hi = cis[(env, m)] = final_ci(list(done.values()))
             at = np.array([r.curve_at(np.array(BUDGETS, dtype=float)) for r in runs])
             budget_means = [_nan_stat(np.nanmean, c) for c in at.T]
             sps = _nan_stat(np.nanmedian, np.concatenate([r.sps[1:] for r in runs]))
@@ -403,13 +402,14 @@ def write_results(
         "`final_returns.csv`, per-run curves in `curves/`.\n\n" + text + "\n" + plots + reading
     )
     drawn = [m for m in order if m in (curve_methods or [])] or order
-    _plots(results, finals, budgets, envs, order, drawn, out)
+    _plots(results, finals, cis, budgets, envs, order, drawn, out)
     return text
 
 
 def _plots(
     results: list[RunResult],
     finals: dict[tuple[str, str], dict[int, float]],
+    cis: dict[tuple[str, str], tuple[float, float, float]],
     budgets: dict[tuple[str, str], str],
     envs: list[str],
     order: list[str],
@@ -460,7 +460,7 @@ def _plots(
         ticks = [m if budgets[(env, m)] == usual else f"{m} ({budgets[(env, m)]})" for m in names]
         for i, m in enumerate(names):
             vals = list(finals[(env, m)].values())
-            mean, lo, hi = final_ci(vals)
+            mean, lo, hi = cis[(env, m)]  # the table's, not a second bootstrap
             err = None if not math.isfinite(lo) else [[mean - lo], [hi - mean]]
             ax.barh(i, mean, color=colours[m], xerr=err, capsize=2, height=0.7)
             ax.scatter(vals, [i] * len(vals), s=6, color="k", zorder=3)

@@ -99,7 +99,7 @@ def test_curves_draw_the_grid_methods_only(tmp_path: Path, monkeypatch) -> None:
     for m in ("ppo", "apodt", "apodt_probe"):
         _fake_run(root, "hopper", m, 0, 100.0)
     seen = []
-    monkeypatch.setattr(report, "_plots", lambda *a: seen.append(a[5]))
+    monkeypatch.setattr(report, "_plots", lambda *a: seen.append(a[6]))
     order = ["ppo", "apodt", "apodt_probe"]
     text = write_results(
         collect(root), tmp_path / "o", methods_order=order, curve_methods=order[:2]
