@@ -1,5 +1,6 @@
 # DDPG (the paper's off-policy baseline) on the whole robot, TorchRL's DDPGLoss, one update per
-# frame; CleanRL's ddpg_continuous_action settings. Use with env.view=robot doi=none.
+# frame; CleanRL's ddpg_continuous_action settings, except that the actor and the targets update
+# every step (Lillicrap et al.; CleanRL delays them to every 2nd). Use with env.view=robot doi=none.
 # Starts from ppo.yaml for the shared keys (eval, checkpoints); the PPO-only keys are unused.
 defaults:
   - ppo

@@ -6,6 +6,11 @@ networks by Polyak averaging (τ = 0.005, TorchRL's ``SoftUpdate``), Gaussian ex
 (std 0.1), uniform random actions for the first ``learning_starts`` frames, and **one gradient
 update per frame** (``num_envs`` robots step together and ``num_envs`` updates follow).
 
+One difference from CleanRL: every update steps the critic, the actor and the target networks,
+as in Lillicrap et al.'s DDPG. CleanRL's script steps the actor and the targets on every second
+update only (``policy_frequency=2``, the delayed policy update TD3 introduced), and takes the
+actor's gradient after the critic's step, where here both gradients read the same weights.
+
 The run dir is ``smile-train``'s: resolved config, ``metrics.csv`` (one row per ``log_every``
 frames), atomic checkpoints (networks, optimisers, the replay buffer, RNGs: resume continues the
 run), ``eval.json`` from the deterministic actor, the learning curve. Configured by
