@@ -421,9 +421,7 @@ def _plots(
     matplotlib.use("Agg", force=False)
     from matplotlib.figure import Figure
 
-    # up to 10 methods: matplotlib's default cycle; more: 20 distinct colours (then they repeat)
-    cmap = matplotlib.colormaps["tab20"]
-    colours = {m: f"C{i}" if len(order) <= 10 else cmap(i % 20) for i, m in enumerate(order)}
+    colours = _colours(order, drawn)
     for env in envs:
         fig = Figure(figsize=(7, 4.2), dpi=120)
         ax = fig.add_subplot(1, 1, 1)
@@ -471,6 +469,24 @@ def _plots(
     fig.suptitle("final return (mean, 95% CI; dots: seeds)", fontsize=9)
     fig.tight_layout()
     fig.savefig(out / "final_returns.png")
+
+
+def _colours(order: list[str], drawn: list[str]) -> dict[str, Any]:
+    """One colour per method, distinct for up to 60: the drawn (grid) methods take matplotlib's
+    default cycle (tab20 past 10 of them), the others (probes, published-only rows) tab20b and
+    tab20c, so a probe's bar never shares a colour with a curve's method."""
+    import matplotlib
+
+    first = [m for m in order if m in drawn]
+    rest = [m for m in order if m not in first]
+    if len(first) <= 10:
+        main = [f"C{i}" for i in range(10)]
+    else:
+        main = [matplotlib.colormaps["tab20"](i) for i in range(20)]
+    extra = [matplotlib.colormaps[c](i) for c in ("tab20b", "tab20c") for i in range(20)]
+    out: dict[str, Any] = {m: main[i % len(main)] for i, m in enumerate(first)}
+    out.update({m: extra[i % len(extra)] for i, m in enumerate(rest)})
+    return out
 
 
 def _interp(r: RunResult, grid: np.ndarray) -> np.ndarray:

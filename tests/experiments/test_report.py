@@ -120,6 +120,17 @@ def test_frames_labels() -> None:
     assert _fmt_frames([2_000_000]) == "2.0M"
 
 
+def test_colours_stay_distinct_past_twenty_methods() -> None:
+    from smile_marl.experiments.report import _colours
+
+    order = [f"m{i}" for i in range(21)]
+    drawn = order[::2][:10]  # the grid's methods, interleaved with probes
+    c = _colours(order, drawn)
+    assert set(c) == set(order)
+    assert len({str(v) for v in c.values()}) == 21
+    assert [c[m] for m in drawn] == [f"C{i}" for i in range(10)]  # curves keep the default cycle
+
+
 def test_ci_edge_cases() -> None:
     assert all(np.isnan(x) for x in final_ci([]))
     m, lo, hi = final_ci([5.0])
