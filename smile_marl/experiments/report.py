@@ -283,8 +283,8 @@ def write_results(
     """Write the files listed in the module docstring; returns the README's tables.
 
     ``title`` and ``source`` (what produced the runs) head the README. ``curve_methods``: the
-    methods drawn in ``curves_<env>.png`` (default, or when none of them has finished runs:
-    every method); the tables, the final-return chart and ``curves/`` hold every method."""
+    methods drawn in ``curves_<env>.png`` (default, or when none of them is in the methods
+    order: every method); the tables, the final-return chart and ``curves/`` hold every method."""
     out = Path(out)
     (out / "curves").mkdir(parents=True, exist_ok=True)
     # finished runs only: what is published is then a function of the published rows and
@@ -477,14 +477,13 @@ def _colours(order: list[str], drawn: list[str]) -> dict[str, Any]:
     tab20c, so a probe's bar never shares a colour with a curve's method."""
     import matplotlib
 
-    first = [m for m in order if m in drawn]
-    rest = [m for m in order if m not in first]
-    if len(first) <= 10:
+    rest = [m for m in order if m not in drawn]  # drawn: a sublist of order
+    if len(drawn) <= 10:
         main = [f"C{i}" for i in range(10)]
     else:
         main = [matplotlib.colormaps["tab20"](i) for i in range(20)]
     extra = [matplotlib.colormaps[c](i) for c in ("tab20b", "tab20c") for i in range(20)]
-    out: dict[str, Any] = {m: main[i % len(main)] for i, m in enumerate(first)}
+    out: dict[str, Any] = {m: main[i % len(main)] for i, m in enumerate(drawn)}
     out.update({m: extra[i % len(extra)] for i, m in enumerate(rest)})
     return out
 
