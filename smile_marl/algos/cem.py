@@ -40,7 +40,7 @@ class CEMSettings:
 
 
 def cem_settings(cfg: Any) -> CEMSettings:
-    """``algo.cem.*``, validated; a ValueError names the key."""
+    """``algo.cem.*``, validated before any work starts; a ValueError names the key."""
     from smile_marl.algos.config import _get, _int
 
     def num(key: str, low: float, high: float = math.inf) -> float:
@@ -98,13 +98,12 @@ def _episodes(
     return play_episodes(env, lambda state: policy(theta, norm(state)))
 
 
-def run_cem(cfg: Any, s: Any) -> dict[str, Any]:
-    """Train with CEM (``algo.loss=cem``); the run dir as ``smile-train``'s."""
-    from smile_marl.algos.logging import MetricLogger
-    from smile_marl.algos.train import _atomic_save, _progress, prepare_run_dir
+def run_cem(opened: Any, s: Any, c: CEMSettings) -> dict[str, Any]:
+    """Train with CEM (``algo.loss=cem``) in the run dir ``opened`` (``smile-train``'s)."""
+    from smile_marl.algos import logging as metric_log
+    from smile_marl.algos.checkpoint import save_checkpoint
 
-    c = cem_settings(cfg)  # before anything is written
-    run_dir, ckpt_path, resolved = prepare_run_dir(cfg, s)
+    run_dir, ckpt_path, resolved = opened.run_dir, opened.checkpoint_path, opened.resolved
     env = batched_env(s, c.population, seed=s.seed)
     S, A = env.layout.state_dim, env.n_agents
     policy = _Policy(S, A)
@@ -112,13 +111,8 @@ def run_cem(cfg: Any, s: Any) -> dict[str, Any]:
     mu, sigma = np.zeros(policy.dim), np.full(policy.dim, c.init_std)
     norm = _StateNorm(S)
     gen, frames, elapsed = 0, 0, 0.0
-    logger = MetricLogger(
-        run_dir, s.logger, run_name=run_dir.name, config=resolved, resume=bool(cfg.resume)
-    )
-    if cfg.resume:
-        import torch
-
-        ck = torch.load(ckpt_path, weights_only=False)
+    ck = opened.checkpoint
+    if ck is not None:
         mu, sigma, gen, frames, elapsed = (
             ck["mu"],
             ck["sigma"],
@@ -128,10 +122,17 @@ def run_cem(cfg: Any, s: Any) -> dict[str, Any]:
         )
         norm.mean, norm.var, norm.count = ck["norm"]
         rng.bit_generator.state = ck["rng"]
-        logger.truncate(gen)
+    evals = metric_log.EvalLog(run_dir, s.eval_every, resume_from=gen if ck else None)
+
+    def evaluate_mean() -> dict[str, Any]:
+        """The mean policy ``μ``'s deterministic returns on the held-out evaluation seeds."""
+        eval_env = batched_env(s, s.eval_episodes, seed=s.seed + 10_000)
+        rets, _, _ = _episodes(eval_env, policy, np.repeat(mu[None], s.eval_episodes, 0), norm)
+        eval_env.close()
+        return summary(s, "cem", rets, frames=frames)
 
     def checkpoint() -> None:
-        _atomic_save(
+        save_checkpoint(
             {
                 "generation": gen,
                 "frames": frames,
@@ -148,6 +149,9 @@ def run_cem(cfg: Any, s: Any) -> dict[str, Any]:
             ckpt_path,
         )
 
+    if ck is None:
+        checkpoint()  # the run can resume from its first moment
+    logger = opened.open_logger(s, resume_from=gen if ck is not None else None)
     last = None
     while frames < s.total_frames:
         t0 = time.perf_counter()
@@ -160,10 +164,15 @@ def run_cem(cfg: Any, s: Any) -> dict[str, Any]:
         elite = theta[np.argsort(-returns)[: c.elites]]
         mu, sigma = elite.mean(0), elite.std(0)
         gen += 1
-        frames += int(lengths.sum())
+        before, frames = frames, frames + int(lengths.sum())
         dt = time.perf_counter() - t0
         elapsed += dt
         last = float(returns.mean())
+        eval_mean = None
+        if evals.due(before, frames, last=frames >= s.total_frames):
+            result = evaluate_mean()
+            evals.record(gen, frames, result, final=frames >= s.total_frames)
+            eval_mean = result["mean"]
         logger.log(
             {
                 "iteration": gen,
@@ -173,18 +182,19 @@ def run_cem(cfg: Any, s: Any) -> dict[str, Any]:
                 "charts/episodic_length": float(lengths.mean()),
                 "charts/episodes": c.population,
                 "charts/SPS": lengths.sum() / dt,
+                "eval/return_mean": eval_mean,
                 "time/collect": dt,
                 "time/update": 0.0,
             }
         )
         est = max(gen, math.ceil(s.total_frames / max(1, frames / gen)))
-        _progress(gen, est, frames, lengths.sum() / dt, last)
+        if s.progress:
+            metric_log.print_progress(gen, est, frames, lengths.sum() / dt, last)
         if gen % s.checkpoint_every == 0 or frames >= s.total_frames:
             checkpoint()
-    sys.stderr.write("\n")
+    if s.progress:
+        sys.stderr.write("\n")
     env.close()
 
-    eval_env = batched_env(s, s.eval_episodes, seed=s.seed + 10_000)
-    rets, _, _ = _episodes(eval_env, policy, np.repeat(mu[None], s.eval_episodes, 0), norm)
-    eval_env.close()
-    return finish_run(run_dir, summary(s, "cem", rets, frames=frames), logger)
+    result = evals.final(frames, evaluate_mean)
+    return finish_run(run_dir, result, logger, evals, iteration=gen)

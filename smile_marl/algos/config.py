@@ -7,17 +7,24 @@ ValueError that names the key and the allowed values for anything wrong, before 
 from __future__ import annotations
 
 import dataclasses
+import difflib
+import importlib.util
 import math
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["LOGGERS", "LOSSES", "TrainSettings", "derive"]
+__all__ = ["LOGGERS", "LOSSES", "SEED_MAX", "TrainSettings", "check_known_keys", "derive"]
 
 LOGGERS = ("wandb", "tensorboard", "csv", "none")
 CRITICS = ("decentralized", "centralized")
 ACTIVATIONS = ("tanh", "relu", "elu")
 DEVICES = ("auto", "cpu", "cuda")
 LOSSES = ("ppo", "a2c", "reinforce", "cem", "ddpg")  # algo.loss: the learning rule
+LOGGER_PACKAGES = {"wandb": "wandb", "tensorboard": "tensorboard"}  # backend: the module it needs
+SEED_MAX = 2**31 - 1
+# Subtrees whose keys are checked elsewhere: the robot's arguments (by the env), the DoI
+# method's (by its config dataclass).
+FREE_KEYS = ("env.kwargs", "doi.kwargs")
 
 
 @dataclass(frozen=True)
@@ -59,8 +66,11 @@ class TrainSettings:
     share_params: bool
     init_log_std: float
     eval_episodes: int
-    eval_every: int
+    eval_every: int  # frames between periodic evaluations (0: only the final one)
     checkpoint_every: int
+    resume: bool = False
+    overwrite: bool = False
+    progress: bool = True
     # derived
     steps_per_batch: int = field(default=0)
     iterations: int = field(default=0)
@@ -76,6 +86,26 @@ def _int(cfg: Any, key: str, minimum: int = 1) -> int:
     if not isinstance(value, int) or isinstance(value, bool) or value < minimum:
         _fail(key, f"an int >= {minimum}", value)
     return int(value)
+
+
+def _bool(cfg: Any, key: str, default: bool | None = None) -> bool:
+    """A boolean setting: ``true`` or ``false`` only (``no``, ``"false"``, 0 are errors)."""
+    try:
+        value = _get(cfg, key)
+    except ValueError:
+        if default is None:
+            raise
+        return default
+    if not isinstance(value, bool):
+        hint = ""
+        if isinstance(value, (str, int)) and str(value).lower() in _FALSY | _TRUTHY:
+            hint = f"; write {key}={'true' if str(value).lower() in _TRUTHY else 'false'}"
+        raise ValueError(f"config {key}: expected a boolean (true or false), got {value!r}{hint}")
+    return value
+
+
+_TRUTHY = {"yes", "y", "on", "1", "true", "t"}
+_FALSY = {"no", "n", "off", "0", "false", "f"}
 
 
 def _widths(cfg: Any, key: str) -> tuple[int, ...]:
@@ -117,14 +147,14 @@ def _choice(cfg: Any, key: str, allowed: tuple[str, ...] | list[str]) -> str:
 
 def _threads(cfg: Any) -> int:
     """``threads``: ``auto`` (all cores) or a positive int; configs without it: ``auto``."""
-    import os
+    from smile_marl.cpus import available_cpus
 
     try:
         value = _get(cfg, "threads")
     except ValueError:
         value = "auto"
     if value == "auto":
-        return os.cpu_count() or 1
+        return available_cpus()
     if not isinstance(value, int) or isinstance(value, bool) or value < 1:
         _fail("threads", "'auto' or a positive int", value)
     return int(value)
@@ -164,9 +194,17 @@ def derive(cfg: Any) -> TrainSettings:
         device = "cuda" if torch.cuda.is_available() else "cpu"
     elif device == "cuda" and not torch.cuda.is_available():
         _fail("device", "'auto' or 'cpu' (no CUDA device is available)", "cuda")
-    logger = dict(_plain(_get(cfg, "logger")))
-    if logger.get("backend") not in LOGGERS:
-        _fail("logger", f"one of {list(LOGGERS)}", logger.get("backend"))
+    logger = _plain(_get(cfg, "logger"))
+    if not isinstance(logger, dict) or logger.get("backend") not in LOGGERS:
+        got = logger.get("backend") if isinstance(logger, dict) else logger
+        _fail("logger", f"one of {list(LOGGERS)}", got)
+    logger = dict(logger)
+    package = LOGGER_PACKAGES.get(logger["backend"])
+    if package is not None and importlib.util.find_spec(package) is None:
+        raise ValueError(
+            f"config logger: backend {logger['backend']} needs the {package} package, which is "
+            f"not installed (pip install {package}); or use logger=csv"
+        )
     hidden = _widths(cfg, "algo.model.hidden")
 
     num_envs = _int(cfg, "algo.num_envs")
@@ -182,8 +220,8 @@ def derive(cfg: Any) -> TrainSettings:
     if total < frames:
         _fail("total_frames", f">= algo.frames_per_batch={frames} (one iteration)", total)
     seed = _get(cfg, "seed")
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        _fail("seed", "a non-negative int", seed)
+    if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed <= SEED_MAX:
+        _fail("seed", f"an int in [0, {SEED_MAX}]", seed)
 
     view = _choice(cfg, "env.view", ("joints", "robot"))
     if view == "robot" and method != "none":
@@ -218,22 +256,25 @@ def derive(cfg: Any) -> TrainSettings:
         epochs=_int(cfg, "algo.epochs"),
         minibatch_size=minibatch,
         lr=_num(cfg, "algo.lr"),
-        anneal_lr=bool(_get(cfg, "algo.anneal_lr")),
+        anneal_lr=_bool(cfg, "algo.anneal_lr"),
         max_grad_norm=_num(cfg, "algo.max_grad_norm"),
         clip_epsilon=_num(cfg, "algo.clip_epsilon", high=1.0),
         entropy_coeff=_num(cfg, "algo.entropy_coeff", open_low=False),
         critic_coeff=_num(cfg, "algo.critic_coeff", open_low=False),
         lmbda=_num(cfg, "algo.lmbda", high=1.0, open_low=False),
-        normalize_advantage=bool(_get(cfg, "algo.normalize_advantage")),
-        normalize_observations=bool(_get(cfg, "algo.normalize_observations")),
-        scale_rewards=bool(_get(cfg, "algo.scale_rewards")),
+        normalize_advantage=_bool(cfg, "algo.normalize_advantage"),
+        normalize_observations=_bool(cfg, "algo.normalize_observations"),
+        scale_rewards=_bool(cfg, "algo.scale_rewards"),
         hidden=hidden,
         activation=_choice(cfg, "algo.model.activation", ACTIVATIONS),
-        share_params=bool(_get(cfg, "algo.model.share_params")),
+        share_params=_bool(cfg, "algo.model.share_params"),
         init_log_std=_num(cfg, "algo.model.init_log_std", low=-math.inf),
         eval_episodes=_int(cfg, "algo.eval.episodes"),
         eval_every=_int(cfg, "algo.eval.every", minimum=0),
         checkpoint_every=_int(cfg, "algo.checkpoint_every"),
+        resume=_bool(cfg, "resume", default=False),
+        overwrite=_bool(cfg, "overwrite", default=False),
+        progress=_bool(cfg, "progress", default=True),
         steps_per_batch=frames // num_envs,
         iterations=math.ceil(total / frames),
         minibatches=frames // minibatch,
@@ -259,3 +300,63 @@ def derive(cfg: Any) -> TrainSettings:
     except ValueError as err:
         raise ValueError(f"config doi.kwargs: {err}") from None
     return settings
+
+
+def _leaves(d: Any, prefix: str = "") -> list[str]:
+    out: list[str] = []
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict) and v and key not in FREE_KEYS:
+            out += _leaves(v, f"{key}.")
+        else:
+            out.append(key)
+    return out
+
+
+def known_keys() -> set[str]:
+    """Every setting the config tree defines: config.yaml's top-level keys and the keys of every
+    option of the ``env``, ``doi``, ``algo`` and ``logger`` groups."""
+    import yaml
+
+    from smile_marl.algos.train import CONFIG_DIR
+
+    top = yaml.safe_load((CONFIG_DIR / "config.yaml").read_text())
+    keys = {k for k in top if k not in ("defaults", "hydra")}
+    for group in ("env", "doi", "algo", "logger"):
+        for path in sorted((CONFIG_DIR / group).glob("*.yaml")):
+            data = yaml.safe_load(path.read_text()) or {}
+            data.pop("defaults", None)
+            keys |= set(_leaves(data, f"{group}."))
+    return keys
+
+
+def _initials(name: str) -> str:
+    return "".join(part[0] for part in name.split("_") if part)
+
+
+def check_known_keys(cfg: Any) -> None:
+    """A ValueError for the first setting no config group defines (``+algo.learning_rate=1``),
+    with the close matches; the subtrees in :data:`FREE_KEYS` are checked by their owners."""
+    plain = _plain(cfg)
+    if not isinstance(plain, dict):
+        return
+    known = known_keys()
+    for key in _leaves(plain):
+        if key in known or any(key.startswith(f"{free}.") for free in FREE_KEYS):
+            continue
+        section = key.rsplit(".", 1)[0] + "." if "." in key else ""
+        siblings = sorted(
+            k for k in known if k.startswith(section) and "." not in k[len(section) :]
+        )
+        last = key.rsplit(".", 1)[-1]
+        # close matches among the same section's keys first (and abbreviations: lr for
+        # learning_rate), then anywhere
+        names = {k.rsplit(".", 1)[-1]: k for k in siblings}
+        close = [names[n] for n in difflib.get_close_matches(last, list(names), n=3, cutoff=0.6)]
+        close += [k for k in siblings if k.rsplit(".", 1)[-1] == _initials(last) and k not in close]
+        if not close:
+            close = difflib.get_close_matches(key, sorted(known), n=3, cutoff=0.75)
+        hint = f"; did you mean {' or '.join(close)}?" if close else ""
+        if not close and siblings:
+            hint = f"; {section.rstrip('.') or 'the top level'} has {siblings}"
+        raise ValueError(f"config {key}: unknown setting{hint}")

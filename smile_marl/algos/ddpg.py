@@ -45,7 +45,7 @@ class DDPGSettings:
 
 
 def ddpg_settings(cfg: Any) -> DDPGSettings:
-    """``algo.ddpg.*``, validated; a ValueError names the key."""
+    """``algo.ddpg.*``, validated before any work starts; a ValueError names the key."""
     from smile_marl.algos.config import _get, _int, _widths
 
     def integer(key: str, low: int) -> int:
@@ -209,16 +209,15 @@ class _Buffer:
         self.size, self.pos = n, st["pos"]
 
 
-def run_ddpg(cfg: Any, s: Any) -> dict[str, Any]:
-    """Train with DDPG (``algo.loss=ddpg``); the run dir as ``smile-train``'s."""
+def run_ddpg(opened: Any, s: Any, d: DDPGSettings) -> dict[str, Any]:
+    """Train with DDPG (``algo.loss=ddpg``) in the run dir ``opened`` (``smile-train``'s)."""
     import torch
 
+    from smile_marl.algos import logging as metric_log
+    from smile_marl.algos.checkpoint import save_checkpoint
     from smile_marl.algos.episodes import batched_env, finish_run, play_episodes, summary
-    from smile_marl.algos.logging import MetricLogger
-    from smile_marl.algos.train import _atomic_save, _progress, prepare_run_dir
 
-    d = ddpg_settings(cfg)  # before anything is written
-    run_dir, ckpt_path, resolved = prepare_run_dir(cfg, s)
+    run_dir, ckpt_path, resolved = opened.run_dir, opened.checkpoint_path, opened.resolved
     torch.set_num_threads(s.threads)
     torch.manual_seed(s.seed)
     env = batched_env(s, d.num_envs, seed=s.seed)
@@ -230,13 +229,10 @@ def run_ddpg(cfg: Any, s: Any) -> dict[str, Any]:
     buffer = _Buffer(min(d.buffer_size, s.total_frames), S, A)
     gen = torch.Generator().manual_seed(s.seed + 1)
     rng = np.random.default_rng(s.seed)
-    logger = MetricLogger(
-        run_dir, s.logger, run_name=run_dir.name, config=resolved, resume=bool(cfg.resume)
-    )
     frames, it, elapsed = 0, 0, 0.0
     env.reset()
-    if cfg.resume:
-        ck = torch.load(ckpt_path, weights_only=False)
+    ck = opened.checkpoint
+    if ck is not None:
         loss.load_state_dict(ck["loss"])
         learner.actor_optim.load_state_dict(ck["actor_optim"])
         learner.critic_optim.load_state_dict(ck["critic_optim"])
@@ -246,10 +242,22 @@ def run_ddpg(cfg: Any, s: Any) -> dict[str, Any]:
         rng.bit_generator.state = ck["numpy_rng"]
         torch.set_rng_state(ck["torch_rng"])
         frames, it, elapsed = ck["frames"], ck["iteration"], ck["elapsed"]
-        logger.truncate(it)
+    evals = metric_log.EvalLog(run_dir, s.eval_every, resume_from=it if ck else None)
+
+    def evaluate_actor() -> dict[str, Any]:
+        """The deterministic actor's returns on the held-out evaluation seeds."""
+        eval_env = batched_env(s, s.eval_episodes, seed=s.seed + 10_000)
+
+        def act(state: np.ndarray) -> np.ndarray:
+            with torch.no_grad():
+                return actor_net(torch.as_tensor(state, dtype=torch.float32)).numpy()
+
+        rets, _, _ = play_episodes(eval_env, act)
+        eval_env.close()
+        return summary(s, "ddpg", rets, frames=frames)
 
     def checkpoint() -> None:
-        _atomic_save(
+        save_checkpoint(
             {
                 "iteration": it,
                 "frames": frames,
@@ -270,6 +278,9 @@ def run_ddpg(cfg: Any, s: Any) -> dict[str, Any]:
             ckpt_path,
         )
 
+    if ck is None:
+        checkpoint()  # the run can resume from its first moment
+    logger = opened.open_logger(s, resume_from=it if ck is not None else None)
     ended_returns: list[float] = []
     ended_lengths: list[int] = []
     losses: dict[str, list[float]] = {"actor": [], "value": []}
@@ -315,6 +326,11 @@ def run_ddpg(cfg: Any, s: Any) -> dict[str, Any]:
             it += 1
             if ended_returns:
                 last = float(np.mean(ended_returns))
+            eval_mean = None
+            if evals.due(frames_row, frames, last=frames >= s.total_frames):
+                result = evaluate_actor()
+                evals.record(it, frames, result, final=frames >= s.total_frames)
+                eval_mean = result["mean"]
             logger.log(
                 {
                     "iteration": it,
@@ -339,25 +355,21 @@ def run_ddpg(cfg: Any, s: Any) -> dict[str, Any]:
                     # and the row's seconds outside the updates (stepping, acting, the buffer)
                     "time/update": update_s / len(losses["value"]) if losses["value"] else None,
                     "time/collect": dt - update_s,
+                    "eval/return_mean": eval_mean,
                 }
             )
             est = math.ceil(s.total_frames / d.log_every)
-            _progress(it, est, frames, (frames - frames_row) / dt, last)
+            if s.progress:
+                metric_log.print_progress(it, est, frames, (frames - frames_row) / dt, last)
             ended_returns, ended_lengths = [], []
             losses = {"actor": [], "value": []}
             update_s = 0.0
             if it % s.checkpoint_every == 0 or frames >= s.total_frames:
                 checkpoint()
             t_row, frames_row = time.perf_counter(), frames
-    sys.stderr.write("\n")
+    if s.progress:
+        sys.stderr.write("\n")
     env.close()
 
-    eval_env = batched_env(s, s.eval_episodes, seed=s.seed + 10_000)
-
-    def act(state: np.ndarray) -> np.ndarray:
-        with torch.no_grad():
-            return actor_net(torch.as_tensor(state, dtype=torch.float32)).numpy()
-
-    rets, _, _ = play_episodes(eval_env, act)
-    eval_env.close()
-    return finish_run(run_dir, summary(s, "ddpg", rets, frames=frames), logger)
+    result = evals.final(frames, evaluate_actor)
+    return finish_run(run_dir, result, logger, evals, iteration=it)

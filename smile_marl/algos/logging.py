@@ -10,12 +10,14 @@ Metric names follow CleanRL's namespaces: ``charts/episodic_return``, ``charts/e
 from __future__ import annotations
 
 import csv
+import json
 import math
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["METRICS", "MetricLogger"]
+__all__ = ["METRICS", "EvalLog", "MetricLogger", "print_progress"]
 
 METRICS = (
     "iteration",
@@ -96,14 +98,21 @@ class MetricLogger:
                 self._tb.add_scalar(k, v, step)
 
     def truncate(self, last_iteration: int) -> None:
-        """On resume: drop rows written after the checkpoint that the run restarts from."""
+        """On resume: drop the rows written after the checkpoint that the run restarts from
+        (and a row torn by a kill); the file is replaced atomically."""
         if not self.path.exists():
             return
         with open(self.path, newline="") as f:
             rows = list(csv.reader(f))
-        keep = [rows[0]] + [r for r in rows[1:] if r and int(r[0]) <= last_iteration]
-        with open(self.path, "w", newline="") as f:
-            csv.writer(f).writerows(keep)
+        if not rows:
+            return
+        header = rows[0]
+        keep = [header] + [
+            r
+            for r in rows[1:]
+            if len(r) == len(header) and r[0].isdigit() and int(r[0]) <= last_iteration
+        ]
+        _replace_lines(self.path, keep, csv_rows=True)
 
     def close(self) -> None:
         if self._wandb is not None:
@@ -122,3 +131,81 @@ def _fmt(v: Any) -> str:
     if isinstance(v, float):
         return f"{v:.6g}"
     return str(v)
+
+
+def _replace_lines(path: Path, lines: list[Any], *, csv_rows: bool = False) -> None:
+    """Rewrite ``path`` with ``lines`` atomically (a temporary file renamed over it)."""
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    with open(tmp, "w", newline="") as f:
+        if csv_rows:
+            csv.writer(f).writerows(lines)
+        else:
+            f.writelines(lines)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+class EvalLog:
+    """Every deterministic evaluation of a run, one JSON line each, in ``run_dir/evals.jsonl``:
+    ``{"iteration", "frames", "final", "mean", "std", "returns": [per episode]}``.
+
+    ``every`` (frames, 0: only the final one): :meth:`due` says whether an iteration that took
+    the run from ``before`` to ``after`` frames crossed a multiple of it.
+    """
+
+    def __init__(self, run_dir: Path, every: int, *, resume_from: int | None = None) -> None:
+        self.path = Path(run_dir) / "evals.jsonl"
+        self.every = int(every)
+        if resume_from is not None and self.path.exists():
+            kept = []
+            for line in self.path.read_text().splitlines(keepends=True):
+                try:
+                    rec = json.loads(line)
+                except ValueError:
+                    continue  # a line torn by a kill
+                if line.endswith("\n") and int(rec.get("iteration", 0)) <= resume_from:
+                    kept.append(line)
+            _replace_lines(self.path, kept)
+        self.last: dict[str, Any] | None = None
+
+    def due(self, before: int, after: int, *, last: bool) -> bool:
+        """Evaluate now: a multiple of ``every`` frames was passed, or (``every`` > 0) the run's
+        last iteration, whose evaluation is then the final one."""
+        if self.every <= 0:
+            return False
+        return last or after // self.every > before // self.every
+
+    def record(self, iteration: int, frames: int, summary: dict[str, Any], *, final: bool) -> None:
+        rec = {
+            "iteration": iteration,
+            "frames": frames,
+            "final": final,
+            "mean": summary["mean"],
+            "std": summary["std"],
+            "returns": summary["returns"],
+        }
+        with open(self.path, "a") as f:
+            f.write(json.dumps(rec) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+        self.last = {**summary, "iteration": iteration}
+
+    def final(self, frames: int, evaluate: Any) -> dict[str, Any]:
+        """The run's final evaluation: the last iteration's, if it evaluated at ``frames``,
+        else ``evaluate()`` (the summary :meth:`record` keeps, without its iteration)."""
+        if self.last is not None and self.last["frames"] == frames:
+            return {k: v for k, v in self.last.items() if k != "iteration"}
+        return evaluate()
+
+
+def print_progress(it: int, total: int, frames: int, sps: float, ret: float | None) -> None:
+    """The one-line progress bar on stderr (``progress=false`` turns it off)."""
+    width = 24
+    done = int(width * it / total)
+    r = "n/a" if ret is None or not math.isfinite(ret) else f"{ret:8.1f}"
+    sys.stderr.write(
+        f"\r[{'#' * done}{'.' * (width - done)}] {it}/{total} frames={frames:,} "
+        f"SPS={sps:,.0f} return={r}"
+    )
+    sys.stderr.flush()

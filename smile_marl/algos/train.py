@@ -18,9 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
-import json
 import math
-import os
 import random
 import sys
 import time
@@ -29,7 +27,9 @@ from typing import Any
 
 import numpy as np
 
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
+# The Hydra config tree ships inside the package (package data), so that a wheel trains; the
+# repository's top-level ``configs`` is a link to it.
+CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
 
 __all__ = ["CONFIG_DIR", "main", "run"]
 
@@ -98,124 +98,58 @@ def _carrier(collector: Any) -> Any:
     return carrier
 
 
-def _atomic_save(obj: Any, path: Path) -> None:
-    import torch
-
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with open(tmp, "wb") as f:
-        torch.save(obj, f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
 def _explained_variance(value: Any, target: Any) -> float:
     var = float(target.var())
     return float("nan") if var == 0 else 1.0 - float((target - value).var()) / var
 
 
-def _run_dir(cfg: Any, s: Any) -> Path:
-    if cfg.run_dir:
-        return Path(str(cfg.run_dir)).expanduser().resolve()
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    return Path("runs").resolve() / f"{s.env_name}__{s.method}__{s.seed}__{stamp}"
-
-
-def _plot(run_dir: Path) -> None:
-    import csv
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    with open(run_dir / "metrics.csv", newline="") as f:
-        rows = [r for r in csv.DictReader(f) if r["charts/episodic_return"]]
-    fig, ax = plt.subplots(figsize=(6, 3.5))
-    if rows:
-        ax.plot(
-            [float(r["frames"]) for r in rows],
-            [float(r["charts/episodic_return"]) for r in rows],
-            label="training episodes",
-        )
-    ev = run_dir / "eval.json"
-    if ev.exists():
-        e = json.loads(ev.read_text())
-        ax.errorbar([e["frames"]], [e["mean"]], yerr=[e["std"]], fmt="o", label="final eval")
-    ax.set_xlabel("frames")
-    ax.set_ylabel("episodic return")
-    ax.set_title(run_dir.name, fontsize=8)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(run_dir / "learning_curve.png", dpi=120)
-    plt.close(fig)
-
-
-def _progress(it: int, total: int, frames: int, sps: float, ret: float | None) -> None:
-    width = 24
-    done = int(width * it / total)
-    r = "n/a" if ret is None or not math.isfinite(ret) else f"{ret:8.1f}"
-    sys.stderr.write(
-        f"\r[{'#' * done}{'.' * (width - done)}] {it}/{total} frames={frames:,} "
-        f"SPS={sps:,.0f} return={r}"
-    )
-    sys.stderr.flush()
-
-
 # -- the run -----------------------------------------------------------------------------------
-def prepare_run_dir(cfg: Any, s: Any) -> tuple[Path, Path, dict[str, Any]]:
-    """The run dir (made), its checkpoint path and the resolved config (saved on a new run);
-    a ValueError for ``resume=true`` without a checkpoint or a new run over an old one."""
-    from omegaconf import OmegaConf
-
-    run_dir = _run_dir(cfg, s)
-    ckpt_path = run_dir / "checkpoint.pt"
-    if cfg.resume:
-        if not ckpt_path.exists():
-            raise ValueError(f"config resume=true: no checkpoint at {ckpt_path}")
-        saved_path = run_dir / "config.yaml"
-        if saved_path.exists():  # a resumed run continues the run it was, nothing else
-            saved = OmegaConf.load(saved_path)
-            for key in ("total_frames", "seed", "env.id", "doi.method"):
-                was, now = OmegaConf.select(saved, key), OmegaConf.select(cfg, key)
-                if was is not None and was != now:
-                    raise ValueError(
-                        f"config {key}: the run in {run_dir} was started with {was!r}, got "
-                        f"{now!r}; resume=true continues a run with its own settings"
-                    )
-    elif ckpt_path.exists():
-        raise ValueError(
-            f"config run_dir: {run_dir} already holds a run (checkpoint.pt); pass resume=true "
-            "to continue it or choose another run_dir"
-        )
-    run_dir.mkdir(parents=True, exist_ok=True)
-    resolved = OmegaConf.to_container(cfg, resolve=True)
-    if not cfg.resume:
-        OmegaConf.save(cfg, run_dir / "config.yaml", resolve=True)
-    return run_dir, ckpt_path, resolved
-
-
 def run(cfg: Any) -> dict[str, Any]:
-    """Train with the composed config ``cfg``; returns the final evaluation summary."""
-    from smile_marl.algos.config import derive
+    """Train with the composed config ``cfg``; returns the final evaluation summary.
 
-    s = derive(cfg)  # every config error is raised here, before any work starts
+    Every config error is a ValueError raised before any work starts; the run dir is then
+    opened for this process alone (:func:`smile_marl.algos.run_dir.open_run`: lock, no
+    overwriting, a resume checked against the saved run) and released at the end."""
+    from smile_marl.algos.config import check_known_keys, derive
+    from smile_marl.algos.run_dir import open_run
+
+    check_known_keys(cfg)
+    s = derive(cfg)
+    start = _learning_rule(cfg, s)  # its own settings validated too, before the run dir opens
+    opened = open_run(cfg, s)
+    try:
+        return start(opened)
+    finally:
+        opened.lock.release()
+
+
+def _learning_rule(cfg: Any, s: Any) -> Any:
+    """``run(opened)`` for the config's learning rule, its settings validated."""
     if s.loss == "cem":
-        from smile_marl.algos.cem import run_cem
+        from smile_marl.algos.cem import cem_settings, run_cem
 
-        return run_cem(cfg, s)
+        c = cem_settings(cfg)
+        return lambda opened: run_cem(opened, s, c)
     if s.loss == "ddpg":
-        from smile_marl.algos.ddpg import run_ddpg
+        from smile_marl.algos.ddpg import ddpg_settings, run_ddpg
 
-        return run_ddpg(cfg, s)
+        d = ddpg_settings(cfg)
+        return lambda opened: run_ddpg(opened, s, d)
+    return lambda opened: _run_on_policy(opened, s)
+
+
+def _run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
+    """PPO, A2C or REINFORCE (TorchRL's losses) in the run dir ``opened``."""
     import torch
     from torchrl.collectors import Collector
 
+    from smile_marl.algos import logging as metric_log
     from smile_marl.algos.build import base_env, build_modules, make_training_env
-    from smile_marl.algos.logging import MetricLogger
+    from smile_marl.algos.checkpoint import save_checkpoint
+    from smile_marl.algos.episodes import finish_run
     from smile_marl.coordination import doi_diagnostics
 
-    run_dir, ckpt_path, resolved = prepare_run_dir(cfg, s)
+    run_dir, ckpt_path, resolved = opened.run_dir, opened.checkpoint_path, opened.resolved
 
     torch.set_num_threads(s.threads)
     torch.manual_seed(s.seed)
@@ -253,13 +187,10 @@ def run(cfg: Any) -> dict[str, Any]:
     )
     scaler = RewardScaler(s.num_envs, s.gamma)
     perm_gen = torch.Generator().manual_seed(s.seed + 1)
-    logger = MetricLogger(
-        run_dir, s.logger, run_name=run_dir.name, config=resolved, resume=bool(cfg.resume)
-    )
 
     start_it, frames, elapsed = 0, 0, 0.0
-    if cfg.resume:
-        ck = torch.load(ckpt_path, weights_only=False)
+    ck = opened.checkpoint
+    if ck is not None:
         mods.policy.load_state_dict(ck["policy"])
         mods.critic.load_state_dict(ck["critic"])
         loss.load_state_dict(ck["loss"])
@@ -277,12 +208,12 @@ def run(cfg: Any) -> dict[str, Any]:
         np.random.set_state(ck["numpy_rng"])  # noqa: NPY002 - restores the global RNG
         random.setstate(ck["python_rng"])
         start_it, frames, elapsed = ck["iteration"], ck["frames"], ck["elapsed"]
-        logger.truncate(start_it)
         if collect_policy is not mods.policy:
             collect_policy.load_state_dict(mods.policy.state_dict())
+    evals = metric_log.EvalLog(run_dir, s.eval_every, resume_from=start_it if ck else None)
 
     def checkpoint(iteration: int) -> None:
-        _atomic_save(
+        save_checkpoint(
             {
                 "iteration": iteration,
                 "frames": frames,
@@ -308,6 +239,9 @@ def run(cfg: Any) -> dict[str, Any]:
             ckpt_path,
         )
 
+    if ck is None:
+        checkpoint(0)  # the run can resume from its first moment: its dir is never left bare
+    logger = opened.open_logger(s, resume_from=start_it if ck is not None else None)
     batches = iter(collector)
     last_return: float | None = None
     for it in range(start_it, s.iterations):
@@ -388,6 +322,11 @@ def run(cfg: Any) -> dict[str, Any]:
         if len(ended):
             last_return = float(ended.float().mean())
         sps = batch.numel() / (time.perf_counter() - t0)
+        eval_mean = None
+        if evals.due(frames - batch.numel(), frames, last=it + 1 == s.iterations):
+            result = evaluate(mods.policy, env, s, frames=frames)
+            evals.record(it + 1, frames, result, final=it + 1 == s.iterations)
+            eval_mean = result["mean"]
         logger.log(
             {
                 "iteration": it + 1,
@@ -409,19 +348,21 @@ def run(cfg: Any) -> dict[str, Any]:
                 "doi/links": doi_stats["links"],
                 "doi/prediction_error": pred_error if has_predictor else None,
                 "doi/alignment_loss": float(np.mean(stats["al"])) if stats["al"] else None,
+                "eval/return_mean": eval_mean,
                 "time/collect": t_collect,
                 "time/update": t_update,
             }
         )
-        _progress(it + 1, s.iterations, frames, sps, last_return)
+        if s.progress:
+            metric_log.print_progress(it + 1, s.iterations, frames, sps, last_return)
         if (it + 1) % s.checkpoint_every == 0 or it + 1 == s.iterations:
             checkpoint(it + 1)
-    sys.stderr.write("\n")
+    if s.progress:
+        sys.stderr.write("\n")
     collector.shutdown()
 
-    from smile_marl.algos.episodes import finish_run
-
-    return finish_run(run_dir, evaluate(mods.policy, env, s, frames=frames), logger)
+    result = evals.final(frames, lambda: evaluate(mods.policy, env, s, frames=frames))
+    return finish_run(run_dir, result, logger, evals, iteration=s.iterations)
 
 
 def evaluate(policy: Any, train_env: Any, s: Any, *, frames: int) -> dict[str, Any]:
@@ -462,21 +403,50 @@ def main() -> None:
     """The ``smile-train`` console script (Hydra: ``smile-train key=value …``, ``--help``)."""
     if not CONFIG_DIR.is_dir():
         raise SystemExit(
-            f"smile-train: no configs/ folder at {CONFIG_DIR}; install smile_marl from a checkout "
-            "with `pip install -e .` (the configs live beside the package)"
+            f"smile-train: no configs/ folder at {CONFIG_DIR}: this smile_marl was installed "
+            "without its package data; reinstall it (pip install smile-marl[torchrl])"
         )
     import hydra
 
+    from smile_marl.errors import exit_on_user_error
+
+    args = sys.argv[1:]
+    if not any(a.startswith("-") for a in args):  # a plain run (not --help, --cfg, -m, …)
+        with exit_on_user_error("smile-train"):
+            _compose_or_say_why([a for a in args if not a.lstrip("+~").startswith("hydra.")])
     hydra.main(config_path=str(CONFIG_DIR), config_name="config", version_base=None)(_hydra_run)()
 
 
-def _hydra_run(cfg: Any) -> None:
+def _compose_or_say_why(overrides: list[str]) -> None:
+    """Compose the config as Hydra will, so that its errors (an unknown group option, a key
+    without ``+``, an override it cannot parse) are one line like ours, not Hydra's report."""
+    from hydra import compose, initialize_config_dir
+    from hydra.errors import HydraException
+
     try:
+        with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
+            compose("config", overrides=overrides)
+    except HydraException as err:
+        lines = [ln.strip() for ln in str(err).splitlines() if ln.strip()]
+        if "Config search path:" in lines:  # an unknown option: keep the options, not the path
+            lines = lines[: lines.index("Config search path:")]
+        parts: list[str] = []
+        for ln in (ln for ln in lines if not ln.startswith("See https://")):
+            if parts and parts[-1].endswith(":"):  # a list under a heading: one item per line
+                parts[-1] += f" {ln}"
+            elif parts and ": " in parts[-1] and parts[-1].split(": ")[0].startswith("Available"):
+                parts[-1] += f", {ln}"
+            else:
+                parts.append(ln.rstrip("."))
+        text = "; ".join(parts).replace("In 'config': ", "")
+        raise ValueError(f"config: {text}") from None
+
+
+def _hydra_run(cfg: Any) -> None:
+    from smile_marl.errors import exit_on_user_error
+
+    with exit_on_user_error("smile-train"):
         run(cfg)
-    except ValueError as err:
-        if str(err).startswith("config "):
-            raise SystemExit(f"smile-train: {err}") from None
-        raise
 
 
 if __name__ == "__main__":

@@ -115,12 +115,13 @@ def load_trained(run_dir: str | Path, *, checkpoint: str | Path | None = None) -
             the policy the config builds.
     """
     import torch
-    from omegaconf import OmegaConf
 
     import smile_marl
+    from smile_marl.algos.checkpoint import load_checkpoint
     from smile_marl.algos.config import derive
     from smile_marl.algos.normalization import RunningNorm
     from smile_marl.algos.ppo import build_ppo
+    from smile_marl.algos.run_dir import read_config
 
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
@@ -136,20 +137,20 @@ def load_trained(run_dir: str | Path, *, checkpoint: str | Path | None = None) -
             f"run dir {str(run_dir)!r}: no checkpoint at {str(ckpt_path)!r}; train first "
             "(smile-train run_dir=...) or pass the checkpoint's path"
         )
-    s = derive(_with_defaults(OmegaConf.load(config_path)))
+    try:
+        s = derive(_with_defaults(read_config(config_path)))
+    except ValueError as err:
+        if str(err).startswith("run config "):
+            raise
+        raise ValueError(f"run config {str(config_path)!r}: {err}") from None
     if s.loss in ("cem", "ddpg"):
         raise ValueError(
             f"run dir {str(run_dir)!r}: trained with algo={s.loss}, a whole-robot baseline with "
             "its own networks; load_trained (and smile-explain) read the policies of "
             "algo=ppo, a2c and reinforce"
         )
-    try:
-        ck = torch.load(ckpt_path, map_location="cpu", weights_only=False)
-    except Exception as err:  # noqa: BLE001 - any unreadable file is the same user error
-        raise ValueError(
-            f"checkpoint {str(ckpt_path)!r}: not a smile-train checkpoint ({err})"
-        ) from None
-    if not isinstance(ck, dict) or "policy" not in ck:
+    ck = load_checkpoint(ckpt_path)  # weights_only: a crafted file is refused, never run
+    if "policy" not in ck:
         raise ValueError(f"checkpoint {str(ckpt_path)!r}: not a smile-train checkpoint")
     for key, want in (("env_id", s.env_id), ("method", s.method)):
         got = ck.get(key)
@@ -216,9 +217,10 @@ def load_trained(run_dir: str | Path, *, checkpoint: str | Path | None = None) -
     )
 
 
-def _with_defaults(saved: Any) -> Any:
-    """The saved config on top of today's defaults for its env, doi and algo groups, so a run
-    written before a key existed (e.g. ``env.view``) still loads with that key's default."""
+def _with_defaults(saved: dict[str, Any]) -> Any:
+    """The saved config (plain data) on top of today's defaults for its env, doi and algo groups,
+    so a run written before a key existed (e.g. ``env.view``) still loads with that key's
+    default. The saved values hold no interpolation (:func:`read_config` refuses them)."""
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
     from omegaconf import OmegaConf
@@ -227,9 +229,11 @@ def _with_defaults(saved: Any) -> Any:
 
     if GlobalHydra.instance().is_initialized() or not CONFIG_DIR.is_dir():
         return saved
+    names = (saved["env"].get("name"), saved["doi"].get("method"), saved["algo"].get("loss", "ppo"))
+    if not all(isinstance(n, str) and n.isidentifier() for n in names):
+        return saved  # derive() names what is wrong
+    env_name, method, algo = names  # the algo group is named after its loss
     try:
-        env_name, method = saved.env.name, saved.doi.method
-        algo = saved.algo.get("loss", "ppo")  # the algo group is named after its loss
         with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
             base = compose("config", overrides=[f"env={env_name}", f"doi={method}", f"algo={algo}"])
         OmegaConf.set_struct(base, False)

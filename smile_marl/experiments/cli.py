@@ -18,9 +18,11 @@ import argparse
 from collections import Counter
 from pathlib import Path
 
+from smile_marl.errors import exit_on_user_error
 from smile_marl.experiments.grid import (
     DEFAULT_GRID,
     DEFAULT_METHODS,
+    LEFT_ALONE,
     Grid,
     RunSpec,
     config_changes,
@@ -117,66 +119,72 @@ def main(argv: list[str] | None = None) -> None:
         help="only the runs under --root (default: also keep the runs already published in --out)",
     )
     args = ap.parse_args(argv)
-    try:
-        if args.command == "report":
-            from smile_marl.experiments.report import collect, write_results
+    with exit_on_user_error("smile-grid"):
+        _main(args)
 
-            methods = load_methods(args.methods_file)
-            order = list(methods)
-            grid = load_grid(args.grid)
-            args.root = args.root or grid.root
-            args.out = args.out or grid.results or "docs/results"
-            runs = collect(args.root, published=None if args.fresh else args.out)
-            _warn_other_config(runs, methods)
-            extra = {"title": args.title} if args.title else {}
-            if args.source:
-                extra["source"] = args.source
-            text = write_results(
-                runs, args.out, methods_order=order, curve_methods=grid.methods, **extra
-            )
-            print(text)
-            print(f"smile-grid: results in {Path(args.out)}")
+
+def _main(args: argparse.Namespace) -> None:
+    if args.command == "report":
+        from smile_marl.experiments.report import collect, write_results
+
+        methods = load_methods(args.methods_file)
+        order = list(methods)
+        grid = load_grid(args.grid)
+        args.root = args.root or grid.root
+        args.out = args.out or grid.results or "docs/results"
+        runs = collect(args.root, published=None if args.fresh else args.out)
+        _warn_other_config(runs, methods)
+        extra = {"title": args.title} if args.title else {}
+        if args.source:
+            extra["source"] = args.source
+        text = write_results(
+            runs, args.out, methods_order=order, curve_methods=grid.methods, **extra
+        )
+        print(text)
+        print(f"smile-grid: results in {Path(args.out)}")
+        return
+    if args.command == "stop":
+        root = Path(args.root) if args.root else load_grid(args.grid).root
+        pids = request_stop(root, now=args.now)
+        if not pids:
+            print(f"smile-grid: no grid is running in {root}")
             return
-        if args.command == "stop":
-            root = Path(args.root) if args.root else load_grid(args.grid).root
-            pids = request_stop(root, now=args.now)
-            if not pids:
-                print(f"smile-grid: no grid is running in {root}")
-                return
-            what = "stopping now" if args.now else "to stop when their running runs end"
-            print(
-                f"smile-grid: {len(pids)} grid(s) in {root} {what}: pid {', '.join(map(str, pids))}"
-            )
-            return
-        grid, runs = _plan(args)
-        if args.command == "status":
-            for r in runs:
-                state, note = r.state(), ""
-                if state == "partial":  # how far it got
-                    note = f"  {r.frames_logged() or 0:,}/{r.frames:,} frames"
-                if r.running_elsewhere():
-                    note += "  (running)"
-                print(f"{state:12s} {r.name}{note}")
-            done = sum(r.finished for r in runs)
-            print(f"smile-grid: {done}/{len(runs)} done in {grid.root}")
-            return
-        try:
-            outcome = run_grid(runs, jobs=args.jobs, threads=args.threads)
-        except KeyboardInterrupt:
-            raise SystemExit(130) from None
-        skipped = ("done", "running elsewhere", "other budget", "other config", "stopped")
-        failed = [k for k, v in outcome.items() if v not in skipped]
-        if failed:
-            raise SystemExit(f"smile-grid: {len(failed)} run(s) failed: {failed}; see their .log")
-        done = sum(v == "done" for v in outcome.values())
-        if done == len(outcome):
-            print(f"smile-grid: all {len(outcome)} runs done in {grid.root}")
-            return
-        left = Counter(v for v in outcome.values() if v != "done")
-        why = ", ".join(f"{n} {v}" for v, n in sorted(left.items()))
-        print(f"smile-grid: {done}/{len(outcome)} runs done in {grid.root}; not run: {why}")
-    except ValueError as err:
-        raise SystemExit(f"smile-grid: {err}") from None
+        what = "stopping now" if args.now else "to stop when their running runs end"
+        print(f"smile-grid: {len(pids)} grid(s) in {root} {what}: pid {', '.join(map(str, pids))}")
+        return
+    grid, runs = _plan(args)
+    if args.command == "status":
+        for r in runs:
+            state, note = r.state(), ""
+            if state == "partial":  # how far it got
+                note = f"  {r.frames_logged() or 0:,}/{r.frames:,} frames"
+            who = r.holder() if r.run_dir.is_dir() else None
+            if who is not None:
+                note += f"  (running: {who})"
+            elif state in LEFT_ALONE:
+                note += "  (left alone: move the run dir away to run it)"
+            print(f"{state:13s} {r.name}{note}")
+        done = sum(r.finished for r in runs)
+        print(f"smile-grid: {done}/{len(runs)} done in {grid.root}")
+        return
+    try:
+        outcome = run_grid(runs, jobs=args.jobs, threads=args.threads)
+    except KeyboardInterrupt:
+        raise SystemExit(130) from None
+    skipped = ("done", "running elsewhere", "stopped", *LEFT_ALONE)
+    failed = [k for k, v in outcome.items() if v not in skipped]
+    alone = [f"{k} ({v})" for k, v in outcome.items() if v in LEFT_ALONE]
+    if alone:
+        print(f"smile-grid: left alone (move their run dirs away to run them): {', '.join(alone)}")
+    if failed:
+        raise SystemExit(f"smile-grid: {len(failed)} run(s) failed: {failed}; see their .log")
+    done = sum(v == "done" for v in outcome.values())
+    if done == len(outcome):
+        print(f"smile-grid: all {len(outcome)} runs done in {grid.root}")
+        return
+    left = Counter(v for v in outcome.values() if v != "done")
+    why = ", ".join(f"{n} {v}" for v, n in sorted(left.items()))
+    print(f"smile-grid: {done}/{len(outcome)} runs done in {grid.root}; not run: {why}")
 
 
 if __name__ == "__main__":

@@ -11,17 +11,23 @@ A grid is a YAML file (``configs/grid/paper.yml``)::
     method_frames: {ddpg: 300000}   # a smaller budget for a method, stated in the results
     method_envs: {ppo_lr1e-2: [halfcheetah]}  # a method on these robots only
     results: docs/results      # published results: runs finished there count as done
+    results_table: final_returns.csv   # the table in it (env, method, seed, frames, return)
 
 and a method is a list of ``smile-train`` overrides (plus optional per-robot overrides) in the
 methods file. :func:`plan` lists the runs with their state: ``done`` (``eval.json`` written for
 the grid's frames), ``published`` (no run dir, but the grid's ``results`` folder, where
 ``smile-grid report`` writes, holds the run's final return at the grid's frames: a fresh checkout
 goes on with what is left instead of rerunning what is committed), ``partial`` (a checkpoint:
-resumed with ``resume=true``) or ``new``.
+resumed with ``resume=true``) or ``new``; a run dir the grid did not finish and cannot resume is
+left alone and reported: ``other budget``, ``other config``, ``no checkpoint`` (run files but no
+checkpoint) or ``unreadable``.
 :func:`run_grid` runs what is not done, ``jobs`` at a time, each a ``smile-train`` process with
 its output in ``<root>/<name>.log``; an interrupted grid (Ctrl-C, a killed machine) loses at most
-the iterations since each run's last checkpoint, and the next ``run_grid`` resumes it. A run
-another live ``smile-grid`` is running (its ``.<run>.lock`` names a live process) is skipped.
+the iterations since each run's last checkpoint, and the next ``run_grid`` resumes it. Before it
+starts a run the grid takes the run dir's lock (:mod:`smile_marl.algos.run_dir`) and hands it to
+the trainer, so a run another live process holds is skipped (``running elsewhere``) and two grids
+on one root never run one run twice. Each trainer dies with its grid (a parent-death signal), so
+a grid killed by SIGKILL leaves no orphan writing its run dir.
 
 A running grid announces itself in ``<root>/.runner.<pid>``; :func:`request_stop` (``smile-grid
 stop``) asks the grids running there to start no new run and to exit when their running runs
@@ -34,6 +40,7 @@ from __future__ import annotations
 import functools
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -54,7 +61,9 @@ __all__ = [
     "run_grid",
 ]
 
+from smile_marl.algos import run_dir as rd
 from smile_marl.algos.train import CONFIG_DIR
+from smile_marl.cpus import available_cpus
 
 DEFAULT_METHODS = CONFIG_DIR / "grid" / "methods.yml"
 DEFAULT_GRID = CONFIG_DIR / "grid" / "paper.yml"
@@ -74,17 +83,13 @@ class RunSpec:
     def name(self) -> str:
         return self.run_dir.name
 
-    @property
-    def lock(self) -> Path:
-        return self.run_dir.parent / f".{self.name}.lock"
+    def holder(self) -> str | None:
+        """Who holds the run dir's lock now (a live trainer or grid), or None."""
+        return rd.holder(self.run_dir)
 
     def running_elsewhere(self) -> bool:
-        """Another live ``smile-grid`` process runs this run (its lock file names a live pid)."""
-        try:
-            pid = int(self.lock.read_text().strip())
-        except (OSError, ValueError):
-            return False
-        return pid != os.getpid() and _pid_alive(pid)  # a dead pid: a stale lock, ignored
+        """Another live process (a trainer, another grid) holds this run dir."""
+        return self.holder() is not None
 
     def frames_logged(self) -> int | None:
         """The frames of the last row of the run dir's ``metrics.csv`` (None: none yet)."""
@@ -101,23 +106,33 @@ class RunSpec:
             return None
 
     def state(self) -> str:
-        """``done``, ``published``, ``partial``, ``new``, ``other budget`` (the run dir holds a
-        run started with another ``total_frames``: left alone, never resumed to this budget) or
-        ``other config`` (the run dir holds a run whose settings differ from what the methods
-        file asks for now: left alone, neither counted as done nor resumed; see
-        :meth:`config_changes`)."""
+        """``done``, ``published``, ``partial``, ``new``, or why the run dir is left alone:
+        ``other budget`` (a run started with another ``total_frames``: never resumed to this
+        budget), ``other config`` (settings that differ from what the methods file asks for now;
+        see :meth:`config_changes`), ``no checkpoint`` (run files but nothing to resume from) or
+        ``unreadable`` (its ``eval.json`` or ``config.yaml`` cannot be read)."""
         ev = self.run_dir / "eval.json"
         if ev.is_file():
             try:
-                frames = json.loads(ev.read_text()).get("frames", 0)
-            except (OSError, ValueError):
-                frames = 0
+                frames = json.loads(ev.read_text())["frames"]
+                if not isinstance(frames, int):
+                    raise ValueError(frames)
+            except (OSError, ValueError, KeyError, TypeError):
+                return "unreadable"
             if frames >= self.frames:
+                if (self.run_dir / "config.yaml").exists() and _saved_config(self.run_dir) is None:
+                    return "unreadable"
                 return "other config" if self.config_changes() else "done"
+            if not (self.run_dir / "checkpoint.pt").is_file():
+                return "other budget"  # a finished run of a smaller budget
         if (self.run_dir / "checkpoint.pt").is_file():
+            if (self.run_dir / "config.yaml").exists() and _saved_config(self.run_dir) is None:
+                return "unreadable"  # (a checkpoint alone carries its config: a resume checks it)
             if self._saved_frames() not in (None, self.frames):
                 return "other budget"
             return "other config" if self.config_changes() else "partial"
+        if rd.run_files(self.run_dir):
+            return "no checkpoint"
         if self.published_frames is not None and self.published_frames >= self.frames:
             return "published"
         return "new"
@@ -145,6 +160,7 @@ class RunSpec:
             f"run_dir={self.run_dir}",
             f"resume={'true' if resume else 'false'}",
             "logger=csv",
+            "progress=false",
             *([f"threads={threads}"] if threads else []),
         ]
 
@@ -158,14 +174,11 @@ def method_overrides(spec: dict[str, Any], env: str) -> tuple[str, ...]:
 
 
 def _saved_config(run_dir: Path) -> dict[str, Any] | None:
-    """The run dir's resolved ``config.yaml`` (None: missing or unreadable)."""
-    from omegaconf import OmegaConf
-
+    """The run dir's resolved ``config.yaml`` as plain data (None: missing or unreadable)."""
     try:
-        saved = OmegaConf.to_container(OmegaConf.load(run_dir / "config.yaml"), resolve=True)
-    except Exception:  # noqa: BLE001 - no readable config: nothing to compare
+        return rd.read_config(run_dir / "config.yaml", sections=False)
+    except ValueError:
         return None
-    return saved if isinstance(saved, dict) else None
 
 
 def config_changes(
@@ -226,56 +239,129 @@ class Grid:
     method_frames: dict[str, int] = field(default_factory=dict)
     method_envs: dict[str, list[str]] = field(default_factory=dict)  # a method on some robots only
     results: Path | None = None  # published results (smile-grid report's --out)
+    results_table: str = "final_returns.csv"  # the table of finished runs in ``results``
 
 
 def _load_yaml(path: Path, what: str) -> Any:
-    from omegaconf import OmegaConf
+    """A grid or methods file as plain data (``yaml.safe_load``); a ValueError naming it."""
+    import yaml
 
     if not path.is_file():
         raise ValueError(f"{what} {str(path)!r}: no such file")
-    return OmegaConf.to_container(OmegaConf.load(path), resolve=True)
+    try:
+        return yaml.safe_load(path.read_text())
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        at = f" at line {mark.line + 1}" if mark is not None else ""
+        problem = getattr(err, "problem", None) or "syntax error"
+        raise ValueError(f"{what} {str(path)!r}: not valid YAML{at} ({problem})") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ValueError(f"{what} {str(path)!r}: unreadable ({err})") from None
+
+
+# A method's name becomes part of a folder name: letters, digits, '_', '.', '-', no '__' (the
+# separator of <env>__<method>__<seed>), never '.' or '..' or a path.
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
+
+
+def check_name(name: Any, what: str) -> str:
+    """``name`` if it is safe as part of a run dir's name, else a ValueError naming ``what``."""
+    text = str(name)
+    if not _NAME.fullmatch(text) or "__" in text or ".." in text:
+        raise ValueError(
+            f"{what} {text!r}: expected letters, digits, '_', '.' and '-' (no path separator, "
+            "no '..', no '__')"
+        )
+    return text
+
+
+def _str_list(raw: Any, where: str, key: str) -> list[str]:
+    if not isinstance(raw, list) or not all(isinstance(v, str) for v in raw):
+        raise ValueError(f"{where}: {key} must be a list of strings, got {raw!r}")
+    return list(raw)
 
 
 def load_methods(path: str | Path = DEFAULT_METHODS) -> dict[str, dict[str, Any]]:
     """The methods file: ``{name: {"overrides": [...], "per_env": {env: [...]}}}``."""
+    where = f"methods file {str(path)!r}"
     raw = _load_yaml(Path(path), "methods file")
     if not isinstance(raw, dict) or not raw:
-        raise ValueError(f"methods file {str(path)!r}: expected a mapping of method names")
+        raise ValueError(f"{where}: expected a mapping of method names")
     methods = {}
-    for name, spec in raw.items():
-        if not isinstance(spec, dict) or not isinstance(spec.get("overrides", []), list):
-            raise ValueError(
-                f"methods file {str(path)!r}: method {name!r} needs 'overrides: [key=value, …]'"
-            )
+    for key, spec in raw.items():
+        name = check_name(key, f"{where}: method")
+        if not isinstance(spec, dict):
+            raise ValueError(f"{where}: method {name!r} needs 'overrides: [key=value, …]'")
+        overrides = _str_list(spec.get("overrides", []), where, f"method {name!r}: overrides")
         per_env = spec.get("per_env") or {}
         if not isinstance(per_env, dict):
-            raise ValueError(f"methods file: method {name!r}: per_env must map env -> overrides")
-        methods[str(name)] = {"overrides": list(spec.get("overrides", [])), "per_env": per_env}
+            raise ValueError(f"{where}: method {name!r}: per_env must map env -> overrides")
+        per_env = {
+            str(e): _str_list(o, where, f"method {name!r}: per_env.{e}") for e, o in per_env.items()
+        }
+        methods[name] = {"overrides": overrides, "per_env": per_env}
     return methods
+
+
+def _int(value: Any, where: str, minimum: int = 0) -> int:
+    if not isinstance(value, int) or isinstance(value, bool) or value < minimum:
+        raise ValueError(f"{where}: expected an int >= {minimum}, got {value!r}")
+    return value
+
+
+def _list(value: Any, where: str, key: str) -> list[Any]:
+    if not isinstance(value, list) or not value:
+        raise ValueError(f"{where}: {key} must be a non-empty list, got {value!r}")
+    return value
 
 
 def load_grid(path: str | Path = DEFAULT_GRID, **changes: Any) -> Grid:
     """Read a grid file; ``changes`` (``envs=``, ``methods=``, ``seeds=``, ``frames=``, ``root=``,
     ``results=``) replace its entries (the command line's options)."""
+    where = f"grid file {str(path)!r}"
     raw = _load_yaml(Path(path), "grid file")
+    if not isinstance(raw, dict):
+        raise ValueError(f"{where}: expected a mapping (root, frames, envs, methods, seeds)")
     raw.update({k: v for k, v in changes.items() if v is not None})
     for key in ("root", "frames", "envs", "methods", "seeds"):
         if key not in raw:
-            raise ValueError(f"grid file {str(path)!r}: missing {key!r}")
-    frames = raw["frames"]
-    if not isinstance(frames, int) or frames < 1:
-        raise ValueError(f"grid frames: expected a positive int, got {frames!r}")
+            raise ValueError(f"{where}: missing {key!r}")
+    frames = _int(raw["frames"], "grid frames", minimum=1)
+    extra = raw.get("extra_seeds") or {}
+    if not isinstance(extra, dict) or not all(
+        isinstance(per, dict) and all(isinstance(v, list) for v in per.values())
+        for per in extra.values()
+    ):
+        raise ValueError(f"{where}: extra_seeds must map env -> method -> [seed, …]")
+    method_frames = raw.get("method_frames") or {}
+    if not isinstance(method_frames, dict):
+        raise ValueError(f"{where}: method_frames must map method -> frames")
     return Grid(
-        root=Path(raw["root"]),
+        root=Path(str(raw["root"])),
         frames=frames,
-        envs=[str(e) for e in raw["envs"]],
-        methods=[str(m) for m in raw["methods"]],
-        seeds=[int(s) for s in raw["seeds"]],
-        extra_seeds=raw.get("extra_seeds") or {},
-        method_frames={str(k): int(v) for k, v in (raw.get("method_frames") or {}).items()},
+        envs=[check_name(e, f"{where}: env") for e in _list(raw["envs"], where, "envs")],
+        methods=[
+            check_name(m, f"{where}: method") for m in _list(raw["methods"], where, "methods")
+        ],
+        seeds=[_int(v, f"{where}: seed") for v in _list(raw["seeds"], where, "seeds")],
+        extra_seeds={
+            str(e): {str(m): [_int(v, f"{where}: extra seed") for v in ss] for m, ss in per.items()}
+            for e, per in extra.items()
+        },
+        method_frames={
+            str(k): _int(v, f"{where}: method_frames.{k}", minimum=1)
+            for k, v in method_frames.items()
+        },
         method_envs=_method_envs(raw.get("method_envs") or {}),
-        results=Path(raw["results"]) if raw.get("results") else None,
+        results=Path(str(raw["results"])) if raw.get("results") else None,
+        results_table=_table_name(raw.get("results_table", "final_returns.csv"), where),
     )
+
+
+def _table_name(name: Any, where: str) -> str:
+    if not isinstance(name, str) or not name.endswith(".csv") or "/" in name or ".." in name:
+        raise ValueError(f"{where}: results_table must be a file name ending in .csv, got {name!r}")
+    return name
 
 
 def _method_envs(raw: Any) -> dict[str, list[str]]:
@@ -284,14 +370,15 @@ def _method_envs(raw: Any) -> dict[str, list[str]]:
     return {str(m): [str(e) for e in envs] for m, envs in raw.items()}
 
 
-def published_frames(results: Path | None) -> dict[str, int]:
-    """``{run name: frames}`` of the rows of ``<results>/final_returns.csv`` (none: empty)."""
+def published_frames(results: Path | None, table: str = "final_returns.csv") -> dict[str, int]:
+    """``{run name: frames}`` of the rows of ``<results>/<table>`` (none: empty)."""
     if results is None:
         return {}
     from smile_marl.experiments.report import published_rows  # the table only, no curves
 
     return {
-        f"{r['env']}__{r['method']}__{r['seed']}": int(r["frames"]) for r in published_rows(results)
+        f"{r['env']}__{r['method']}__{r['seed']}": int(r["frames"])
+        for r in published_rows(results, table=table)
     }
 
 
@@ -313,7 +400,7 @@ def plan(grid: Grid, methods: dict[str, dict[str, Any]]) -> list[RunSpec]:
                 f"grid method_envs: method {m!r}: unknown env(s) {unknown}; expected some of "
                 f"{envs_known}"
             )
-    published = published_frames(grid.results)
+    published = published_frames(grid.results, grid.results_table)
     seeds = sorted(
         set(grid.seeds)
         | {s for per in grid.extra_seeds.values() for ss in per.values() for s in ss}
@@ -327,6 +414,9 @@ def plan(grid: Grid, methods: dict[str, dict[str, Any]]) -> list[RunSpec]:
                     continue
                 overrides = method_overrides(methods[method], env)
                 name = f"{env}__{method}__{seed}"
+                run_path = grid.root / name
+                if run_path.resolve().parent != grid.root.resolve():
+                    raise ValueError(f"grid run {name!r}: its run dir leaves the root {grid.root}")
                 runs.append(
                     RunSpec(
                         env=env,
@@ -334,11 +424,75 @@ def plan(grid: Grid, methods: dict[str, dict[str, Any]]) -> list[RunSpec]:
                         seed=seed,
                         frames=grid.method_frames.get(method, grid.frames),
                         overrides=overrides,
-                        run_dir=grid.root / name,
+                        run_dir=run_path,
                         published_frames=published.get(name),
                     )
                 )
     return runs
+
+
+LEFT_ALONE = ("other budget", "other config", "no checkpoint", "unreadable")
+
+
+def _why_left_alone(spec: RunSpec, state: str) -> str:
+    if state == "other budget":
+        return f"its run dir holds a run with total_frames={spec._saved_frames()}"
+    if state == "other config":
+        changes = describe_changes(spec.config_changes())
+        return f"its run dir holds a run with other settings: {changes}"
+    if state == "no checkpoint":
+        return f"its run dir holds {', '.join(rd.run_files(spec.run_dir))} but no checkpoint"
+    return "its eval.json or config.yaml cannot be read"
+
+
+def _parent_death_signal() -> Any:
+    """A ``preexec_fn`` that has the child receive SIGTERM when this process dies (Linux's
+    ``PR_SET_PDEATHSIG``), or None where there is no such thing."""
+    if not sys.platform.startswith("linux"):
+        return None
+    import ctypes
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    parent = os.getpid()
+
+    def hook() -> None:
+        libc.prctl(1, signal.SIGTERM)  # 1: PR_SET_PDEATHSIG
+        if os.getppid() != parent:  # the grid died before the signal was armed
+            os._exit(1)
+
+    return hook
+
+
+def _start(spec: RunSpec, *, threads: int, env: dict[str, str], log: Any) -> Any:
+    """Claim ``spec``'s run dir (its lock) and start its trainer with the lock handed down;
+    returns ``(process, log file)``, or the outcome of a run that is not started."""
+    spec.run_dir.mkdir(parents=True, exist_ok=True)
+    claim = rd.try_lock(spec.run_dir, role="smile-grid")  # the one test of "held elsewhere"
+    if claim is None:
+        log(f"  skip   {spec.name} (running elsewhere: {spec.holder()})")
+        return "running elsewhere"
+    try:
+        state = spec.state()  # now that it is ours: another grid may have finished it meanwhile
+        if state in ("done", "published"):
+            log(f"  skip   {spec.name} (finished meanwhile)")
+            return "done"
+        if state in LEFT_ALONE:
+            log(f"  skip   {spec.name} ({state}: {_why_left_alone(spec, state)}; left alone)")
+            return state
+        resume = state == "partial"
+        out = open(spec.run_dir.parent / f"{spec.name}.log", "a")
+        proc = subprocess.Popen(
+            spec.command(resume=resume, threads=threads),
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            env={**env, rd.LOCK_FD_ENV: str(claim.fd)},
+            pass_fds=(claim.fd,),
+            preexec_fn=_parent_death_signal(),  # only prctl, before exec
+        )
+    finally:
+        claim.release()  # the trainer's inherited descriptor holds the lock from here on
+    log(f"  start  {spec.name} ({'resume' if resume else 'new'})")
+    return proc, out
 
 
 def _pid_alive(pid: int) -> bool:
@@ -384,13 +538,14 @@ def run_grid(
 
     ``threads``: torch/OpenMP threads per run (default: the machine's cores / ``jobs``).
     Outcomes: ``done``, ``failed (exit N)``, or why a run was not started: ``running
-    elsewhere``, ``other budget``, ``other config``, ``stopped`` (a stop was requested).
+    elsewhere``, one of :data:`LEFT_ALONE` (see :meth:`RunSpec.state`), ``stopped`` (a stop was
+    requested).
     Ctrl-C and SIGTERM stop the running runs (they resume next time) and re-raise
     :class:`KeyboardInterrupt`.
     """
     if not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs: expected an int >= 1, got {jobs!r}")
-    threads = threads or max(1, (os.cpu_count() or 1) // jobs)
+    threads = threads or max(1, available_cpus() // jobs)
     todo = [r for r in runs if not r.finished]
     outcome = {r.name: "done" for r in runs if r.finished}
     log(f"smile-grid: {len(runs)} runs, {len(outcome)} done, {len(todo)} to run, {jobs} at a time")
@@ -423,43 +578,15 @@ def run_grid(
                 continue
             while todo and len(running) < jobs:
                 spec = todo.pop(0)
-                if spec.running_elsewhere():
-                    outcome[spec.name] = "running elsewhere"
-                    log(f"  skip   {spec.name} (another smile-grid is running it)")
+                started = _start(spec, threads=threads, env=env, log=log)
+                if isinstance(started, str):
+                    outcome[spec.name] = started
                     continue
-                state = spec.state()
-                if state == "other budget":
-                    outcome[spec.name] = "other budget"
-                    log(
-                        f"  skip   {spec.name} (its run dir holds a run with total_frames="
-                        f"{spec._saved_frames()}; move it away to run {spec.frames} frames)"
-                    )
-                    continue
-                if state == "other config":
-                    outcome[spec.name] = "other config"
-                    log(
-                        f"  skip   {spec.name} (its run dir holds a run with other settings: "
-                        f"{describe_changes(spec.config_changes())}; move it away to run it as "
-                        "asked)"
-                    )
-                    continue
-                resume = state == "partial"
-                spec.run_dir.parent.mkdir(parents=True, exist_ok=True)
-                spec.lock.write_text(str(os.getpid()))
-                out = open(spec.run_dir.parent / f"{spec.name}.log", "a")
-                proc = subprocess.Popen(
-                    spec.command(resume=resume, threads=threads),
-                    stdout=out,
-                    stderr=subprocess.STDOUT,
-                    env=env,
-                )
-                running[proc] = (spec, out, time.time())
-                log(f"  start  {spec.name} ({'resume' if resume else 'new'})")
+                running[started[0]] = (spec, started[1], time.time())
             time.sleep(0.5)
             for proc in [p for p in running if p.poll() is not None]:
                 spec, out, t0 = running.pop(proc)
                 out.close()
-                spec.lock.unlink(missing_ok=True)
                 ok = proc.returncode == 0 and spec.state() == "done"
                 outcome[spec.name] = "done" if ok else f"failed (exit {proc.returncode})"
                 minutes = (time.time() - t0) / 60
@@ -476,7 +603,6 @@ def run_grid(
             except subprocess.TimeoutExpired:
                 proc.kill()
             out.close()
-            spec.lock.unlink(missing_ok=True)
             outcome[spec.name] = "interrupted"
         raise
     finally:

@@ -150,18 +150,38 @@ def _read_result(
     return RunResult(env, method, seed, run_dir, ev, frames, returns, sps, update_s, entropy)
 
 
-def published_rows(out: str | Path) -> list[dict[str, str]]:
-    """The rows of ``<out>/final_returns.csv`` (none: empty); a ValueError for a table without
-    the expected columns."""
-    table = Path(out) / "final_returns.csv"
-    if not table.is_file():
+def published_rows(out: str | Path, *, table: str = "final_returns.csv") -> list[dict[str, str]]:
+    """The rows of ``<out>/<table>`` (none: empty), each checked: a ValueError names
+    the file and row (its line) of a table without the expected columns, a bad env or method
+    name, a seed or frames that is not a non-negative int, or a return that is not a finite
+    number (a NaN return is not a finished run)."""
+    from smile_marl.experiments.grid import check_name
+
+    table_path = Path(out) / table
+    if not table_path.is_file():
         return []
-    with open(table, newline="") as f:
-        rows = list(csv.DictReader(f))
+    table = table_path
+    try:
+        with open(table, newline="") as f:
+            rows = list(csv.DictReader(f))
+    except (OSError, UnicodeDecodeError, csv.Error) as err:
+        raise ValueError(f"results table {str(table)!r}: unreadable ({err})") from None
     if rows and not _TABLE_COLUMNS <= set(rows[0]):
         raise ValueError(
             f"{str(table)!r}: expected columns {sorted(_TABLE_COLUMNS)}, got {sorted(rows[0])}"
         )
+    for line, row in enumerate(rows, start=2):
+        where = f"results table {str(table)!r} line {line}"
+        if None in row or any(row.get(k) is None for k in _TABLE_COLUMNS):
+            raise ValueError(f"{where}: expected {len(rows[0])} columns")
+        check_name(row["env"], f"{where}: env")
+        check_name(row["method"], f"{where}: method")
+        for key in ("seed", "frames"):
+            if not row[key].isdigit():
+                raise ValueError(f"{where}: {key} {row[key]!r}: expected a non-negative int")
+        value = _float(row["return"])
+        if not math.isfinite(value):
+            raise ValueError(f"{where}: return {row['return']!r}: expected a finite number")
     return rows
 
 
@@ -194,7 +214,7 @@ def collect(root: str | Path, *, published: str | Path | None = None) -> list[Ru
         parsed = _parse_name(d.name)
         if parsed is None:
             continue
-        ev = json.loads((d / "eval.json").read_text()) if (d / "eval.json").is_file() else None
+        ev = _read_eval(d / "eval.json") if (d / "eval.json").is_file() else None
         results.append(_read_result(*parsed, d, ev, d / "metrics.csv", _RUN_COLUMNS))
     if published is not None:
         have = {r.name for r in results if r.finished}
@@ -203,6 +223,17 @@ def collect(root: str | Path, *, published: str | Path | None = None) -> list[Ru
         results = [r for r in results if r.finished or r.name not in replaced]
         results = sorted(results + old, key=lambda r: (r.env, r.method, r.seed))
     return results
+
+
+def _read_eval(path: Path) -> dict[str, Any]:
+    """A run's ``eval.json``; a ValueError naming it if it is not one."""
+    try:
+        ev = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as err:
+        raise ValueError(f"eval file {str(path)!r}: unreadable ({err})") from None
+    if not isinstance(ev, dict) or not isinstance(ev.get("frames"), int) or "mean" not in ev:
+        raise ValueError(f"eval file {str(path)!r}: expected a smile-train eval.json")
+    return ev
 
 
 def final_ci(values: list[float], *, seed: int = 0) -> tuple[float, float, float]:

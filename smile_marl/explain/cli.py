@@ -246,6 +246,13 @@ def main(argv: list[str] | None = None) -> None:
     if argv is None:
         _choose_gl()
     args = _parser().parse_args(argv)
+    from smile_marl.errors import exit_on_user_error
+
+    with exit_on_user_error("smile-explain"):
+        _explain_or_say_why(args)
+
+
+def _explain_or_say_why(args: argparse.Namespace) -> None:
     try:
         explain(
             args.run_dir,
@@ -266,8 +273,8 @@ def main(argv: list[str] | None = None) -> None:
                 "focus": args.focus_color,
             },
         )
-    except (ValueError, RuntimeError) as err:
-        raise SystemExit(f"smile-explain: {err}") from None
+    except RuntimeError as err:  # no usable renderer and the like: the user's to fix, too
+        raise ValueError(str(err)) from None
 
 
 if __name__ == "__main__":

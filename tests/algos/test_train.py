@@ -11,9 +11,10 @@ import sys
 from pathlib import Path
 
 import pytest
-import torch
 
+from smile_marl.algos import logging as metric_log
 from smile_marl.algos import train
+from smile_marl.algos.checkpoint import load_checkpoint
 from smile_marl.algos.logging import METRICS
 
 pytestmark = pytest.mark.torchrl
@@ -72,7 +73,7 @@ def test_apodt_with_the_matched_gradient_scale_trains(tiny_cfg, tmp_path) -> Non
 def test_resume_after_a_kill_equals_an_unbroken_run(tiny_cfg, tmp_path, monkeypatch) -> None:
     unbroken = train.run(tiny_cfg("doi=apodt", "env=hopper", run_dir=tmp_path / "a"))
 
-    real = train._progress
+    real = metric_log.print_progress
 
     def killed_at_third(it, *args, **kwargs):
         real(it, *args, **kwargs)
@@ -82,11 +83,11 @@ def test_resume_after_a_kill_equals_an_unbroken_run(tiny_cfg, tmp_path, monkeypa
     cfg_b = tiny_cfg("doi=apodt", "env=hopper", "total_frames=2560", run_dir=tmp_path / "b")
     cfg_a = tiny_cfg("doi=apodt", "env=hopper", "total_frames=2560", run_dir=tmp_path / "c")
     unbroken = train.run(cfg_a)
-    monkeypatch.setattr(train, "_progress", killed_at_third)
+    monkeypatch.setattr(metric_log, "print_progress", killed_at_third)
     with pytest.raises(KeyboardInterrupt):
         train.run(cfg_b)
-    assert torch.load(tmp_path / "b" / "checkpoint.pt", weights_only=False)["iteration"] == 2
-    monkeypatch.setattr(train, "_progress", real)
+    assert load_checkpoint(tmp_path / "b" / "checkpoint.pt")["iteration"] == 2
+    monkeypatch.setattr(metric_log, "print_progress", real)
     resumed = train.run(
         tiny_cfg(
             "doi=apodt", "env=hopper", "total_frames=2560", "resume=true", run_dir=tmp_path / "b"
@@ -104,7 +105,7 @@ def test_resume_after_a_kill_equals_an_unbroken_run(tiny_cfg, tmp_path, monkeypa
 
 def test_refuses_to_overwrite_and_to_resume_nothing(tiny_cfg, tmp_path) -> None:
     train.run(tiny_cfg("doi=none", "total_frames=512"))
-    with pytest.raises(ValueError, match="already holds a run"):
+    with pytest.raises(ValueError, match=r"already holds a run \(config.yaml, metrics.csv"):
         train.run(tiny_cfg("doi=none", "total_frames=512"))
     with pytest.raises(ValueError, match="no checkpoint"):
         train.run(tiny_cfg("doi=none", "resume=true", run_dir=tmp_path / "empty"))
@@ -156,11 +157,14 @@ def test_module_entry_point(tmp_path) -> None:
         ("algo.frames_per_batch=4095", "a multiple of algo.num_envs"),
         ("doi.kwargs.top_k=99", r"top_k must be an int in \[0, 5\]"),
         ("device=tpu", r"config device: expected one of \['auto', 'cpu', 'cuda'\]"),
+        ("algo.learning_rate=1", "To append to your config use +algo.learning_rate=1"),
+        ("seed=[1", "no viable alternative"),
     ],
 )
 def test_bad_config_is_one_clear_error_before_any_work(override: str, match: str, tmp_path) -> None:
     out = _cli(override, f"run_dir={tmp_path / 'r'}", cwd=tmp_path)
-    assert out.returncode != 0
+    assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr[-2000:]
+    assert len([ln for ln in out.stderr.splitlines() if ln.startswith("smile-train:")]) == 1
     assert match.replace("\\", "") in out.stderr or __import__("re").search(match, out.stderr), (
         out.stderr[-2000:]
     )
@@ -326,9 +330,7 @@ def test_ddpg_config_errors(tiny_cfg, tmp_path) -> None:
 def test_resume_refuses_other_settings(tiny_cfg, tmp_path) -> None:
     run_dir = tmp_path / "r"
     train.run(tiny_cfg(run_dir=run_dir))
-    with pytest.raises(
-        ValueError, match=r"config total_frames: the run in .* was started with 1536"
-    ):
-        train.run(tiny_cfg("resume=true", "total_frames=3072", run_dir=run_dir))
-    with pytest.raises(ValueError, match=r"config seed: the run in .* was started with 0"):
+    with pytest.raises(ValueError, match=r"resume=true: the run in .* is finished"):
+        train.run(tiny_cfg("resume=true", run_dir=run_dir))
+    with pytest.raises(ValueError, match=r"other settings \(config.yaml\): seed: 0 -> 1"):
         train.run(tiny_cfg("resume=true", "seed=1", run_dir=run_dir))

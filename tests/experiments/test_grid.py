@@ -16,6 +16,7 @@ import pytest
 
 pytest.importorskip("torchrl")
 
+from smile_marl.algos import run_dir as rd
 from smile_marl.experiments import grid as G
 
 TINY = [
@@ -58,6 +59,15 @@ def _grid_cli(gfile: Path, mfile: Path, *extra: str) -> Iterator[subprocess.Pope
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
+        _wait_for_session_to_end(proc.pid)
+
+
+def _wait_for_session_to_end(sid: int, timeout: float = 30) -> None:
+    """Wait until session ``sid`` has no process left (a killed trainer holds its lock until gone)."""
+    deadline = time.time() + timeout
+    while subprocess.run(["pgrep", "-s", str(sid)], capture_output=True).stdout:
+        assert time.time() < deadline, f"processes of session {sid} outlived {timeout} s"
+        time.sleep(0.1)
 
 
 def _wait_for(pattern: str, root: Path, timeout: float = 240) -> None:
@@ -79,7 +89,7 @@ def test_plan_order_overrides_and_errors(tmp_path: Path) -> None:
         G.plan(G.load_grid(gfile, methods=["sac"]), G.load_methods(mfile))
     with pytest.raises(ValueError, match="unknown env 'cartpole'"):
         G.plan(G.load_grid(gfile, envs=["cartpole"]), G.load_methods(mfile))
-    with pytest.raises(ValueError, match="grid frames: expected a positive int"):
+    with pytest.raises(ValueError, match="grid frames: expected an int >= 1"):
         G.load_grid(gfile, frames=0)
     with pytest.raises(ValueError, match="no such file"):
         G.load_methods(tmp_path / "nope.yaml")
@@ -109,6 +119,10 @@ def test_states_skip_done_and_resume_partial(tmp_path: Path) -> None:
     (done.run_dir / "eval.json").write_text(json.dumps({"frames": 512, "mean": 1.0}))
     partial.run_dir.mkdir(parents=True)
     (partial.run_dir / "checkpoint.pt").write_bytes(b"x")
+    assert partial.state() == "partial"  # a checkpoint alone: it carries its config
+    (partial.run_dir / "config.yaml").write_text("total_frames: [\n")
+    assert partial.state() == "unreadable"
+    (partial.run_dir / "config.yaml").write_text("total_frames: 512\n")
     assert [r.state() for r in runs] == ["done", "partial", "new"]
     assert partial.frames_logged() is None  # no metrics.csv yet
     rows = "".join(f"{i},{i * 128},0.1,\n" for i in range(1, 300))  # longer than the tail read
@@ -117,7 +131,7 @@ def test_states_skip_done_and_resume_partial(tmp_path: Path) -> None:
     (partial.run_dir / "metrics.csv").write_text("iteration,frames,time,loss\n")
     assert partial.frames_logged() is None  # a header only
     (done.run_dir / "eval.json").write_text(json.dumps({"frames": 256, "mean": 1.0}))
-    assert done.state() == "new"  # a shorter budget is not this grid's run
+    assert done.state() == "other budget"  # a shorter budget is not this grid's run: left alone
     (partial.run_dir / "config.yaml").write_text("total_frames: 256\n")
     assert partial.state() == "other budget"  # never resumed to another budget
     said: list[str] = []
@@ -201,6 +215,7 @@ def test_published_runs_count_as_done(tmp_path: Path) -> None:
     assert G.run_grid([runs[0]], log=lambda s: None) == {runs[0].name: "done"}
     runs[0].run_dir.mkdir(parents=True)
     (runs[0].run_dir / "checkpoint.pt").write_bytes(b"x")
+    (runs[0].run_dir / "config.yaml").write_text("total_frames: 512\n")
     assert runs[0].state() == "partial"  # a run dir in progress is resumed, not skipped
 
 
@@ -231,7 +246,7 @@ def test_stop_lets_the_running_run_finish_and_starts_no_more(tmp_path: Path) -> 
     root = tmp_path / "runs"
     assert G.request_stop(root) == []  # nothing runs there: nothing asked
     with _grid_cli(gfile, mfile) as proc:
-        _wait_for(".*.lock", root)  # the first run has started
+        _wait_for(f"*/{rd.LOCK_FILE}", root)  # the first run has started
         pids = G.live_runners(root)
         assert pids == [proc.pid]
         assert G.request_stop(root) == pids
@@ -242,7 +257,7 @@ def test_stop_lets_the_running_run_finish_and_starts_no_more(tmp_path: Path) -> 
     states = [r.state() for r in G.plan(G.load_grid(gfile), G.load_methods(mfile))]
     assert states == ["done", "new", "new"]
     assert not list(root.glob(".runner.*")) and not list(root.glob(".stop.*"))
-    assert not list(root.glob(".*.lock"))
+    assert all(rd.holder(d) is None for d in root.iterdir() if d.is_dir())  # no lock held
 
 
 def test_stop_now_and_sigterm_stop_the_running_runs_for_a_resume(tmp_path: Path) -> None:
@@ -256,7 +271,8 @@ def test_stop_now_and_sigterm_stop_the_running_runs_for_a_resume(tmp_path: Path)
     assert "interrupted; stopping the running runs" in out
     states = [r.state() for r in G.plan(G.load_grid(gfile), G.load_methods(mfile))]
     assert "partial" in states and "done" not in states, states
-    assert not list(root.glob(".*.lock")) and not list(root.glob(".runner.*"))
+    assert not list(root.glob(".runner.*"))
+    assert all(rd.holder(d) is None for d in root.iterdir() if d.is_dir())
     # the trainings went with the grid: nothing is left running
     time.sleep(1)
     assert subprocess.run(["pgrep", "-s", str(proc.pid)], capture_output=True).stdout == b""
@@ -284,29 +300,134 @@ def test_failed_run_is_reported(tmp_path: Path) -> None:
     assert "config algo.minibatch_size" in (tmp_path / "r" / "hopper__broken__0.log").read_text()
 
 
-def test_a_run_locked_by_a_live_grid_is_skipped(tmp_path: Path) -> None:
+_HOLD = "import sys, time; from smile_marl.algos import run_dir as rd; rd.lock(sys.argv[1]); \
+print('held', flush=True); time.sleep(60)"
+
+
+def test_a_run_held_by_a_live_process_is_skipped(tmp_path: Path) -> None:
     gfile, mfile = _files(tmp_path)
     runs = G.plan(G.load_grid(gfile), G.load_methods(mfile))
-    runs[0].run_dir.parent.mkdir(parents=True)
-    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    runs[0].run_dir.mkdir(parents=True)
+    holder = subprocess.Popen(
+        [sys.executable, "-c", _HOLD, str(runs[0].run_dir)], stdout=subprocess.PIPE, text=True
+    )
     try:
-        runs[0].lock.write_text(str(sleeper.pid))
-        assert runs[0].running_elsewhere()
+        assert holder.stdout.readline().strip() == "held"
+        assert runs[0].running_elsewhere() and f"pid {holder.pid}" in runs[0].holder()
         said: list[str] = []
         outcome = G.run_grid(runs[:1], log=said.append)
         assert outcome == {runs[0].name: "running elsewhere"}
-        assert not runs[0].run_dir.exists()
+        assert f"pid {holder.pid}" in said[-1]
+        assert rd.run_files(runs[0].run_dir) == []  # nothing written
     finally:
-        sleeper.kill()
-        sleeper.wait()
-    assert not runs[0].running_elsewhere()  # a dead pid: a stale lock, ignored
+        holder.kill()
+        holder.wait()
+    assert not runs[0].running_elsewhere()  # the lock died with its holder: nothing stale
+
+
+def test_a_grid_killed_by_sigkill_leaves_no_trainer_and_its_rerun_resumes(tmp_path: Path) -> None:
+    gfile, mfile = _files(tmp_path, frames=2048, methods=("ippo",))
+    root = tmp_path / "runs"
+    with _grid_cli(gfile, mfile) as proc:
+        _wait_for("*/checkpoint.pt", root)
+        os.kill(proc.pid, signal.SIGKILL)  # the grid alone: its trainer must follow it
+        proc.wait()
+        _wait_for_session_to_end(proc.pid)  # its trainer must follow it
+    runs = G.plan(G.load_grid(gfile), G.load_methods(mfile))
+    assert all(not r.running_elsewhere() for r in runs)
+    said: list[str] = []
+    outcome = G.run_grid(runs, threads=1, log=said.append)
+    assert set(outcome.values()) == {"done"}, outcome
+    assert any("(resume)" in s for s in said)
+    for r in runs:
+        its = [int(x.split(",")[0]) for x in (r.run_dir / "metrics.csv").read_text().split()[1:]]
+        assert its == list(range(1, 2048 // 128 + 1)), r.name  # every iteration once
+
+
+def test_two_grids_on_one_root_never_run_one_run_twice(tmp_path: Path) -> None:
+    gfile, mfile = _files(tmp_path, frames=768)
+    with _grid_cli(gfile, mfile) as a, _grid_cli(gfile, mfile) as b:
+        out_a, _ = a.communicate(timeout=600)
+        out_b, _ = b.communicate(timeout=600)
+    assert a.returncode == 0 and b.returncode == 0, out_a + out_b
+    runs = G.plan(G.load_grid(gfile), G.load_methods(mfile))
+    for r in runs:
+        starts = (out_a + out_b).count(f"start  {r.name} ")
+        assert starts == 1, (r.name, out_a, out_b)
+        assert r.state() == "done"
+    assert "FAIL" not in out_a + out_b
+
+
+def _status(gfile: Path, mfile: Path) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "smile_marl.experiments", "status", "--grid", str(gfile)]
+    return subprocess.run(
+        [*cmd, "--methods-file", str(mfile)], capture_output=True, text=True, timeout=120
+    )
+
+
+def test_a_run_dir_without_checkpoint_is_left_alone_and_reported(tmp_path: Path) -> None:
+    gfile, mfile = _files(tmp_path, methods=("ippo",))
+    runs = G.plan(G.load_grid(gfile), G.load_methods(mfile))
+    d = runs[0].run_dir
+    d.mkdir(parents=True)
+    (d / "metrics.csv").write_text("iteration,frames\n1,128\n")
+    (d / "config.yaml").write_text("someone's: run\n")
+    assert runs[0].state() == "no checkpoint"
+    out = _status(gfile, mfile)
+    assert "no checkpoint hopper__ippo__0  (left alone" in out.stdout, out.stdout
+    said: list[str] = []
+    outcome = G.run_grid(runs[:1], log=said.append)
+    assert outcome == {runs[0].name: "no checkpoint"}
+    assert "left alone" in said[-1] and "metrics.csv" in said[-1]
+    assert (d / "metrics.csv").read_text() == "iteration,frames\n1,128\n"  # untouched
+    (d / "eval.json").write_text("{broken")
+    assert runs[0].state() == "unreadable"
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        ("root: r\nframes: 1\nenvs: [hopper\n", "not valid YAML at line"),
+        ("- just a list\n", "expected a mapping"),
+        ("root: r\nframes: 1\nenvs: [hopper]\nmethods: [ippo]\n", "missing 'seeds'"),
+        ("root: r\nframes: x\nenvs: [hopper]\nmethods: [ippo]\nseeds: [0]\n", "grid frames"),
+        ("root: r\nframes: 1\nenvs: [hopper]\nmethods: [ippo]\nseeds: [a]\n", "seed"),
+        ("root: r\nframes: 1\nenvs: [hopper]\nmethods: ['../../x']\nseeds: [0]\n", "'../../x'"),
+    ],
+)
+def test_malformed_grid_files_are_one_line_errors(tmp_path: Path, text: str, needle: str) -> None:
+    gfile, mfile = _files(tmp_path)
+    gfile.write_text(text)
+    out = _status(gfile, mfile)
+    assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
+    (line,) = out.stderr.strip().splitlines()
+    assert line.startswith("smile-grid: ") and needle in line, line
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        ("ippo: [doi=none\n", "not valid YAML"),
+        ("../../x:\n  overrides: [doi=none]\n", "'../../x'"),
+        ("a/b:\n  overrides: [doi=none]\n", "'a/b'"),
+        ("a__b:\n  overrides: [doi=none]\n", "'a__b'"),
+        ("ippo:\n  overrides: doi=none\n", "overrides must be a list"),
+        ("ippo:\n  overrides: []\n  per_env: {hopper: 3}\n", "per_env.hopper"),
+    ],
+)
+def test_malformed_methods_files(tmp_path: Path, text: str, needle: str) -> None:
+    mfile = tmp_path / "m.yml"
+    mfile.write_text(text)
+    with pytest.raises(ValueError, match="methods file") as err:
+        G.load_methods(mfile)
+    assert needle in str(err.value) and "\n" not in str(err.value)
 
 
 def test_published_a_podt_variants_pin_their_settings() -> None:
     """Every A-PODT variant in the shipped methods file names its support, τ and critic, so
     that its published runs keep describing their configuration when A-PODT's defaults change
     (only ``apodt`` itself follows the defaults)."""
-    repo = Path(__file__).resolve().parents[2] / "configs" / "grid"
+    repo = Path(__file__).resolve().parents[2] / "smile_marl" / "configs" / "grid"
     for name in ("methods.yml", "tuning_methods.yml"):
         for method, spec in G.load_methods(repo / name).items():
             if not method.startswith("apodt") or (name, method) == ("methods.yml", "apodt"):
@@ -321,6 +442,7 @@ def test_published_a_podt_variants_pin_their_settings() -> None:
         ("paper.yml", "methods.yml"),
         ("tuning.yml", "tuning_methods.yml"),
         ("baselines_tuning.yml", "baselines_tuning_methods.yml"),
+        ("study.yml", "study_methods.yml"),
     ],
 )
 def test_shipped_grids_compose(grid_file: str, methods_file: str) -> None:
@@ -328,7 +450,7 @@ def test_shipped_grids_compose(grid_file: str, methods_file: str) -> None:
     an override fails here, not hours into a grid)."""
     from hydra import compose, initialize_config_dir
 
-    from smile_marl.algos.config import derive
+    from smile_marl.algos.config import check_known_keys, derive
     from smile_marl.algos.train import CONFIG_DIR
 
     repo = CONFIG_DIR / "grid"
@@ -343,5 +465,65 @@ def test_shipped_grids_compose(grid_file: str, methods_file: str) -> None:
             seen.add((r.env, r.method))
             cmd = r.command(resume=False)
             overrides = cmd[cmd.index("smile_marl.algos.train") + 1 :]
-            s = derive(compose("config", overrides=overrides))
+            cfg = compose("config", overrides=overrides)
+            check_known_keys(cfg)
+            s = derive(cfg)
             assert s.total_frames == r.frames
+
+
+def test_the_study_grid_is_the_registered_design() -> None:
+    """docs/study/PREREGISTRATION.md: 160 runs; seeds 100-109 on HalfCheetah, 100-104 elsewhere;
+    Swimmer and Ant with four methods each; every study method evaluates 20 episodes every 100k."""
+    from collections import Counter
+
+    from smile_marl.algos.train import CONFIG_DIR
+
+    grid = G.load_grid(CONFIG_DIR / "grid" / "study.yml")
+    methods = G.load_methods(CONFIG_DIR / "grid" / "study_methods.yml")
+    runs = G.plan(grid, methods)
+    assert len(runs) == 160 and {r.frames for r in runs} == {1_000_000}
+    seeds = {env: sorted({r.seed for r in runs if r.env == env}) for env in grid.envs}
+    assert seeds["halfcheetah"] == list(range(100, 110))
+    assert all(seeds[e] == list(range(100, 105)) for e in ("walker2d", "hopper", "swimmer", "ant"))
+    cells = Counter((r.env, r.method) for r in runs)
+    assert {m for e, m in cells if e == "swimmer"} == {"ppo", "mappo", "apodt", "apodt_paper"}
+    assert {m for e, m in cells if e == "ant"} == {"ppo", "mappo", "full_central", "apodt"}
+    for spec in methods.values():
+        assert "algo.eval.every=100000" in spec["overrides"]
+        assert "algo.eval.episodes=20" in spec["overrides"]
+
+
+def test_a_grid_reads_its_named_results_table(tmp_path: Path) -> None:
+    gfile, mfile = _files(tmp_path)
+    results = tmp_path / "study"
+    results.mkdir()
+    (results / "results.csv").write_text(
+        "env,method,seed,frames,return\nhopper,ippo,1,1003520,3.0\n"
+    )
+    gfile.write_text(gfile.read_text() + f"results: {results}\nresults_table: results.csv\n")
+    runs = G.plan(G.load_grid(gfile), G.load_methods(mfile))
+    assert [r.state() for r in runs] == ["new", "new", "published"]
+    gfile.write_text(gfile.read_text().replace("results.csv", "../x.csv"))
+    with pytest.raises(ValueError, match="results_table must be a file name"):
+        G.load_grid(gfile)
+
+
+def test_a_crafted_checkpoint_in_the_grid_root_fails_its_run_and_runs_nothing(
+    tmp_path: Path,
+) -> None:
+    """The grid resumes a partial run with resume=true: the trainer's safe load refuses the
+    planted payload, the run fails with the reason in its log, and the payload never runs."""
+    from tests.algos.test_checkpoint import plant_payload
+
+    gfile, mfile = _files(tmp_path, methods=("ippo",))
+    runs = G.plan(G.load_grid(gfile), G.load_methods(mfile))
+    assert G.run_grid(runs[:1], threads=1, log=lambda *_: None) == {runs[0].name: "done"}
+    d, marker = runs[0].run_dir, tmp_path / "pwned"
+    (d / "eval.json").unlink()
+    plant_payload(d / "checkpoint.pt", marker)
+    assert runs[0].state() == "partial"
+    outcome = G.run_grid(runs[:1], threads=1, log=lambda *_: None)
+    assert outcome == {runs[0].name: "failed (exit 2)"}
+    log = (d.parent / f"{runs[0].name}.log").read_text()
+    assert "refused by the safe load" in log and "exec" in log
+    assert not marker.exists()

@@ -231,3 +231,36 @@ def test_a_fresh_clone_regenerates_the_same_report(tmp_path: Path) -> None:
     write_results(collect(tmp_path / "empty", published=clone), clone)
     for f in sorted(p.relative_to(out) for p in out.rglob("*") if p.is_file()):
         assert (clone / f).read_bytes() == (out / f).read_bytes(), f
+
+
+@pytest.mark.parametrize(
+    ("row", "needle"),
+    [
+        ("hopper,ppo,0,512,nan", "line 3: return 'nan': expected a finite number"),
+        ("hopper,ppo,0,512,inf", "return 'inf'"),
+        ("hopper,ppo,0,512,", "return ''"),
+        ("hopper,ppo,x,512,1.0", "line 3: seed 'x'"),
+        ("hopper,ppo,0,-5,1.0", "frames '-5'"),
+        ("hopper,../x,0,512,1.0", "method '../x'"),
+        ("hopper,ppo,0,512", "expected 5 columns"),
+    ],
+)
+def test_a_malformed_results_row_is_an_error_naming_it(tmp_path: Path, row: str, needle) -> None:
+    from smile_marl.experiments.report import published_rows
+
+    out = tmp_path / "results"
+    out.mkdir()
+    header = "env,method,seed,frames,return\nhopper,ippo,0,512,3.0\n"
+    (out / "final_returns.csv").write_text(header + row + "\n")
+    with pytest.raises(ValueError) as err:
+        published_rows(out)
+    assert needle in str(err.value) and "final_returns.csv" in str(err.value)
+    with pytest.raises(ValueError, match=r"final_returns\.csv"):
+        collect(tmp_path / "runs", published=out)  # the report and the grid read it the same way
+
+
+def test_an_unreadable_eval_json_is_named(tmp_path: Path) -> None:
+    _fake_run(tmp_path, "hopper", "ppo", 0, 1.0)
+    (tmp_path / "hopper__ppo__0" / "eval.json").write_text("{broken")
+    with pytest.raises(ValueError, match=r"eval file .*hopper__ppo__0/eval.json.*unreadable"):
+        collect(tmp_path)

@@ -307,7 +307,7 @@ def test_console_script_from_another_folder(trained, tmp_path: Path) -> None:
         text=True,
         cwd=tmp_path,
     )
-    assert res.returncode == 1 and "smile-explain: run dir" in res.stderr
+    assert res.returncode == 2 and "smile-explain: run dir" in res.stderr
 
 
 def test_a_cem_run_is_refused_plainly(tiny_cfg_cem, tmp_path: Path) -> None:

@@ -1,0 +1,239 @@
+"""Checkpoints that load without running code: tensors and plain containers only.
+
+A checkpoint is a dict saved with ``torch.save`` and read back with
+``torch.load(..., weights_only=True)``, which refuses every pickled object but tensors, ``torch``
+sizes/dtypes/devices and plain Python containers and numbers. What the trainers keep that is not
+one of those is encoded by :func:`encode` before saving and restored by :func:`decode` after a
+safe load:
+
+* a numpy array → ``{"__ndarray__": {"dtype": "<f8", "shape": [...], "data": uint8 tensor}}`` (its
+  bytes, so every dtype round-trips bit for bit; object arrays are refused);
+* a numpy scalar → the Python number it holds (``float(np.float64)`` is exact);
+* a ``TensorDict`` → ``{"__tensordict__": {"batch_size": [...], "fields": {key: ...}}}``.
+
+Every checkpoint carries ``"format": FORMAT``. Checkpoints of format 1 (smile_marl before the safe
+format: pickled numpy arrays and TensorDicts) are refused by :func:`load_checkpoint`;
+``python -m smile_marl.algos.checkpoint upgrade PATH`` converts one, reading it with a restricted
+allow-list (numpy's array and scalar reconstructors, TensorDict's) rather than a full unpickler,
+and keeps the old file beside it as ``<name>.v1``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["FORMAT", "decode", "encode", "load_checkpoint", "save_checkpoint", "upgrade"]
+
+FORMAT = "smile_marl.checkpoint/2"
+_ND, _TD = "__ndarray__", "__tensordict__"
+
+
+def encode(obj: Any) -> Any:
+    """``obj`` with numpy arrays, numpy scalars and TensorDicts made safe-loadable (see module)."""
+    import torch
+
+    if isinstance(obj, np.ndarray):
+        if obj.dtype.hasobject:
+            raise ValueError(f"checkpoint: cannot store an object array ({obj.dtype})")
+        a = np.ascontiguousarray(obj)
+        data = torch.from_numpy(a.view(np.uint8).reshape(-1).copy())
+        return {_ND: {"dtype": a.dtype.str, "shape": list(a.shape), "data": data}}
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, torch.Tensor):
+        return obj
+    if _is_tensordict(obj):
+        fields = {k: encode(v) for k, v in obj.items()}
+        return {_TD: {"batch_size": list(obj.batch_size), "fields": fields}}
+    if isinstance(obj, dict):
+        return {k: encode(v) for k, v in obj.items()}
+    if isinstance(obj, tuple):
+        return tuple(encode(v) for v in obj)
+    if isinstance(obj, list):
+        return [encode(v) for v in obj]
+    return obj
+
+
+def decode(obj: Any) -> Any:
+    """The inverse of :func:`encode`, on what a safe load returned."""
+    if isinstance(obj, dict):
+        if set(obj) == {_ND}:
+            spec = obj[_ND]
+            raw = spec["data"].numpy().tobytes()
+            return np.frombuffer(raw, dtype=np.dtype(spec["dtype"])).reshape(spec["shape"]).copy()
+        if set(obj) == {_TD}:
+            from tensordict import TensorDict
+
+            spec = obj[_TD]
+            fields = {k: decode(v) for k, v in spec["fields"].items()}
+            return TensorDict(fields, batch_size=spec["batch_size"])
+        return type(obj)((k, decode(v)) for k, v in obj.items())
+    if isinstance(obj, tuple):
+        return tuple(decode(v) for v in obj)
+    if isinstance(obj, list):
+        return [decode(v) for v in obj]
+    return obj
+
+
+def _is_tensordict(obj: Any) -> bool:
+    try:
+        from tensordict import TensorDictBase
+    except ImportError:  # pragma: no cover - tensordict comes with torchrl
+        return False
+    return isinstance(obj, TensorDictBase)
+
+
+def save_checkpoint(state: dict[str, Any], path: str | Path) -> None:
+    """Write ``state`` (encoded, with its format) to ``path`` atomically: a temporary file,
+    flushed to disk, then renamed over ``path``, so a kill at any moment leaves the previous
+    checkpoint or the new one, never a torn file."""
+    import torch
+
+    path = Path(path)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    payload = {"format": FORMAT, **encode(state)}
+    with open(tmp, "wb") as f:
+        torch.save(payload, f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    _fsync_dir(path.parent)
+
+
+def _fsync_dir(folder: Path) -> None:
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:  # pragma: no cover - a platform without directory fds
+        return
+    try:
+        os.fsync(fd)
+    except OSError:  # pragma: no cover
+        pass
+    finally:
+        os.close(fd)
+
+
+def load_checkpoint(path: str | Path) -> dict[str, Any]:
+    """Read a checkpoint with ``torch.load(weights_only=True)`` and decode it.
+
+    Raises:
+        ValueError: one line naming the file and why: missing, not a checkpoint, holding
+            objects a safe load refuses (a crafted payload never runs), or of the old format 1.
+    """
+    import torch
+
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"checkpoint {str(path)!r}: no such file")
+    try:
+        raw = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # noqa: BLE001 - every unreadable file is the same user error
+        why = _why(err)
+        if _looks_v1(why):
+            raise ValueError(
+                f"checkpoint {str(path)!r}: an old smile_marl checkpoint (format 1: pickled "
+                f"objects); not loaded, since unpickling can run code. If you trust it, convert "
+                f"it: python -m smile_marl.algos.checkpoint upgrade {path}"
+            ) from None
+        raise ValueError(f"checkpoint {str(path)!r}: refused by the safe load ({why})") from None
+    if not isinstance(raw, dict) or raw.get("format") != FORMAT:
+        got = raw.get("format") if isinstance(raw, dict) else type(raw).__name__
+        raise ValueError(
+            f"checkpoint {str(path)!r}: not a smile_marl checkpoint (format {got!r}, expected "
+            f"{FORMAT!r})"
+        )
+    return decode({k: v for k, v in raw.items() if k != "format"})
+
+
+def _why(err: Exception) -> str:
+    """The line of torch's (long) message that says what was refused."""
+    lines = [ln.strip() for ln in str(err).splitlines() if ln.strip()]
+    for ln in lines:
+        if "Unsupported global" in ln or "Unsupported operand" in ln:
+            ln = ln[ln.index("Unsupported") :]
+            for cut in (". Please use", " Use `"):
+                ln = ln.split(cut)[0]
+            return ln.rstrip(".")
+    for ln in lines:
+        if not ln.startswith("Weights only load failed"):
+            return ln[:200]
+    return (lines[0] if lines else type(err).__name__)[:200]
+
+
+# The globals that format-1 checkpoints hold, and nothing else: numpy's array and scalar
+# reconstructors and dtype, TensorDict's reduction. None of them calls code chosen by the file.
+_V1_NUMPY = ("_reconstruct", "scalar")
+_V1_MARKERS = ("numpy", "tensordict", "_codecs")
+
+
+def _looks_v1(why: str) -> bool:
+    return "Unsupported global" in why and any(f"GLOBAL {m}" in why for m in _V1_MARKERS)
+
+
+def _v1_allowlist() -> list[Any]:
+    import codecs
+
+    from tensordict import TensorDict
+    from tensordict._reductions import _make_td
+
+    try:
+        from numpy._core import multiarray
+    except ImportError:  # pragma: no cover - numpy < 2
+        from numpy.core import multiarray  # type: ignore[no-redef]
+    allowed: list[Any] = [getattr(multiarray, name) for name in _V1_NUMPY]
+    allowed += [np.ndarray, np.dtype, codecs.encode, TensorDict, _make_td]
+    allowed += [type(np.dtype(c)) for c in "?bBhHiIlLqQefdgFDG"]  # numpy's dtype classes
+    return allowed
+
+
+def upgrade(path: str | Path) -> Path:
+    """Convert a format-1 checkpoint at ``path`` to this format; the old file is kept as
+    ``<path>.v1``. Returns the kept file. A ValueError if ``path`` is not a format-1 checkpoint
+    or holds anything outside the allow-list."""
+    import torch
+
+    path = Path(path)
+    kept = path.with_name(path.name + ".v1")
+    if kept.exists():
+        raise ValueError(
+            f"checkpoint {str(path)!r}: {kept.name} already exists; move it away first"
+        )
+    try:
+        with torch.serialization.safe_globals(_v1_allowlist()):
+            raw = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # noqa: BLE001
+        raise ValueError(f"checkpoint {str(path)!r}: not convertible ({_why(err)})") from None
+    if not isinstance(raw, dict):
+        raise ValueError(f"checkpoint {str(path)!r}: not a smile_marl checkpoint")
+    if raw.get("format") == FORMAT:
+        raise ValueError(f"checkpoint {str(path)!r}: already of format {FORMAT!r}")
+    os.replace(path, kept)
+    save_checkpoint(raw, path)
+    return kept
+
+
+def main(argv: list[str] | None = None) -> None:
+    """``python -m smile_marl.algos.checkpoint upgrade PATH [PATH …]``."""
+    from smile_marl.errors import exit_on_user_error
+
+    ap = argparse.ArgumentParser(
+        prog="python -m smile_marl.algos.checkpoint",
+        description="Convert old (format 1) smile_marl checkpoints to the safe format.",
+    )
+    sub = ap.add_subparsers(dest="command", required=True)
+    up = sub.add_parser("upgrade", help="convert checkpoints of format 1 in place (old kept .v1)")
+    up.add_argument("paths", nargs="+", help="checkpoint files")
+    args = ap.parse_args(argv)
+    with exit_on_user_error("smile_marl.algos.checkpoint"):
+        for p in args.paths:
+            kept = upgrade(p)
+            print(f"{p}: converted to {FORMAT}; the old file is {kept}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,504 @@
+"""A run dir: what it holds, who may write it, and what a resume may change.
+
+A run dir belongs to one run of ``smile-train``. This module owns its rules:
+
+* **One writer.** :func:`lock` takes an exclusive ``fcntl.flock`` on ``<run_dir>/.smile-train.lock``
+  for the writer's whole life; the kernel drops it when the process dies, so a SIGKILL leaves no
+  stale lock. A second writer gets a ValueError naming the holder's pid and host. ``smile-grid``
+  takes the same lock before it starts a run (:func:`try_lock`) and hands it to the trainer
+  (the open file is inherited; :data:`LOCK_FD_ENV` says which descriptor), so that two grids never
+  start one run twice and no status probe races a starting run.
+* **Nothing is overwritten.** :func:`run_files` lists the files a run writes; a fresh run into a
+  run dir that holds any of them is refused, unless ``overwrite=true`` moves them aside with
+  :func:`move_aside` into ``replaced/<date-time>/``, never deleting them.
+* **Plain data only.** :func:`read_config` reads a run dir's ``config.yaml`` with
+  ``yaml.safe_load``: no tags, no interpolation, nothing instantiated.
+* **A resume is the same run.** :func:`resume_changes` lists every setting a resume changes other
+  than extending ``total_frames`` and the settings that cannot change results
+  (:data:`NEUTRAL_KEYS`).
+"""
+
+from __future__ import annotations
+
+import datetime
+import fcntl
+import json
+import math
+import os
+import socket
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "LOCK_FD_ENV",
+    "LOCK_FILE",
+    "NEUTRAL_KEYS",
+    "RUN_FILES",
+    "RunLock",
+    "holder",
+    "lock",
+    "move_aside",
+    "read_config",
+    "resume_changes",
+    "run_files",
+    "try_lock",
+    "write_config",
+]
+
+LOCK_FILE = ".smile-train.lock"
+LOCK_FD_ENV = "SMILE_RUN_LOCK_FD"  # set by smile-grid: the inherited descriptor holding the lock
+# What a run writes into its dir (a fresh run refuses a dir holding any of them).
+RUN_FILES = (
+    "config.yaml",
+    "metrics.csv",
+    "evals.jsonl",
+    "eval.json",
+    "provenance.jsonl",
+    "checkpoint.pt",
+    "checkpoint.pt.tmp",
+    "learning_curve.png",
+    "tensorboard",
+    "wandb",
+)
+REPLACED = "replaced"  # overwrite=true moves old files to <run_dir>/replaced/<date-time>/
+# Top-level settings a resume may change: they do not change what the run computes.
+NEUTRAL_KEYS = ("logger", "device", "threads", "progress", "run_dir", "resume", "overwrite")
+
+
+@dataclass
+class RunLock:
+    """An exclusive lock on a run dir, held while ``fd`` stays open."""
+
+    path: Path
+    fd: int
+
+    def record(self, role: str) -> None:
+        """Write who holds the lock (pid, host, since, role) into the lock file."""
+        info = {
+            "pid": os.getpid(),
+            "host": socket.gethostname(),
+            "since": datetime.datetime.now().isoformat(timespec="seconds"),
+            "role": role,
+        }
+        data = (json.dumps(info) + "\n").encode()
+        os.ftruncate(self.fd, 0)
+        os.pwrite(self.fd, data, 0)
+
+    def release(self) -> None:
+        if self.fd >= 0:
+            os.close(self.fd)  # closing the last descriptor drops the flock
+            self.fd = -1
+
+
+def _open_lock(run_dir: Path, *, create: bool) -> int | None:
+    path = run_dir / LOCK_FILE
+    try:
+        flags = os.O_RDWR | os.O_CREAT if create else os.O_RDONLY
+        return os.open(path, flags | os.O_CLOEXEC, 0o644)
+    except FileNotFoundError:
+        return None
+    except OSError as err:
+        raise ValueError(f"config run_dir: cannot open {str(path)!r} ({err.strerror})") from None
+
+
+def _flock(fd: int) -> bool:
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return False
+    return True
+
+
+def _describe(fd_or_path: int | Path) -> str:
+    try:
+        if isinstance(fd_or_path, Path):
+            text = fd_or_path.read_text()
+        else:
+            text = os.pread(fd_or_path, 4096, 0).decode()
+        info = json.loads(text)
+        return f"pid {info['pid']} on host {info['host']} (since {info['since']})"
+    except (OSError, ValueError, KeyError, TypeError):
+        return "another process"
+
+
+def _inherited(run_dir: Path) -> RunLock | None:
+    """The lock smile-grid took for this run dir and passed down (see :data:`LOCK_FD_ENV`)."""
+    value = os.environ.pop(LOCK_FD_ENV, None)
+    if value is None:
+        return None
+    path = run_dir / LOCK_FILE
+    try:
+        fd = int(value)
+        st, mine = os.fstat(fd), os.stat(path)
+    except (ValueError, OSError):
+        return None
+    if (st.st_dev, st.st_ino) != (mine.st_dev, mine.st_ino) or not _flock(fd):
+        return None  # not this run dir's lock: take it the ordinary way
+    os.set_inheritable(fd, False)
+    return RunLock(path, fd)
+
+
+def lock(run_dir: str | Path, *, wait: float = 2.0) -> RunLock:
+    """Take the run dir's lock (made if missing) for the calling process, waiting up to ``wait``
+    seconds for a brief holder (a status probe); a ValueError names a lasting holder."""
+    run_dir = Path(run_dir)
+    inherited = _inherited(run_dir)
+    if inherited is not None:
+        inherited.record("smile-train")
+        return inherited
+    fd = _open_lock(run_dir, create=True)
+    assert fd is not None
+    deadline = time.monotonic() + wait
+    while not _flock(fd):
+        if time.monotonic() >= deadline:
+            who = _describe(fd)
+            os.close(fd)
+            raise ValueError(
+                f"config run_dir: {run_dir} is in use by {who}; one process writes a run dir "
+                "at a time (wait for it, or choose another run_dir)"
+            )
+        time.sleep(0.05)
+    held = RunLock(run_dir / LOCK_FILE, fd)
+    held.record("smile-train")
+    return held
+
+
+def try_lock(run_dir: str | Path, *, role: str) -> RunLock | None:
+    """The run dir's lock if nobody holds it (made if missing), else None; never waits."""
+    run_dir = Path(run_dir)
+    fd = _open_lock(run_dir, create=True)
+    assert fd is not None
+    if not _flock(fd):
+        os.close(fd)
+        return None
+    held = RunLock(run_dir / LOCK_FILE, fd)
+    held.record(role)
+    return held
+
+
+def holder(run_dir: str | Path) -> str | None:
+    """Who holds the run dir's lock now (``"pid N on host H (since T)"``), or None."""
+    run_dir = Path(run_dir)
+    fd = _open_lock(run_dir, create=False)
+    if fd is None:
+        return None
+    try:
+        if _flock(fd):
+            return None  # nobody: our probe held it for an instant and drops it on close
+        return _describe(fd)
+    finally:
+        os.close(fd)
+
+
+def run_files(run_dir: str | Path) -> list[str]:
+    """The run files ``run_dir`` holds, by name (empty: a new or empty run dir)."""
+    run_dir = Path(run_dir)
+    return [name for name in RUN_FILES if (run_dir / name).exists()]
+
+
+def move_aside(run_dir: str | Path, names: list[str]) -> Path:
+    """Move ``names`` from ``run_dir`` into ``run_dir/replaced/<date-time>/``; returns it."""
+    run_dir = Path(run_dir)
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    dest = run_dir / REPLACED / stamp
+    n = 1
+    while dest.exists():
+        n += 1
+        dest = run_dir / REPLACED / f"{stamp}-{n}"
+    dest.mkdir(parents=True)
+    for name in names:
+        os.replace(run_dir / name, dest / name)
+    return dest
+
+
+def read_config(path: str | Path, *, sections: bool = True) -> dict[str, Any]:
+    """A run dir's ``config.yaml`` as plain data (``yaml.safe_load``); a ValueError naming the
+    file for anything that is not a resolved smile-train config (a mapping with ``env``, ``doi``
+    and ``algo`` sections, unless ``sections=False``; no ``${…}`` interpolation)."""
+    import yaml
+
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ValueError(f"run config {str(path)!r}: no such file") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ValueError(f"run config {str(path)!r}: unreadable ({err})") from None
+    except yaml.YAMLError as err:
+        where = getattr(err, "problem_mark", None)
+        at = f" at line {where.line + 1}" if where is not None else ""
+        if isinstance(err, yaml.constructor.ConstructorError):
+            raise ValueError(
+                f"run config {str(path)!r}: not valid YAML{at}: a tag that plain YAML does not "
+                f"load ({err.problem}); nothing in it was constructed"
+            ) from None
+        raise ValueError(f"run config {str(path)!r}: not valid YAML{at}") from None
+    if not isinstance(data, dict):
+        raise ValueError(
+            f"run config {str(path)!r}: expected a mapping of settings, got {type(data).__name__}"
+        )
+    for section in ("env", "doi", "algo") if sections else ():
+        if not isinstance(data.get(section), dict):
+            raise ValueError(f"run config {str(path)!r}: missing the {section!r} section")
+    for key, value in _flatten(data).items():
+        if isinstance(value, str) and "${" in value:
+            raise ValueError(
+                f"run config {str(path)!r}: {key} holds an interpolation ({value!r}); a run "
+                "dir's config is resolved plain YAML"
+            )
+    return data
+
+
+def write_config(path: str | Path, resolved: dict[str, Any]) -> None:
+    """Write the resolved config as YAML atomically (a temporary file renamed over ``path``)."""
+    from omegaconf import OmegaConf
+
+    path = Path(path)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    with open(tmp, "w") as f:
+        f.write(OmegaConf.to_yaml(OmegaConf.create(resolved)))
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, dict) and v:
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+_ABSENT = "(absent)"
+
+
+def resume_changes(saved: dict[str, Any], new: dict[str, Any]) -> dict[str, tuple[Any, Any]]:
+    """``{key: (saved, new)}`` for every setting a resume may not change.
+
+    Allowed: ``total_frames`` growing (extending the run), and every key under
+    :data:`NEUTRAL_KEYS`. Everything else, keys present on one side only included, must be equal.
+    """
+    a, b = _flatten(saved), _flatten(new)
+    changes: dict[str, tuple[Any, Any]] = {}
+    for key in sorted(a.keys() | b.keys()):
+        if key.split(".")[0] in NEUTRAL_KEYS:
+            continue
+        old, now = a.get(key, _ABSENT), b.get(key, _ABSENT)
+        if _same(old, now):
+            continue
+        if key == "total_frames" and _is_int(old) and _is_int(now) and now > old:
+            continue  # extending the run
+        changes[key] = (old, now)
+    return changes
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return (type(a) is type(b) and a == b) or (_num(a) and _num(b) and a == b)
+
+
+def _num(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+@dataclass
+class OpenedRun:
+    """A run dir ready for its one writer: :func:`open_run`'s result."""
+
+    run_dir: Path
+    checkpoint_path: Path
+    resolved: dict[str, Any]  # the run's config, resolved (what config.yaml holds)
+    lock: RunLock
+    checkpoint: dict[str, Any] | None  # resume: the checkpoint, safely loaded and checked
+
+    def write_config(self) -> None:
+        """Write ``config.yaml`` for a fresh run, and the provenance of this start or resume
+        (:func:`record_provenance`). The trainer calls it when everything is built, right
+        before its first checkpoint, so that a run dir holding a config holds a checkpoint too
+        (but for a kill in those milliseconds)."""
+        if self.checkpoint is None:
+            write_config(self.run_dir / "config.yaml", self.resolved)
+            record_provenance(self.run_dir, event="start", frames=0)
+        else:
+            record_provenance(self.run_dir, event="resume", frames=self.checkpoint["frames"])
+
+    def open_logger(self, s: Any, *, resume_from: int | None) -> Any:
+        """After the first checkpoint: :meth:`write_config`, then the run's
+        :class:`~smile_marl.algos.logging.MetricLogger` (on a resume, its rows after iteration
+        ``resume_from`` dropped). A run dir holding a config or metrics thus always holds a
+        checkpoint, and a checkpoint alone (a kill in between) resumes: it carries the config."""
+        from smile_marl.algos.logging import MetricLogger
+
+        self.write_config()
+        logger = MetricLogger(
+            self.run_dir, s.logger, run_name=self.run_dir.name, config=self.resolved,
+            resume=s.resume,
+        )  # fmt: skip
+        if resume_from is not None:
+            logger.truncate(resume_from)
+        return logger
+
+
+def default_run_dir(s: Any) -> Path:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    return Path("runs").resolve() / f"{s.env_name}__{s.method}__{s.seed}__{stamp}"
+
+
+def open_run(cfg: Any, s: Any) -> OpenedRun:
+    """Make or reopen the run dir of ``cfg`` (``s``: its TrainSettings) for the calling process.
+
+    Takes the run dir's lock first, then checks, before anything is written:
+
+    * a fresh run (``resume=false``): the dir holds no run file, or ``overwrite=true`` moves them
+      to ``replaced/<date-time>/`` (``config.yaml`` is written by :meth:`OpenedRun.write_config`);
+    * ``resume=true``: a checkpoint that loads safely, a ``config.yaml``, and no change of
+      setting (:func:`resume_changes`) against either; a finished run (``eval.json``) only with a
+      larger ``total_frames``, its ``eval.json``, curve and old ``config.yaml`` then moved aside.
+
+    Every refusal is a ValueError naming the run dir, the files or the keys, and the lock is
+    released again.
+    """
+    from omegaconf import OmegaConf
+
+    from smile_marl.algos.checkpoint import load_checkpoint
+
+    resolved = OmegaConf.to_container(cfg, resolve=True) if OmegaConf.is_config(cfg) else cfg
+    assert isinstance(resolved, dict)
+    run_dir = Path(str(cfg["run_dir"])).expanduser().resolve() if cfg["run_dir"] else None
+    run_dir = run_dir or default_run_dir(s)
+    if run_dir.exists() and not run_dir.is_dir():
+        raise ValueError(f"config run_dir: {run_dir} exists and is not a folder")
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ValueError(f"config run_dir: cannot make {run_dir} ({err.strerror})") from None
+    if not os.access(run_dir, os.W_OK | os.X_OK):
+        raise ValueError(f"config run_dir: {run_dir} is not writable")
+    held = lock(run_dir)
+    try:
+        ckpt_path = run_dir / "checkpoint.pt"
+        present = run_files(run_dir)
+        checkpoint = None
+        if s.resume:
+            checkpoint = _check_resume(run_dir, ckpt_path, resolved, load_checkpoint)
+        elif present:
+            if not s.overwrite:
+                raise ValueError(
+                    f"config run_dir: {run_dir} already holds a run ({', '.join(present)}); "
+                    "pass resume=true to continue it, overwrite=true to move its files to "
+                    f"{REPLACED}/<date-time>/ there and start afresh, or choose another run_dir"
+                )
+            move_aside(run_dir, present)
+    except BaseException:
+        held.release()
+        raise
+    return OpenedRun(run_dir, ckpt_path, resolved, held, checkpoint)
+
+
+def _describe_changes(changes: dict[str, tuple[Any, Any]]) -> str:
+    return "; ".join(f"{k}: {a!r} -> {b!r}" for k, (a, b) in changes.items())
+
+
+def _check_resume(
+    run_dir: Path, ckpt_path: Path, resolved: dict[str, Any], load: Any
+) -> dict[str, Any]:
+    if not ckpt_path.is_file():
+        raise ValueError(f"config resume=true: no checkpoint at {ckpt_path}")
+    ck = load(ckpt_path)
+    theirs = ck.get("config")
+    if not isinstance(theirs, dict):
+        raise ValueError(f"checkpoint {str(ckpt_path)!r}: holds no config")
+    config_path = run_dir / "config.yaml"
+    # No config.yaml: killed between the first checkpoint and the config; the checkpoint's copy
+    # stands for it (and config.yaml is written again).
+    saved = read_config(config_path) if config_path.exists() else theirs
+    for what, config in (("config.yaml", saved), ("checkpoint.pt", theirs)):
+        changes = resume_changes(config, resolved)
+        if changes:
+            raise ValueError(
+                f"config resume=true: the run in {run_dir} was started with other settings "
+                f"({what}): {_describe_changes(changes)}; a resume continues a run with its own "
+                "settings (only total_frames may grow, and "
+                f"{', '.join(NEUTRAL_KEYS)} may change): start a new run_dir to change them"
+            )
+    want = resolved.get("total_frames")
+    finished = run_dir / "eval.json"
+    if finished.exists():
+        if want == saved.get("total_frames"):
+            raise ValueError(
+                f"config resume=true: the run in {run_dir} is finished (eval.json); nothing to "
+                "resume; raise total_frames to extend it"
+            )
+    if want != saved.get("total_frames"):  # extending: the old budget's files move aside
+        names = [n for n in ("eval.json", "learning_curve.png", "config.yaml")]
+        move_aside(run_dir, [n for n in names if (run_dir / n).exists()])
+        write_config(config_path, resolved)
+    elif not config_path.exists():
+        write_config(config_path, resolved)
+    return ck
+
+
+PROVENANCE = "provenance.jsonl"
+VERSIONED = ("torch", "torchrl", "tensordict", "mujoco", "numpy", "gymnasium", "pettingzoo")
+
+
+def source_commit() -> str | None:
+    """The git commit of the smile_marl source that runs (``None`` outside a git checkout);
+    ``SMILE_COMMIT`` stands in where the checkout has no git metadata. A checkout with
+    uncommitted changes to tracked files gets ``+dirty``."""
+    import subprocess
+
+    src = Path(__file__).resolve().parents[2]
+    try:
+        head = subprocess.run(
+            ["git", "-C", str(src), "rev-parse", "HEAD"],
+            capture_output=True, text=True, timeout=10, check=True,
+        ).stdout.strip()  # fmt: skip
+        dirty = subprocess.run(
+            ["git", "-C", str(src), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True, text=True, timeout=10, check=True,
+        ).stdout.strip()  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return os.environ.get("SMILE_COMMIT") or None
+    return head + ("+dirty" if dirty else "")
+
+
+def record_provenance(run_dir: Path, *, event: str, frames: int) -> None:
+    """Append what runs this segment of the run (a start or a resume) to ``provenance.jsonl``:
+    the commit, the versions of the packages its numbers depend on, Python, host and time."""
+    import platform
+    from importlib import metadata
+
+    import smile_marl
+
+    versions = {}
+    for name in VERSIONED:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    rec = {
+        "event": event,
+        "frames": frames,
+        "time": datetime.datetime.now().isoformat(timespec="seconds"),
+        "commit": source_commit(),
+        "smile_marl": smile_marl.__version__,
+        "versions": versions,
+        "python": platform.python_version(),
+        "host": socket.gethostname(),
+        "pid": os.getpid(),
+    }
+    with open(run_dir / PROVENANCE, "a") as f:
+        f.write(json.dumps(rec) + "\n")
+        f.flush()
+        os.fsync(f.fileno())

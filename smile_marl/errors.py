@@ -1,0 +1,35 @@
+"""How the command-line tools report a user's mistake: one line on stderr, exit status 2.
+
+A user error is a ``ValueError`` whose message names the file, key, row or agent and what was
+expected (the library raises them before any state changes). The console scripts wrap their work
+in :func:`exit_on_user_error`; ``SMILE_DEBUG=1`` lets the exception through with its traceback.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+__all__ = ["USAGE_EXIT", "exit_on_user_error", "one_line"]
+
+USAGE_EXIT = 2  # as argparse exits on a bad command line
+
+
+def one_line(err: BaseException) -> str:
+    """The error's message on one line (continuation lines joined with ' ')."""
+    text = " ".join(part.strip() for part in str(err).splitlines() if part.strip())
+    return text or type(err).__name__
+
+
+@contextmanager
+def exit_on_user_error(prog: str) -> Iterator[None]:
+    """Turn a ``ValueError`` raised inside into ``prog: message`` and exit status 2."""
+    try:
+        yield
+    except ValueError as err:
+        if os.environ.get("SMILE_DEBUG", "") not in ("", "0"):
+            raise
+        print(f"{prog}: {one_line(err)}", file=sys.stderr)
+        raise SystemExit(USAGE_EXIT) from None

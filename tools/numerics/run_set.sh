@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Tiny runs of every learning rule and DoI method, for bit-for-bit comparisons of two commits:
+#   tools/numerics/run_set.sh REPO_DIR OUT_DIR [PYTHON]    (then tools/numerics/compare.py A B)
+# REPO_DIR is a checkout (a `git worktree add --detach ../before <commit>` for the old side);
+# PYTHON (default: this checkout's .venv) runs `-m smile_marl.algos.train` from REPO_DIR, so
+# REPO_DIR's code and configs are the ones that run.
+set -u
+REPO=$1; OUT=$2; PY=${3:-$(cd "$(dirname "$0")/../.." && pwd)/.venv/bin/python}
+mkdir -p "$OUT"; OUT=$(cd "$OUT" && pwd)
+cd "$REPO"
+T="algo.num_envs=4 algo.frames_per_batch=512 algo.minibatch_size=256 algo.epochs=2 algo.eval.episodes=2 algo.checkpoint_every=1 env.max_cycles=100 total_frames=1536 logger=none threads=1"
+run() { name=$1; shift; $PY -m smile_marl.algos.train $T "$@" run_dir="$OUT/$name" > "$OUT/$name.log" 2>&1; echo "$name rc=$?"; }
+run apodt_hc doi=apodt
+run podt_hopper doi=podt env=hopper
+run attention_walker doi=attention env=walker2d
+run mappo_swimmer doi=none doi.critic=centralized env=swimmer
+run physical_hc doi=physical
+run full_hopper doi=full env=hopper
+run apodt_running doi=apodt doi.kwargs.target=running doi.kwargs.support=podt doi.kwargs.tau=0.5
+run ppo_robot env.view=robot doi=none env=hopper
+run a2c_robot env.view=robot doi=none algo=a2c
+run reinforce_robot env.view=robot doi=none algo=reinforce env=swimmer
+run cem env.view=robot doi=none algo=cem env=hopper
+run ddpg env.view=robot doi=none algo=ddpg env=hopper algo.ddpg.learning_starts=300 algo.ddpg.log_every=250 algo.ddpg.hidden=[32,32] algo.ddpg.batch_size=64 total_frames=1000
