@@ -63,7 +63,7 @@ def _grid_cli(gfile: Path, mfile: Path, *extra: str) -> Iterator[subprocess.Pope
 
 
 def _wait_for_session_to_end(sid: int, timeout: float = 30) -> None:
-    """Wait until session ``sid`` has no process left (a killed trainer holds its lock until gone)."""
+    """Wait until session ``sid`` has no process (a killed trainer holds its lock until gone)."""
     deadline = time.time() + timeout
     while subprocess.run(["pgrep", "-s", str(sid)], capture_output=True).stdout:
         assert time.time() < deadline, f"processes of session {sid} outlived {timeout} s"
