@@ -21,7 +21,8 @@ COMMON_ARGS = """\
 | `render_mode` | `None` | `"rgb_array"` or `"depth_array"` (headless with `MUJOCO_GL=egl`), or `"human"` with a display |
 | `width`, `height` | `480` | rendered image size |
 | `camera_id`, `camera_name` | `None` | camera to render from (default: Gymnasium's camera for this robot) |
-| `per_agent_ctrl_cost` | `False` | if True, each agent pays only its own control cost (deviates from Gymnasium) |"""
+| `per_agent_ctrl_cost` | `False` | if True, each agent pays only its own control cost (deviates from Gymnasium) |
+| `state_dtype` | `"float64"` | `state()`'s dtype: `"float64"` (Gymnasium's observation, bit for bit) or `"float32"` (what a centralised critic in TorchRL or BenchMARL takes without `DoubleToFloat`) |"""
 
 ROBOTS = {
     "half_cheetah": dict(

@@ -21,7 +21,6 @@ Example:
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -32,6 +31,7 @@ from gymnasium.utils import seeding
 from mujoco import batch as mj_batch
 
 import smile_marl.envs.registry as registry
+from smile_marl.cpus import available_cpus
 from smile_marl.envs.joints_env import JointsEnv
 
 __all__ = ["BatchStep", "BatchedJointsEnv"]
@@ -87,7 +87,8 @@ class BatchedJointsEnv:
         num_envs: ``N``, the number of robots.
         seed: sub-env ``k`` draws its reset noise from ``np_random(seed + k)``; ``None`` for
             fresh entropy.
-        nthread: simulation threads (default: all CPUs).
+        nthread: simulation threads (default: the CPUs this process may use,
+            :func:`smile_marl.cpus.available_cpus`).
         max_cycles: steps after which a sub-env is truncated.
         **robot_kwargs: the robot's Gymnasium v5 arguments, as for :func:`smile_marl.make`.
 
@@ -111,14 +112,16 @@ class BatchedJointsEnv:
             or num_envs < 1
         ):
             raise ValueError(f"num_envs must be a positive int, got {num_envs!r}")
-        if "per_agent_ctrl_cost" in robot_kwargs or "render_mode" in robot_kwargs:
+        pettingzoo_only = ("per_agent_ctrl_cost", "render_mode", "state_dtype")
+        if any(k in robot_kwargs for k in pettingzoo_only):
             raise ValueError(
                 "the batched env takes the robot's arguments and max_cycles only "
-                "(per_agent_ctrl_cost and rendering belong to the PettingZoo env)"
+                "(per_agent_ctrl_cost, state_dtype and rendering belong to the PettingZoo env)"
             )
-        nthread = (os.cpu_count() or 1) if nthread is None else nthread
+        nthread = available_cpus() if nthread is None else nthread
         if not isinstance(nthread, int) or nthread < 1:
             raise ValueError(f"nthread must be a positive int, got {nthread!r}")
+        self.nthread = nthread  # simulation threads asked for (the batch uses up to num_envs)
         self.env_id = env_id
         self.template: JointsEnv = registry.make(env_id, max_cycles=max_cycles, **robot_kwargs)
         t = self.template

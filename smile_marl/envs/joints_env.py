@@ -39,6 +39,9 @@ class JointsEnv(ParallelEnv, EzPickle):
             ``MUJOCO_GL=egl``), or ``"human"`` where a display exists.
         width, height, camera_id, camera_name, max_geom, visual_options: rendering, as in
             Gymnasium's ``MujocoEnv``.
+        state_dtype: ``"float64"`` (default: :meth:`state` is Gymnasium's observation, bit for
+            bit) or ``"float32"`` (the state a centralised critic in TorchRL or BenchMARL takes
+            as it is; ``state_space`` follows).
         per_agent_ctrl_cost: if True, agent ``i``'s reward is the team reward with the control
             cost replaced by its own, ``-ctrl_cost_weight * a_i**2`` (deviates from
             Gymnasium; off by default).
@@ -64,6 +67,7 @@ class JointsEnv(ParallelEnv, EzPickle):
         max_geom: int = 1000,
         visual_options: dict[int, bool] | None = None,
         per_agent_ctrl_cost: bool = False,
+        state_dtype: str = "float64",
         **robot_kwargs: Any,
     ) -> None:
         EzPickle.__init__(
@@ -77,8 +81,11 @@ class JointsEnv(ParallelEnv, EzPickle):
             max_geom=max_geom,
             visual_options=visual_options,
             per_agent_ctrl_cost=per_agent_ctrl_cost,
+            state_dtype=state_dtype,
             **robot_kwargs,
         )
+        if state_dtype not in ("float64", "float32"):
+            raise ValueError(f"state_dtype must be 'float64' or 'float32', got {state_dtype!r}")
         if render_mode is not None and render_mode not in (*_RENDER_MODES, "human"):
             raise ValueError(
                 f"render_mode must be None, 'human' or one of {list(_RENDER_MODES)}, "
@@ -122,8 +129,9 @@ class JointsEnv(ParallelEnv, EzPickle):
             a: gymnasium.spaces.Box(-np.inf, np.inf, (self.layout.obs_dim,), np.float32)
             for a in self.possible_agents
         }
+        self._state_dtype = np.dtype(state_dtype)
         self.state_space = gymnasium.spaces.Box(
-            -np.inf, np.inf, (self.layout.state_dim,), np.float64
+            -np.inf, np.inf, (self.layout.state_dim,), self._state_dtype
         )
         self.metadata = {
             **type(self).metadata,
@@ -276,8 +284,9 @@ class JointsEnv(ParallelEnv, EzPickle):
         return obs, rewards, terminations, truncations, infos
 
     def state(self) -> np.ndarray:
-        """The single-robot observation, equal to Gymnasium v5's observation (float64)."""
-        return self._state.copy()
+        """The single-robot observation, equal to Gymnasium v5's observation (float64; with
+        ``state_dtype="float32"``, the same cast to float32)."""
+        return self._state.astype(self._state_dtype)  # a copy, whatever the dtype
 
     # -- helpers ---------------------------------------------------------------------------------
     def _observations(self, state: np.ndarray) -> dict[str, np.ndarray]:

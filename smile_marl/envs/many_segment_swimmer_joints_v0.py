@@ -78,6 +78,7 @@ observation. Stepping after the episode ended raises a RuntimeError.
 | `width`, `height` | `480` | rendered image size |
 | `camera_id`, `camera_name` | `None` | camera to render from (default: Gymnasium's camera for this robot) |
 | `per_agent_ctrl_cost` | `False` | if True, each agent pays only its own control cost (deviates from Gymnasium) |
+| `state_dtype` | `"float64"` | `state()`'s dtype: `"float64"` (Gymnasium's observation, bit for bit) or `"float32"` (what a centralised critic in TorchRL or BenchMARL takes without `DoubleToFloat`) |
 
 Gymnasium v5 arguments of this robot, with Gymnasium's defaults:
 

@@ -69,7 +69,8 @@ class JointsTorchRLEnv(EnvBase):
         num_envs: ``N``.
         seed: sub-env ``k`` is seeded ``seed + k``.
         device: where the output tensors live (the simulation runs on CPU).
-        nthread: simulation threads (default: all CPUs).
+        nthread: simulation threads (default: the CPUs this process may use,
+            :func:`smile_marl.cpus.available_cpus`).
         max_cycles: steps after which a sub-env is truncated.
         view: ``"joints"`` (one agent per joint, group ``"joint"``) or ``"robot"`` (one agent
             for the whole robot, group ``"robot"``).

@@ -169,3 +169,12 @@ def test_nonfinite_state_never_reaches_the_observation() -> None:
     obs, _rew, _term, trunc, infos = env.step(_good(env))
     assert infos["joint_0"]["unstable"] and all(trunc.values())
     assert all(np.isfinite(o).all() for o in obs.values())
+
+
+def test_state_dtype_is_checked_and_belongs_to_the_pettingzoo_env() -> None:
+    from smile_marl.envs.batched import BatchedJointsEnv
+
+    with pytest.raises(ValueError, match="state_dtype must be 'float64' or 'float32'"):
+        smile_marl.make("smile/HopperJoints-v0", state_dtype="float16")
+    with pytest.raises(ValueError, match="state_dtype"):
+        BatchedJointsEnv("smile/HopperJoints-v0", 2, state_dtype="float32")

@@ -14,7 +14,9 @@ seed: 0
 device: auto              # auto | cpu | cuda: where updates run; collection stays on CPU
 threads: auto             # torch and simulation threads: auto = all cores; 1 per run in parallel grids
 run_dir: null             # null: runs/<env>__<doi>__<seed>__<time>
-resume: false             # continue the run in run_dir to total_frames
+resume: false             # continue the run in run_dir (same settings; total_frames may grow)
+overwrite: false          # a fresh run into a used run_dir: move its files to run_dir/replaced/<time>/
+progress: true            # the progress bar on stderr
 
 hydra:
   run:

@@ -22,5 +22,5 @@ model:
   init_log_std: -0.5
 eval:
   episodes: 5
-  every: 0                # evaluate every k iterations (0: only at the end)
+  every: 0                # frames between evaluations, logged as eval/return_mean (0: only at the end)
 checkpoint_every: 5       # iterations between checkpoints (always one at the end)
