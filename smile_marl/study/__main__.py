@@ -1,0 +1,5 @@
+"""``python -m smile_marl.study``: export the study's runs and derive its results table."""
+
+from smile_marl.study.export import main
+
+main()

@@ -1,0 +1,117 @@
+"""H4's diagnostics of a learned graph: how far from uniform, and how much it depends on posture.
+
+On a run's final policy, rolled out by ``smile-explain``'s recorder on the run's held-out
+evaluation episodes (env seeds ``seed + 10000 + k``):
+
+* ``relative_row_entropy``: the mean over steps and joints of ``H(W_i·) / log n`` (1: every row
+  uniform);
+* the posture of each step (``smile_marl.explain.postures``: stance, flight, landing, fallen) and,
+  for each joint ``i``, the joint it attends to most, ``argmax_j W_ij``;
+  ``mutual_information``: ``I(posture; argmax)`` in bits, averaged over joints;
+  ``null_mi``: its mean under ``shifts`` circular shifts of the posture sequence within each
+  episode (both sequences keep their autocorrelation; only their alignment is broken);
+  ``excess_mi`` = ``mutual_information − null_mi``, and ``p_value`` = (1 + #shifts with MI ≥ the
+  observed) / (1 + shifts).
+
+The rollout's returns must agree with the run's final evaluation to ``rtol`` (the trainer's
+evaluation accumulates in float32); otherwise ``analysable`` is false and nothing else is kept.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["excess_mutual_information", "graph_diagnostics", "mutual_information"]
+
+
+def mutual_information(x: np.ndarray, y: np.ndarray) -> float:
+    """``I(x; y)`` in bits of two label sequences of equal length (plug-in estimate)."""
+    x, y = np.asarray(x), np.asarray(y)
+    if x.shape != y.shape or x.ndim != 1 or x.size == 0:
+        raise ValueError(
+            f"expected two non-empty 1-d sequences of equal length, got {x.shape}, {y.shape}"
+        )
+    _, xi = np.unique(x, return_inverse=True)
+    _, yi = np.unique(y, return_inverse=True)
+    joint = np.zeros((xi.max() + 1, yi.max() + 1))
+    np.add.at(joint, (xi, yi), 1.0)
+    joint /= joint.sum()
+    px, py = joint.sum(1, keepdims=True), joint.sum(0, keepdims=True)
+    nz = joint > 0
+    return float((joint[nz] * np.log2(joint[nz] / (px @ py)[nz])).sum())
+
+
+def excess_mutual_information(
+    labels: np.ndarray,
+    targets: np.ndarray,
+    episode: np.ndarray,
+    *,
+    shifts: int = 200,
+    seed: int = 0,
+) -> dict[str, float]:
+    """MI between ``labels`` ``[T]`` and each column of ``targets`` ``[T, n]`` (averaged over the
+    columns) against circular shifts of ``labels`` within each ``episode`` ``[T]``."""
+    labels, targets, episode = np.asarray(labels), np.asarray(targets), np.asarray(episode)
+    if targets.ndim == 1:
+        targets = targets[:, None]
+
+    def mi(lab: np.ndarray) -> float:
+        return float(
+            np.mean([mutual_information(lab, targets[:, i]) for i in range(targets.shape[1])])
+        )
+
+    observed = mi(labels)
+    rng = np.random.default_rng(seed)
+    bounds = [np.flatnonzero(episode == e) for e in np.unique(episode)]
+    null = np.empty(shifts)
+    for s in range(shifts):
+        shifted = labels.copy()
+        for idx in bounds:
+            if len(idx) > 1:
+                shifted[idx] = np.roll(labels[idx], int(rng.integers(1, len(idx))))
+        null[s] = mi(shifted)
+    return {
+        "mutual_information": observed,
+        "null_mi": float(null.mean()),
+        "excess_mi": observed - float(null.mean()),
+        "p_value": float((1 + (null >= observed).sum()) / (1 + shifts)),
+    }
+
+
+def graph_diagnostics(
+    run_dir: str | Path, *, final_returns: list[float], seed: int, rtol: float = 1e-4
+) -> dict[str, Any]:
+    """H4's diagnostics of the run in ``run_dir`` (module docstring); ``final_returns``: its
+    final evaluation's per-episode returns, on env seeds ``seed + 10000 + k``."""
+    import smile_marl
+    from smile_marl.algos.trained import load_trained
+    from smile_marl.explain.postures import segment
+    from smile_marl.explain.trace import record
+
+    run = load_trained(run_dir)
+    trace = record(run, episodes=len(final_returns), seed=seed + 10_000)
+    got, want = np.asarray(trace.returns), np.asarray(final_returns, dtype=np.float64)
+    worst = float(np.max(np.abs(got - want) / np.maximum(1.0, np.abs(want))))
+    if not worst <= rtol:
+        return {"analysable": False, "returns_max_rel_diff": worst}
+    env = smile_marl.make(run.env_id, **run.settings.env_kwargs)
+    robot = env.robot.name
+    env.close()
+    labels = segment(trace, robot).astype(str)
+    n = trace.doi.shape[1]
+    rows = np.clip(trace.doi, 1e-12, None)
+    rows = rows / rows.sum(-1, keepdims=True)
+    entropy = -(rows * np.log(rows)).sum(-1)  # [T, n]
+    counts = {str(k): int(v) for k, v in zip(*np.unique(labels, return_counts=True))}
+    out: dict[str, Any] = {
+        "analysable": True,
+        "returns_max_rel_diff": worst,
+        "steps": len(trace),
+        "relative_row_entropy": float(entropy.mean() / np.log(n)),
+        "postures": counts,
+    }
+    out.update(excess_mutual_information(labels, trace.doi.argmax(-1), trace.episode, seed=seed))
+    return out

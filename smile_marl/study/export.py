@@ -1,0 +1,225 @@
+"""The study's raw evidence: one JSON per finished run, its curve, and the derived results table.
+
+    python -m smile_marl.study export --root RUNS [--out docs/study]   # new finished runs
+    python -m smile_marl.study results [--out docs/study]               # results.csv from JSONs
+    python -m smile_marl.study report [--out docs/study]                # the report, from JSONs
+
+:func:`export_run` reads a finished run dir (``config.yaml``, ``evals.jsonl``, ``eval.json``,
+``metrics.csv``, ``provenance.jsonl``; for graph methods the final checkpoint, through
+:func:`smile_marl.study.doi.graph_diagnostics`) and writes ``<out>/runs/<run>.json`` and
+``<out>/curves/<run>.csv`` (``<run>``: ``<env>__<method>__<seed>``). It refuses a run that did
+not run the registered commit (``<out>/REGISTRATION.md``) with clean sources on every segment,
+and never overwrites an exported run with other content. :func:`derive_results` writes
+``<out>/results.csv`` (``env,method,seed,frames,return``: the final evaluation's mean) from the
+JSONs alone.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["GRAPH_METHODS", "derive_results", "export", "export_run", "registered_commit"]
+
+GRAPH_METHODS = ("attention", "apodt", "apodt_paper")  # learned graphs: H4's diagnostics
+STUDY_FRAMES = 1_000_000
+_CURVE_COLUMNS = (
+    ("frames", "frames"),
+    ("charts/episodic_return", "episodic_return"),
+    ("eval/return_mean", "eval_return"),
+    ("doi/row_entropy", "doi_row_entropy"),
+    ("charts/SPS", "sps"),
+    ("time/update", "update_s"),
+)
+
+
+def registered_commit(out: str | Path) -> str:
+    """The commit named in ``<out>/REGISTRATION.md`` (``registered commit: <40 hex digits>``)."""
+    path = Path(out) / "REGISTRATION.md"
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise ValueError(f"registration {str(path)!r}: unreadable ({err.strerror})") from None
+    m = re.search(r"registered commit:\s*`?([0-9a-f]{40})`?", text)
+    if m is None:
+        raise ValueError(f"registration {str(path)!r}: no 'registered commit: <40 hex digits>'")
+    return m.group(1)
+
+
+def _jsonl(path: Path) -> list[dict[str, Any]]:
+    if not path.is_file():
+        raise ValueError(f"run file {str(path)!r}: missing")
+    out = []
+    for n, line in enumerate(path.read_text().splitlines(), 1):
+        try:
+            out.append(json.loads(line))
+        except ValueError:
+            raise ValueError(f"run file {str(path)!r} line {n}: not JSON") from None
+    return out
+
+
+def _curve(run_dir: Path) -> list[dict[str, str]]:
+    with open(run_dir / "metrics.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    return [{new: r.get(old, "") for old, new in _CURVE_COLUMNS} for r in rows]
+
+
+def _median(rows: list[dict[str, str]], key: str) -> float | None:
+    vals = [float(r[key]) for r in rows if r.get(key) not in ("", None)]
+    return float(np.median(vals)) if vals else None
+
+
+def export_run(
+    run_dir: str | Path,
+    out: str | Path,
+    *,
+    commit: str,
+    diagnostics: bool = True,
+    frames: int = STUDY_FRAMES,
+) -> Path | None:
+    """Export the finished run in ``run_dir`` into ``out``; returns the JSON's path, or None for
+    a run that is not finished yet. A ValueError names what is wrong with a finished one."""
+    from smile_marl.algos.run_dir import read_config
+
+    run_dir, out = Path(run_dir), Path(out)
+    name = run_dir.name
+    parts = name.split("__")
+    if len(parts) != 3 or not parts[2].isdigit():
+        raise ValueError(f"run dir {str(run_dir)!r}: expected <env>__<method>__<seed>")
+    env, method, seed = parts[0], parts[1], int(parts[2])
+    ev_path = run_dir / "eval.json"
+    if not ev_path.is_file():
+        return None
+    final = json.loads(ev_path.read_text())
+    if final["frames"] < frames:
+        raise ValueError(f"run {name}: finished at {final['frames']} frames, not {frames}")
+    config = read_config(run_dir / "config.yaml")
+    if config.get("seed") != seed or config["env"].get("name") != env:
+        raise ValueError(f"run {name}: its config.yaml says env {config['env'].get('name')!r}, "
+                         f"seed {config.get('seed')!r}")  # fmt: skip
+    provenance = _jsonl(run_dir / "provenance.jsonl")
+    commits = sorted({p.get("commit") for p in provenance}, key=str)
+    if commits != [commit]:
+        raise ValueError(
+            f"run {name}: ran commit(s) {commits}, not the registered {commit} (with clean sources)"
+        )
+    evals = _jsonl(run_dir / "evals.jsonl")
+    if not evals or not evals[-1]["final"] or evals[-1]["returns"] != final["returns"]:
+        raise ValueError(f"run {name}: evals.jsonl does not end with the final evaluation")
+    curve = _curve(run_dir)
+    record: dict[str, Any] = {
+        "env": env,
+        "method": method,
+        "seed": seed,
+        "frames": final["frames"],
+        "commit": commit,
+        "versions": provenance[0]["versions"],
+        "provenance": provenance,
+        "config": config,
+        "evals": [
+            {"frames": e["frames"], "final": e["final"], "returns": e["returns"]} for e in evals
+        ],
+        "final": {k: final[k] for k in ("mean", "std", "episodes", "returns")},
+        "cost": {
+            "median_update_s": _median(curve, "update_s"),
+            "median_sps": _median(curve, "sps"),
+        },
+    }
+    if method in GRAPH_METHODS:
+        last = [r["doi_row_entropy"] for r in curve if r["doi_row_entropy"] != ""]
+        doi: dict[str, Any] = {"training_row_entropy_last": float(last[-1]) if last else None}
+        if diagnostics:
+            from smile_marl.study.doi import graph_diagnostics
+
+            doi["evaluation"] = graph_diagnostics(
+                run_dir, final_returns=final["returns"], seed=seed
+            )
+        record["doi"] = doi
+    text = json.dumps(record, indent=1, sort_keys=True) + "\n"
+    path = out / "runs" / f"{name}.json"
+    if path.exists():
+        if path.read_text() != text:
+            raise ValueError(
+                f"run {name}: {path} exists with other content; exports never overwrite"
+            )
+        return path
+    path.parent.mkdir(parents=True, exist_ok=True)
+    (out / "curves").mkdir(parents=True, exist_ok=True)
+    with open(out / "curves" / f"{name}.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=[new for _, new in _CURVE_COLUMNS])
+        w.writeheader()
+        w.writerows(curve)
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+    return path
+
+
+def export(root: str | Path, out: str | Path, *, log: Any = print) -> list[Path]:
+    """Export every finished run under ``root`` that ``out`` does not hold yet."""
+    root, out = Path(root), Path(out)
+    commit = registered_commit(out)
+    done = []
+    for d in sorted(p for p in root.iterdir() if p.is_dir() and p.name.count("__") == 2):
+        if (out / "runs" / f"{d.name}.json").exists():
+            continue
+        path = export_run(d, out, commit=commit)
+        if path is not None:
+            log(f"  exported {d.name}")
+            done.append(path)
+    derive_results(out)
+    return done
+
+
+def derive_results(out: str | Path) -> Path:
+    """``<out>/results.csv`` from ``<out>/runs/*.json``: one row per run, sorted."""
+    out = Path(out)
+    rows = []
+    for path in sorted((out / "runs").glob("*.json")):
+        r = json.loads(path.read_text())
+        mean = float(np.mean(r["final"]["returns"]))
+        if not math.isclose(mean, r["final"]["mean"], rel_tol=1e-12, abs_tol=1e-9):
+            raise ValueError(f"run file {str(path)!r}: final mean disagrees with its returns")
+        rows.append((r["env"], r["method"], r["seed"], r["frames"], r["final"]["mean"]))
+    table = out / "results.csv"
+    with open(table, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["env", "method", "seed", "frames", "return"])
+        for env, method, seed, frames, ret in sorted(rows):
+            w.writerow([env, method, seed, frames, repr(float(ret))])
+    return table
+
+
+def main(argv: list[str] | None = None) -> None:
+    from smile_marl.errors import exit_on_user_error
+
+    ap = argparse.ArgumentParser(
+        prog="python -m smile_marl.study", description=__doc__.splitlines()[0]
+    )
+    sub = ap.add_subparsers(dest="command", required=True)
+    ex = sub.add_parser("export", help="export the finished runs under --root")
+    ex.add_argument("--root", required=True)
+    ex.add_argument("--out", default="docs/study")
+    res = sub.add_parser("results", help="derive results.csv from the run JSONs")
+    res.add_argument("--out", default="docs/study")
+    rep = sub.add_parser("report", help="regenerate the report (README.md, plots) from the JSONs")
+    rep.add_argument("--out", default="docs/study")
+    args = ap.parse_args(argv)
+    with exit_on_user_error("smile_marl.study"):
+        if args.command == "export":
+            paths = export(args.root, args.out)
+            print(f"smile_marl.study: {len(paths)} run(s) exported to {args.out}/runs")
+        elif args.command == "results":
+            print(f"smile_marl.study: {derive_results(args.out)}")
+        else:
+            from smile_marl.study.report import write_report
+
+            write_report(args.out)
+            print(f"smile_marl.study: report in {args.out}/README.md")

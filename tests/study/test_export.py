@@ -1,0 +1,91 @@
+"""The study's evidence: a finished run exports to a JSON and a curve, results.csv derives from
+the JSONs alone, and an export refuses a run of another commit and never overwrites."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("torchrl")
+
+from hydra import compose, initialize_config_dir
+
+from smile_marl.algos import run_dir as rd
+from smile_marl.algos import train
+from smile_marl.study import export as E
+from tests.algos.conftest import TINY
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory) -> Path:
+    """Two finished tiny runs: a graph method and a baseline, named as study runs."""
+    root = tmp_path_factory.mktemp("study_runs")
+    for method, overrides in (("apodt", ["doi=apodt"]), ("ppo", ["env.view=robot", "doi=none"])):
+        with initialize_config_dir(config_dir=str(train.CONFIG_DIR), version_base=None):
+            cfg = compose(
+                "config",
+                overrides=[*TINY, "env=hopper", "seed=3", "algo.eval.every=1024", *overrides,
+                           f"run_dir={root / f'hopper__{method}__3'}"],
+            )  # fmt: skip
+        train.run(cfg)
+    return root
+
+
+def _out(tmp_path: Path, commit: str | None) -> Path:
+    out = tmp_path / "study"
+    out.mkdir()
+    (out / "REGISTRATION.md").write_text(f"registered commit: `{commit or '0' * 40}`\n")
+    return out
+
+
+def test_export_and_derive(runs: Path, tmp_path: Path) -> None:
+    commit = rd.source_commit()
+    if commit is None or commit.endswith("+dirty"):
+        pytest.skip("needs a clean git checkout (the runs record its commit)")
+    out = _out(tmp_path, commit)
+    path = E.export_run(runs / "hopper__apodt__3", out, commit=commit, frames=1536)
+    r = json.loads(path.read_text())
+    assert (r["env"], r["method"], r["seed"], r["frames"], r["commit"]) == (
+        "hopper", "apodt", 3, 1536, commit,
+    )  # fmt: skip
+    assert [(e["frames"], e["final"]) for e in r["evals"]] == [(1024, False), (1536, True)]
+    assert r["evals"][-1]["returns"] == r["final"]["returns"] and len(r["final"]["returns"]) == 2
+    assert r["config"]["doi"]["method"] == "apodt" and r["versions"]["torch"]
+    ev = r["doi"]["evaluation"]
+    assert ev["analysable"] and ev["returns_max_rel_diff"] <= 1e-4
+    assert 0 < ev["relative_row_entropy"] <= 1 and 0 <= ev["p_value"] <= 1
+    assert sum(ev["postures"].values()) == ev["steps"]
+    curve = list(csv.DictReader(open(out / "curves" / "hopper__apodt__3.csv")))
+    assert [c["frames"] for c in curve] == ["512", "1024", "1536"] and curve[1]["eval_return"]
+    assert E.export_run(runs / "hopper__apodt__3", out, commit=commit, frames=1536) == path
+    E.export_run(runs / "hopper__ppo__3", out, commit=commit, frames=1536)
+    table = E.derive_results(out)
+    rows = list(csv.DictReader(open(table)))
+    assert [(x["method"], x["seed"], x["frames"]) for x in rows] == [
+        ("apodt", "3", "1536"), ("ppo", "3", "1536"),
+    ]  # fmt: skip
+    assert float(rows[0]["return"]) == r["final"]["mean"]
+    # derived from the JSONs alone: the run dirs are not needed
+    table.unlink()
+    E.derive_results(out)
+    assert list(csv.DictReader(open(table))) == rows
+    # an exported run is never overwritten with other content
+    p = out / "runs" / "hopper__ppo__3.json"
+    p.write_text(p.read_text().replace('"seed": 3', '"seed": 3 '))
+    with pytest.raises(ValueError, match="exports never overwrite"):
+        E.export_run(runs / "hopper__ppo__3", out, commit=commit, frames=1536)
+
+
+def test_export_refuses_another_commit_and_short_runs(runs: Path, tmp_path: Path) -> None:
+    out = _out(tmp_path, None)
+    with pytest.raises(ValueError, match="not the registered"):
+        E.export_run(runs / "hopper__ppo__3", out, commit="0" * 40, frames=1536)
+    with pytest.raises(ValueError, match="finished at 1536 frames, not 1000000"):
+        E.export_run(runs / "hopper__ppo__3", out, commit="0" * 40)
+    assert E.registered_commit(out) == "0" * 40
+    (out / "REGISTRATION.md").write_text("nothing here\n")
+    with pytest.raises(ValueError, match="registered commit"):
+        E.registered_commit(out)
