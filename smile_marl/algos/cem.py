@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from smile_marl.algos.episodes import batched_env, finish_run, play_episodes, summary
+from smile_marl.algos.evaluation import EVAL_SEED_OFFSET
 
 __all__ = ["CEMSettings", "run_cem"]
 
@@ -126,7 +127,7 @@ def run_cem(opened: Any, s: Any, c: CEMSettings) -> dict[str, Any]:
 
     def evaluate_mean() -> dict[str, Any]:
         """The mean policy ``μ``'s deterministic returns on the held-out evaluation seeds."""
-        eval_env = batched_env(s, s.eval_episodes, seed=s.seed + 10_000)
+        eval_env = batched_env(s, s.eval_episodes, seed=s.seed + EVAL_SEED_OFFSET)
         rets, _, _ = _episodes(eval_env, policy, np.repeat(mu[None], s.eval_episodes, 0), norm)
         eval_env.close()
         return summary(s, "cem", rets, frames=frames)

@@ -216,6 +216,7 @@ def run_ddpg(opened: Any, s: Any, d: DDPGSettings) -> dict[str, Any]:
     from smile_marl.algos import logging as metric_log
     from smile_marl.algos.checkpoint import save_checkpoint
     from smile_marl.algos.episodes import batched_env, finish_run, play_episodes, summary
+    from smile_marl.algos.evaluation import EVAL_SEED_OFFSET
 
     run_dir, ckpt_path, resolved = opened.run_dir, opened.checkpoint_path, opened.resolved
     torch.set_num_threads(s.threads)
@@ -246,7 +247,7 @@ def run_ddpg(opened: Any, s: Any, d: DDPGSettings) -> dict[str, Any]:
 
     def evaluate_actor() -> dict[str, Any]:
         """The deterministic actor's returns on the held-out evaluation seeds."""
-        eval_env = batched_env(s, s.eval_episodes, seed=s.seed + 10_000)
+        eval_env = batched_env(s, s.eval_episodes, seed=s.seed + EVAL_SEED_OFFSET)
 
         def act(state: np.ndarray) -> np.ndarray:
             with torch.no_grad():

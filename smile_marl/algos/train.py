@@ -366,35 +366,22 @@ def _run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
 
 
 def evaluate(policy: Any, train_env: Any, s: Any, *, frames: int) -> dict[str, Any]:
-    """Deterministic (mean-action) returns of ``s.eval_episodes`` fresh episodes."""
-    import torch
-    from torchrl.envs import ExplorationType, TransformedEnv, set_exploration_type
+    """Deterministic (mean-action) returns of ``s.eval_episodes`` fresh episodes (env seeds
+    ``s.seed + 10000 + k``; :mod:`smile_marl.algos.evaluation`)."""
+    from torchrl.envs import TransformedEnv
 
-    from smile_marl.algos.build import make_batched_env
-
-    base = make_batched_env(s, num_envs=s.eval_episodes, seed=s.seed + 10_000)
-    env = (
-        TransformedEnv(base, train_env.transform.frozen_copy())
-        if isinstance(train_env, TransformedEnv)
-        else base
-    )
-    policy = copy.deepcopy(policy).cpu()
-    returns = [None] * s.eval_episodes
-    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-        td = env.reset()
-        for _ in range(s.max_cycles):
-            td = policy(td)
-            td, nxt = env.step_and_maybe_reset(td)
-            done = td["next", "done"][:, 0]
-            ret = td["next", "episode_return"][:, 0]
-            for k in torch.nonzero(done).flatten().tolist():
-                if returns[k] is None:
-                    returns[k] = float(ret[k])
-            if all(r is not None for r in returns):
-                break
-            td = nxt
     from smile_marl.algos.episodes import summary
+    from smile_marl.algos.evaluation import (
+        EVAL_SEED_OFFSET,
+        deterministic_returns,
+        evaluation_env,
+    )
 
+    frozen = train_env.transform.frozen_copy() if isinstance(train_env, TransformedEnv) else None
+    env = evaluation_env(
+        s, episodes=s.eval_episodes, seed=s.seed + EVAL_SEED_OFFSET, transform=frozen
+    )
+    returns = deterministic_returns(copy.deepcopy(policy).cpu(), env, max_cycles=s.max_cycles)
     method = s.method if s.view == "joints" else s.loss  # robot view: ppo, a2c, reinforce
     return summary(s, method, returns, frames=frames)
 

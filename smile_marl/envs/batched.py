@@ -364,6 +364,21 @@ class BatchedJointsEnv:
         """``(return, length)`` of each sub-env's current episode so far, ``[N]`` each."""
         return self._returns.copy(), self._steps.copy()
 
+    def get_data(self, k: int, data: mujoco.MjData) -> None:
+        """Sub-env ``k``'s simulation state in ``data`` (an ``MjData`` of :attr:`model`), with
+        ``mj_forward`` run on it: positions, contacts and velocities of that state, to inspect
+        one robot as a single-robot env's ``env.data``. The batch keeps states, not derived
+        fields, so these are recomputed (they may differ in the last bits from the values the
+        step used, e.g. contacts, which a step detects before it integrates). Changes nothing
+        in the batch."""
+        is_int = isinstance(k, (int, np.integer)) and not isinstance(k, bool)
+        if not is_int or not 0 <= k < self.num_envs:
+            raise ValueError(f"sub-env index must be an int in [0, {self.num_envs}), got {k!r}")
+        if not isinstance(data, mujoco.MjData):
+            raise ValueError(f"data: expected a mujoco.MjData of this env's model, got {data!r}")
+        self._batch.get_data(int(k), data)
+        mujoco.mj_forward(self.model, data)
+
     # -- checkpoints -----------------------------------------------------------------------------
     def get_state(self) -> dict[str, Any]:
         """Everything that determines the future: simulation rows, RNGs, counters (picklable)."""

@@ -20,11 +20,22 @@ Segments never cross an episode boundary.
 
 from __future__ import annotations
 
+from typing import Protocol
+
 import numpy as np
 
-from smile_marl.explain.trace import Trace
+__all__ = ["DESCRIPTIONS", "FLOATING", "ORDER", "Steps", "segment", "segments"]
 
-__all__ = ["DESCRIPTIONS", "FLOATING", "ORDER", "segment", "segments"]
+
+class Steps(Protocol):
+    """What :func:`segment` reads of a recording (a :class:`~smile_marl.explain.trace.Trace`,
+    or any per-step record): ``ground`` ``[T, nbody]`` bool, ``root_vel`` ``[T, 3]``,
+    ``episode`` ``[T]``."""
+
+    ground: np.ndarray
+    root_vel: np.ndarray
+    episode: np.ndarray
+
 
 ORDER = ("stance", "flight", "landing", "fallen", "swimming")
 DESCRIPTIONS = {
@@ -38,13 +49,13 @@ FLOATING = frozenset({"Swimmer", "ManySegmentSwimmer"})
 
 
 def segment(
-    trace: Trace, robot: str, *, landing_steps: int = 3, min_flight_steps: int = 2
+    trace: Steps, robot: str, *, landing_steps: int = 3, min_flight_steps: int = 2
 ) -> np.ndarray:
     """One label per step of ``trace`` (``[T]`` array of str), by the rules above."""
     for name, value in (("landing_steps", landing_steps), ("min_flight_steps", min_flight_steps)):
         if not isinstance(value, int) or value < 1:
             raise ValueError(f"{name}: expected an int >= 1, got {value!r}")
-    T = len(trace)
+    T = len(trace.episode)
     if robot in FLOATING:
         return np.full(T, "swimming", dtype=object)
     ground = trace.ground

@@ -26,7 +26,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-__all__ = ["Trace", "record"]
+__all__ = ["Trace", "ground_contacts", "record"]
 
 _PHYSICS = mujoco.mjtState.mjSTATE_PHYSICS
 
@@ -58,7 +58,7 @@ class Trace:
         return int(self.doi.shape[0])
 
 
-def _ground_contacts(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+def ground_contacts(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
     """``[nbody]`` bool: the body has a contact with a geom of the world body (the floor)."""
     touching = np.zeros(model.nbody, dtype=bool)
     if data.ncon:
@@ -101,7 +101,7 @@ def record(run: Any, *, episodes: int = 1, seed: int = 0, max_steps: int | None 
             rows["doi"].append(doi)
             rows["joint_pos"].append(data.xanchor[jnt_ids].copy())
             rows["body_pos"].append(data.xpos.copy())
-            rows["ground"].append(_ground_contacts(model, data))
+            rows["ground"].append(ground_contacts(model, data))
             rows["root_vel"].append(vel[3:].copy())  # world-frame linear velocity
             rows["physics"].append(state)
             rows["episode"].append(k)

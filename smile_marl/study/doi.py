@@ -1,7 +1,9 @@
 """H4's diagnostics of a learned graph: how far from uniform, and how much it depends on posture.
 
-On a run's final policy, rolled out by ``smile-explain``'s recorder on the run's held-out
-evaluation episodes (env seeds ``seed + 10000 + k``):
+On a run's final policy, rolled out by :func:`record_evaluation` on the trainer's own evaluation
+path (``smile_marl.algos.evaluation``: the batched env, the run's frozen observation statistics,
+env seeds ``seed + 10000 + k``; PREREGISTRATION.md, Amendment 2), recording each step's DoI matrix
+and, from the sub-env's MuJoCo data, its ground contacts and root velocity:
 
 * ``relative_row_entropy``: the mean over steps and joints of ``H(W_i·) / log n`` (1: every row
   uniform);
@@ -13,18 +15,26 @@ evaluation episodes (env seeds ``seed + 10000 + k``):
   ``excess_mi`` = ``mutual_information − null_mi``, and ``p_value`` = (1 + #shifts with MI ≥ the
   observed) / (1 + shifts).
 
-The rollout's returns must agree with the run's final evaluation to ``rtol`` (the trainer's
-evaluation accumulates in float32); otherwise ``analysable`` is false and nothing else is kept.
+The rollout's returns must agree with the run's final evaluation to ``rtol`` (they are the same
+computation, so they agree exactly unless the checkpoint is not the evaluated policy or the
+versions differ); otherwise ``analysable`` is false and nothing else is kept.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["excess_mutual_information", "graph_diagnostics", "mutual_information"]
+__all__ = [
+    "EvaluationSteps",
+    "excess_mutual_information",
+    "graph_diagnostics",
+    "mutual_information",
+    "record_evaluation",
+]
 
 
 def mutual_information(x: np.ndarray, y: np.ndarray) -> float:
@@ -81,37 +91,84 @@ def excess_mutual_information(
     }
 
 
+@dataclass
+class EvaluationSteps:
+    """The steps of an evaluation's first episodes, sub-env by sub-env (episode ``k``: sub-env
+    ``k``): ``doi`` ``[T, n, n]``, ``ground`` ``[T, nbody]`` bool (body touches the floor),
+    ``root_vel`` ``[T, 3]`` (the root body's world linear velocity), ``episode`` ``[T]``; and the
+    episodes' ``returns``. Each step is the state the agents acted on."""
+
+    doi: np.ndarray
+    ground: np.ndarray
+    root_vel: np.ndarray
+    episode: np.ndarray
+    returns: list[float]
+    robot: str  # the robot's name (``"HalfCheetah"``), for the posture rules
+
+
+def record_evaluation(run_dir: str | Path, *, episodes: int, seed: int) -> EvaluationSteps:
+    """Evaluate the final policy of the run in ``run_dir`` as its trainer did (``episodes``
+    sub-envs, env seeds ``seed + k``: a run's own are ``run seed + 10000 + k``) and record every
+    step of each sub-env's first episode (:class:`EvaluationSteps`)."""
+    import mujoco
+
+    from smile_marl.algos.evaluation import deterministic_returns, evaluation_env
+    from smile_marl.algos.trained import load_trained
+    from smile_marl.explain.trace import ground_contacts
+
+    run = load_trained(run_dir)
+    env = evaluation_env(run.settings, episodes=episodes, seed=seed, transform=run.normalizer)
+    engine = env.base_env.engine if hasattr(env, "base_env") else env.engine
+    model = engine.model
+    data, vel = mujoco.MjData(model), np.zeros(6)
+    n = len(run.agents)
+    rows: dict[str, list[Any]] = {"doi": [], "ground": [], "root_vel": [], "episode": []}
+    key = (run.group, "doi")
+
+    def on_step(td: Any, pending: list[int]) -> None:
+        doi = td.get(key).numpy() if key in td.keys(True) else None
+        for k in pending:
+            engine.get_data(k, data)
+            mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, 1, vel, 0)
+            rows["doi"].append(np.eye(n) if doi is None or doi.shape[-1] != n else doi[k])
+            rows["ground"].append(ground_contacts(model, data))
+            rows["root_vel"].append(vel[3:].copy())
+            rows["episode"].append(k)
+
+    returns = deterministic_returns(
+        run.policy, env, max_cycles=run.settings.max_cycles, on_step=on_step
+    )
+    env.close()
+    order = np.argsort(np.asarray(rows["episode"]), kind="stable")  # episode by episode
+    arrays = {k: np.asarray(v)[order] for k, v in rows.items()}
+    return EvaluationSteps(returns=list(returns), robot=engine.robot.name, **arrays)
+
+
 def graph_diagnostics(
     run_dir: str | Path, *, final_returns: list[float], seed: int, rtol: float = 1e-4
 ) -> dict[str, Any]:
     """H4's diagnostics of the run in ``run_dir`` (module docstring); ``final_returns``: its
     final evaluation's per-episode returns, on env seeds ``seed + 10000 + k``."""
-    import smile_marl
-    from smile_marl.algos.trained import load_trained
+    from smile_marl.algos.evaluation import EVAL_SEED_OFFSET
     from smile_marl.explain.postures import segment
-    from smile_marl.explain.trace import record
 
-    run = load_trained(run_dir)
-    trace = record(run, episodes=len(final_returns), seed=seed + 10_000)
-    got, want = np.asarray(trace.returns), np.asarray(final_returns, dtype=np.float64)
+    steps = record_evaluation(run_dir, episodes=len(final_returns), seed=seed + EVAL_SEED_OFFSET)
+    got, want = np.asarray(steps.returns), np.asarray(final_returns, dtype=np.float64)
     worst = float(np.max(np.abs(got - want) / np.maximum(1.0, np.abs(want))))
     if not worst <= rtol:
         return {"analysable": False, "returns_max_rel_diff": worst}
-    env = smile_marl.make(run.env_id, **run.settings.env_kwargs)
-    robot = env.robot.name
-    env.close()
-    labels = segment(trace, robot).astype(str)
-    n = trace.doi.shape[1]
-    rows = np.clip(trace.doi, 1e-12, None)
+    labels = segment(steps, steps.robot).astype(str)
+    n = steps.doi.shape[1]
+    rows = np.clip(steps.doi, 1e-12, None)
     rows = rows / rows.sum(-1, keepdims=True)
     entropy = -(rows * np.log(rows)).sum(-1)  # [T, n]
     counts = {str(k): int(v) for k, v in zip(*np.unique(labels, return_counts=True))}
     out: dict[str, Any] = {
         "analysable": True,
         "returns_max_rel_diff": worst,
-        "steps": len(trace),
+        "steps": len(steps.episode),
         "relative_row_entropy": float(entropy.mean() / np.log(n)),
         "postures": counts,
     }
-    out.update(excess_mutual_information(labels, trace.doi.argmax(-1), trace.episode, seed=seed))
+    out.update(excess_mutual_information(labels, steps.doi.argmax(-1), steps.episode, seed=seed))
     return out

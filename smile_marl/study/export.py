@@ -211,11 +211,24 @@ def main(argv: list[str] | None = None) -> None:
     res.add_argument("--out", default="docs/study")
     rep = sub.add_parser("report", help="regenerate the report (README.md, plots) from the JSONs")
     rep.add_argument("--out", default="docs/study")
+    cmp = sub.add_parser("compare", help="compare the numbers of two exports of the same runs")
+    cmp.add_argument("a", help="a folder of run JSONs (e.g. docs/study/first_registration/runs)")
+    cmp.add_argument("b", help="another (e.g. docs/study/runs)")
     args = ap.parse_args(argv)
     with exit_on_user_error("smile_marl.study"):
         if args.command == "export":
             paths = export(args.root, args.out)
             print(f"smile_marl.study: {len(paths)} run(s) exported to {args.out}/runs")
+        elif args.command == "compare":
+            from smile_marl.study.reproduce import compare_exports
+
+            rows = compare_exports(args.a, args.b)
+            for name, _, detail in rows:
+                print(f"  {name}: {detail}")
+            same = sum(ok for _, ok, _ in rows)
+            print(f"smile_marl.study: {same} of {len(rows)} run(s) in both are identical")
+            if same != len(rows):
+                raise SystemExit(1)
         elif args.command == "results":
             print(f"smile_marl.study: {derive_results(args.out)}")
         else:

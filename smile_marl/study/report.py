@@ -231,6 +231,33 @@ def _plots(study: Study, out: Path) -> list[str]:
     return files
 
 
+def _reproduction(out: Path) -> list[str]:
+    """The reruns of the first registration's exports (Amendment 1), compared bit for bit."""
+    first = out / "first_registration" / "runs"
+    if not first.is_dir() or not (out / "runs").is_dir():
+        return []
+    from smile_marl.study.reproduce import compare_exports
+
+    try:
+        rows = compare_exports(first, out / "runs")
+    except ValueError:  # none rerun yet
+        return []
+    total = len(list(first.glob("*.json")))
+    same = [name for name, ok, _ in rows if ok]
+    lines = [
+        "",
+        "## Reproduction across commits",
+        "",
+        f"Of the {total} runs exported under the first registration (commit `4c6bf61`, "
+        "[first_registration/](first_registration/README.md), not counted), "
+        f"{len(rows)} have been rerun on the registered commit: **{len(same)} of {len(rows)} "
+        "identical** (every evaluation's per-episode returns, bit for bit; "
+        "`python -m smile_marl.study compare docs/study/first_registration/runs docs/study/runs`).",
+    ]
+    lines += [f"* `{name}`: {detail}" for name, ok, detail in rows if not ok]
+    return lines
+
+
 def write_report(out: str | Path = "docs/study") -> str:
     """Regenerate the report in ``out`` from ``out/runs/*.json``; returns the README's text."""
     out = Path(out)
@@ -302,6 +329,7 @@ def write_report(out: str | Path = "docs/study") -> str:
             f"{have.get((e, m), 0)}/{PLANNED[(e, m)]}" if (e, m) in PLANNED else "" for m in METHODS
         ]
         lines.append(f"| {e} | " + " | ".join(row) + " |")
+    lines += _reproduction(out)
     text = "\n".join(lines) + "\n\n" + reading + ("\n" + static if static else "")
     readme.write_text(text)
     return text

@@ -210,3 +210,36 @@ def test_a_partial_reset_right_after_a_restore_keeps_the_others_bit_for_bit(env_
         if done.any():
             a.reset(done)
             b.reset(done)
+
+
+def test_get_data_is_the_pettingzoo_envs_state_with_its_contacts() -> None:
+    import mujoco
+
+    seed = 3
+    batch = BatchedJointsEnv("smile/HalfCheetahJoints-v0", 2, seed=seed, nthread=1)
+    batch.reset()
+    single = smile_marl.make("smile/HalfCheetahJoints-v0")
+    single.reset(seed=seed + 1)
+    data, ref = mujoco.MjData(batch.model), mujoco.MjData(single.model)
+    rng = np.random.default_rng(0)
+    contacts = []
+    for _ in range(60):
+        a = rng.uniform(-1, 1, (2, 6))
+        batch.step(a)
+        single.step({agent: a[1, i : i + 1] for i, agent in enumerate(single.agents)})
+        before = batch.state()
+        batch.get_data(1, data)
+        np.testing.assert_array_equal(data.qpos, single.data.qpos)  # sub-env 1 is seed + 1
+        np.testing.assert_array_equal(data.qvel, single.data.qvel)
+        ref.qpos[:], ref.qvel[:] = single.data.qpos, single.data.qvel
+        mujoco.mj_forward(single.model, ref)
+        np.testing.assert_array_equal(data.xpos, ref.xpos)  # derived fields of that state
+        assert data.ncon == ref.ncon
+        contacts.append(data.ncon)
+        np.testing.assert_array_equal(batch.state(), before)  # reading changed nothing
+    assert max(contacts) > 0  # a cheetah touches the floor
+    for bad in (2, -1, True, 1.0):
+        with pytest.raises(ValueError, match=r"sub-env index must be an int in \[0, 2\)"):
+            batch.get_data(bad, data)
+    with pytest.raises(ValueError, match=r"mujoco\.MjData"):
+        batch.get_data(0, single.model)

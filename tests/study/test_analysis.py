@@ -182,3 +182,28 @@ def test_the_report_of_a_study_just_begun(tmp_path) -> None:
     assert "**1 of 160 runs in.**" in text and "Provisional" in text
     assert text.count("**inconclusive**") == 5
     assert "900 (points only) (1: 900)" in text
+
+
+def test_the_report_says_how_the_first_registrations_reruns_compare(tmp_path) -> None:
+    import json
+
+    from smile_marl.study.report import write_report
+
+    out = tmp_path / "study"
+    rec = {"env": "hopper", "method": "ppo", "seed": 100, "frames": 1003520,
+           "final": {"mean": 900.0, "std": 0.0, "episodes": 20, "returns": [900.0] * 20},
+           "evals": [{"frames": 1003520, "final": True, "returns": [900.0] * 20}]}  # fmt: skip
+    (out / "runs").mkdir(parents=True)
+    first = out / "first_registration" / "runs"
+    first.mkdir(parents=True)
+    (out / "runs" / "hopper__ppo__100.json").write_text(json.dumps(rec))
+    for name, ret in (("hopper__ppo__100", 900.0), ("hopper__mappo__100", 1.0)):
+        old = dict(rec, final=dict(rec["final"], returns=[ret] * 20))
+        (first / f"{name}.json").write_text(json.dumps(old))
+    text = write_report(out)
+    assert "Of the 2 runs exported under the first registration" in text
+    assert "1 have been rerun on the registered commit: **1 of 1 identical**" in text
+    rerun = dict(rec, method="mappo", evals=[dict(rec["evals"][0], returns=[1.5] * 20)])
+    (out / "runs" / "hopper__mappo__100.json").write_text(json.dumps(rerun))
+    text = write_report(out)
+    assert "**1 of 2 identical**" in text and "* `hopper__mappo__100`: evaluation at" in text

@@ -33,3 +33,59 @@ def test_a_posture_dependent_graph_has_excess_mi_and_an_independent_one_none() -
     other = np.concatenate([np.repeat(rng.integers(0, 3, T // 25), 25) for _ in range(episodes)])
     ind = excess_mutual_information(labels, other, episode, shifts=100, seed=1)
     assert abs(ind["excess_mi"]) < 0.05 and ind["p_value"] > 0.05
+
+
+@pytest.mark.parametrize("env", ["halfcheetah", "hopper"])
+def test_graph_diagnostics_replay_the_trainers_own_evaluation(env: str, tmp_path) -> None:
+    """H4's rollout is the final evaluation itself: the same returns to the last bit, one
+    recorded step per step of each first episode (Hopper's end early), and a mismatch is
+    reported as not analysable, not silently analysed."""
+    pytest.importorskip("torchrl")
+    import json
+
+    from hydra import compose, initialize_config_dir
+
+    from smile_marl.algos import train
+    from smile_marl.study.doi import graph_diagnostics, record_evaluation
+
+    run_dir = tmp_path / "run"
+    overrides = [
+        f"env={env}",
+        "doi=attention",
+        "algo.num_envs=4",
+        "algo.frames_per_batch=512",
+        "algo.minibatch_size=256",
+        "algo.epochs=1",
+        "algo.eval.episodes=3",
+        "env.max_cycles=100",
+        "total_frames=1024",
+        "logger=none",
+        "seed=7",
+        f"run_dir={run_dir}",
+    ]
+    with initialize_config_dir(config_dir=str(train.CONFIG_DIR), version_base=None):
+        train.run(compose("config", overrides=overrides))
+    final = json.loads((run_dir / "eval.json").read_text())["returns"]
+
+    steps = record_evaluation(run_dir, episodes=3, seed=7 + 10_000)
+    assert steps.returns == final  # bit for bit: the same computation
+    lengths = np.bincount(steps.episode, minlength=3)
+    n = 6 if env == "halfcheetah" else 3
+    assert steps.doi.shape == (len(steps.episode), n, n)
+    np.testing.assert_allclose(steps.doi.sum(-1), 1.0, rtol=1e-5)  # attention rows are softmaxes
+    if env == "halfcheetah":
+        assert lengths.tolist() == [100, 100, 100]  # never terminates: truncated at max_cycles
+    else:
+        assert lengths.min() >= 1 and lengths.max() <= 100
+    assert steps.ground.any()  # the robots stand on the floor at some step
+
+    diag = graph_diagnostics(run_dir, final_returns=final, seed=7)
+    assert diag["analysable"] and diag["returns_max_rel_diff"] == 0.0
+    assert diag["steps"] == len(steps.episode) == sum(diag["postures"].values())
+    assert 0.0 < diag["relative_row_entropy"] <= 1.0
+    assert 0.0 <= diag["p_value"] <= 1.0
+
+    shifted = [r + 0.01 * max(1.0, abs(r)) for r in final]
+    bad = graph_diagnostics(run_dir, final_returns=shifted, seed=7)
+    assert bad.keys() == {"analysable", "returns_max_rel_diff"} and not bad["analysable"]
+    assert 0.009 < bad["returns_max_rel_diff"] < 0.011
