@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -131,7 +132,9 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     if not path.is_file():
         raise ValueError(f"checkpoint {str(path)!r}: no such file")
     try:
-        raw = torch.load(path, map_location="cpu", weights_only=True)
+        with warnings.catch_warnings():  # a foreign file's protocol warning is not news
+            warnings.filterwarnings("ignore", message="Detected pickle protocol")
+            raw = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as err:  # noqa: BLE001 - every unreadable file is the same user error
         why = _why(err)
         if _looks_v1(why):
@@ -204,7 +207,8 @@ def upgrade(path: str | Path) -> Path:
             f"checkpoint {str(path)!r}: {kept.name} already exists; move it away first"
         )
     try:
-        with torch.serialization.safe_globals(_v1_allowlist()):
+        with torch.serialization.safe_globals(_v1_allowlist()), warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message="Detected pickle protocol")
             raw = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as err:  # noqa: BLE001
         raise ValueError(f"checkpoint {str(path)!r}: not convertible ({_why(err)})") from None

@@ -154,3 +154,21 @@ def test_upgrade_command_line(tmp_path: Path, capsys) -> None:
         C.main(["upgrade", str(path)])  # now of the new format: a one-line refusal
     assert exit_.value.code == 2
     assert "already" in capsys.readouterr().err
+
+
+def test_a_plain_pickle_payload_is_refused_in_one_line_without_torchs_warning(
+    tmp_path: Path,
+) -> None:
+    """A payload written by ``pickle.dump`` (protocol 5, not torch's 2): the same refusal, and
+    torch's protocol warning is not printed above it."""
+    import pickle
+    import warnings
+
+    marker, path = tmp_path / "pwned", tmp_path / "checkpoint.pt"
+    path.write_bytes(pickle.dumps({"policy": Payload(marker)}, protocol=pickle.HIGHEST_PROTOCOL))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        with pytest.raises(ValueError, match="refused by the safe load"):
+            C.load_checkpoint(path)
+    assert [str(w.message) for w in caught] == []
+    assert not marker.exists()
