@@ -42,17 +42,17 @@ class CEMSettings:
 
 def cem_settings(cfg: Any) -> CEMSettings:
     """``algo.cem.*``, validated before any work starts; a ValueError names the key."""
-    from smile_marl.algos.config import _get, _int
+    from smile_marl.algos.config import get_int, get_setting
 
     def num(key: str, low: float, high: float = math.inf) -> float:
-        v = _get(cfg, f"algo.cem.{key}")
+        v = get_setting(cfg, f"algo.cem.{key}")
         if not isinstance(v, (int, float)) or isinstance(v, bool) or not low <= v <= high:
             raise ValueError(
                 f"config algo.cem.{key}: expected a number in [{low}, {high}], got {v!r}"
             )
         return float(v)
 
-    pop = _int(cfg, "algo.cem.population", minimum=2)
+    pop = get_int(cfg, "algo.cem.population", minimum=2)
     return CEMSettings(
         population=pop,
         elite_fraction=num("elite_fraction", 1.0 / pop, 1.0),

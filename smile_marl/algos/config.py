@@ -6,20 +6,33 @@ ValueError that names the key and the allowed values for anything wrong, before 
 
 from __future__ import annotations
 
-import dataclasses
 import difflib
 import importlib.util
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
-__all__ = ["LOGGERS", "LOSSES", "SEED_MAX", "TrainSettings", "check_known_keys", "derive"]
+__all__ = [
+    "CONFIG_DIR",
+    "LOGGERS",
+    "SEED_MAX",
+    "TrainSettings",
+    "check_known_keys",
+    "derive",
+    "get_int",
+    "get_setting",
+    "get_widths",
+]
+
+# The Hydra config tree ships inside the package (package data), so that a wheel trains; the
+# repository's top-level ``configs`` is a link to it.
+CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
 
 LOGGERS = ("wandb", "tensorboard", "csv", "none")
 CRITICS = ("decentralized", "centralized")
 ACTIVATIONS = ("tanh", "relu", "elu")
 DEVICES = ("auto", "cpu", "cuda")
-LOSSES = ("ppo", "a2c", "reinforce", "cem", "ddpg")  # algo.loss: the learning rule
 LOGGER_PACKAGES = {"wandb": "wandb", "tensorboard": "tensorboard"}  # backend: the module it needs
 SEED_MAX = 2**31 - 1
 # Subtrees whose keys are checked elsewhere: the robot's arguments (by the env), the DoI
@@ -166,7 +179,10 @@ def _loss(cfg: Any) -> str:
         _get(cfg, "algo.loss")
     except ValueError:
         return "ppo"
-    return _choice(cfg, "algo.loss", LOSSES)
+    loss = _get(cfg, "algo.loss")
+    if not isinstance(loss, str) or not loss:
+        _fail("algo.loss", "the name of a learning rule (smile_marl.algos.rules)", loss)
+    return loss  # a registered rule: checked where the rule is looked up (get_rule)
 
 
 def _plain(value: Any) -> Any:
@@ -224,7 +240,7 @@ def derive(cfg: Any) -> TrainSettings:
         _fail("seed", f"an int in [0, {SEED_MAX}]", seed)
 
     view = _choice(cfg, "env.view", ("joints", "robot"))
-    if view == "robot" and method != "none":
+    if view == "robot" and coordination.METHODS[method].graph_kind != "none":
         _fail(
             "doi",
             "none with env.view=robot (one agent for the whole robot: nothing to coordinate)",
@@ -232,8 +248,6 @@ def derive(cfg: Any) -> TrainSettings:
         )
     loss = _loss(cfg)
     threads = _threads(cfg)
-    if loss in ("cem", "ddpg") and view != "robot":
-        _fail("env.view", f"robot with algo={loss} (a baseline for the whole robot)", view)
     settings = TrainSettings(
         env_name=str(_get(cfg, "env.name")),
         env_id=env_id,
@@ -283,13 +297,14 @@ def derive(cfg: Any) -> TrainSettings:
     # here, before any env is built.
     env = smile_marl.make(env_id, **settings.env_kwargs)
     n_agents = len(env.possible_agents)
-    if settings.doi_kwargs.get("top_k") == "auto":  # the configs' default: 2 links, fewer if n ≤ 2
-        resolved = {**settings.doi_kwargs, "top_k": min(2, n_agents - 1)}
-        settings = dataclasses.replace(settings, doi_kwargs=resolved)
-    kwargs = dict(settings.doi_kwargs)
-    if method == "physical":
-        kwargs["adjacency"] = env.decomposition.adjacency
     try:
+        kwargs = coordination.env_kwargs(
+            method,
+            settings.doi_kwargs,
+            n_agents=n_agents,
+            action_dim=1 if view == "joints" else n_agents,
+            adjacency=env.decomposition.adjacency,
+        )
         coordination.make(
             method,
             n_agents=n_agents,
@@ -318,8 +333,6 @@ def known_keys() -> set[str]:
     option of the ``env``, ``doi``, ``algo`` and ``logger`` groups."""
     import yaml
 
-    from smile_marl.algos.train import CONFIG_DIR
-
     top = yaml.safe_load((CONFIG_DIR / "config.yaml").read_text())
     keys = {k for k in top if k not in ("defaults", "hydra")}
     for group in ("env", "doi", "algo", "logger"):
@@ -334,15 +347,16 @@ def _initials(name: str) -> str:
     return "".join(part[0] for part in name.split("_") if part)
 
 
-def check_known_keys(cfg: Any) -> None:
+def check_known_keys(cfg: Any, *, free: tuple[str, ...] = ()) -> None:
     """A ValueError for the first setting no config group defines (``+algo.learning_rate=1``),
-    with the close matches; the subtrees in :data:`FREE_KEYS` are checked by their owners."""
+    with the close matches; the subtrees in :data:`FREE_KEYS` and ``free`` are checked by their
+    owners."""
     plain = _plain(cfg)
     if not isinstance(plain, dict):
         return
     known = known_keys()
     for key in _leaves(plain):
-        if key in known or any(key.startswith(f"{free}.") for free in FREE_KEYS):
+        if key in known or any(key.startswith(f"{sub}.") for sub in (*FREE_KEYS, *free)):
             continue
         section = key.rsplit(".", 1)[0] + "." if "." in key else ""
         siblings = sorted(
@@ -360,3 +374,10 @@ def check_known_keys(cfg: Any) -> None:
         if not close and siblings:
             hint = f"; {section.rstrip('.') or 'the top level'} has {siblings}"
         raise ValueError(f"config {key}: unknown setting{hint}")
+
+
+# Readers for a learning rule's own config group (``algo.<rule>.<key>``), with the same checks
+# and one-line messages as the trainer's settings.
+get_setting = _get
+get_int = _int
+get_widths = _widths

@@ -46,13 +46,13 @@ class DDPGSettings:
 
 def ddpg_settings(cfg: Any) -> DDPGSettings:
     """``algo.ddpg.*``, validated before any work starts; a ValueError names the key."""
-    from smile_marl.algos.config import _get, _int, _widths
+    from smile_marl.algos.config import get_int, get_setting, get_widths
 
     def integer(key: str, low: int) -> int:
-        return _int(cfg, f"algo.ddpg.{key}", minimum=low)
+        return get_int(cfg, f"algo.ddpg.{key}", minimum=low)
 
     def num(key: str, low: float, high: float) -> float:
-        v = _get(cfg, f"algo.ddpg.{key}")
+        v = get_setting(cfg, f"algo.ddpg.{key}")
         if not isinstance(v, (int, float)) or isinstance(v, bool) or not low < v <= high:
             raise ValueError(
                 f"config algo.ddpg.{key}: expected a number in ({low}, {high}], got {v!r}"
@@ -68,7 +68,7 @@ def ddpg_settings(cfg: Any) -> DDPGSettings:
         critic_lr=num("critic_lr", 0.0, 1.0),
         polyak_tau=num("polyak_tau", 0.0, 1.0),
         exploration_noise=num("exploration_noise", -1e-12, 10.0),
-        hidden=_widths(cfg, "algo.ddpg.hidden"),
+        hidden=get_widths(cfg, "algo.ddpg.hidden"),
         log_every=integer("log_every", 1),
     )
 

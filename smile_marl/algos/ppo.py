@@ -19,7 +19,9 @@ one coordination module.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequential
@@ -33,7 +35,7 @@ from smile_marl import coordination
 from smile_marl.algos.config import TrainSettings
 from smile_marl.coordination.nets import AgentMLP
 
-__all__ = ["PPOModules", "build_ppo"]
+__all__ = ["ON_POLICY_LOSSES", "PPOModules", "build_ppo"]
 
 _ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
 
@@ -114,11 +116,13 @@ def build_ppo(
     agent for the whole robot, the single-agent baseline, with ``doi=none``).
     """
     G = group
-    kwargs = dict(s.doi_kwargs, group=group)
-    if s.method == "physical":
-        kwargs["adjacency"] = adjacency
-    if s.method in ("podt", "apodt"):
-        kwargs.setdefault("action_dim", action_dim)
+    kwargs = coordination.env_kwargs(
+        s.method,
+        dict(s.doi_kwargs, group=group),
+        n_agents=n_agents,
+        action_dim=action_dim,
+        adjacency=adjacency,
+    )
     coord = coordination.make(
         s.method, n_agents=n_agents, local_dim=local_dim, global_dim=global_dim, **kwargs
     )
@@ -151,27 +155,12 @@ def build_ppo(
             CentralValue(state_dim, n_agents, s), in_keys=["state"], out_keys=[(G, "state_value")]
         )
         loss_cls = MAPPOLoss
-    if s.loss == "ppo":
-        loss = loss_cls(
-            policy,
-            critic,
-            clip_epsilon=s.clip_epsilon,
-            entropy_coeff=s.entropy_coeff,
-            critic_coeff=s.critic_coeff,
-            loss_critic_type="l2",
-            normalize_advantage=s.normalize_advantage,
+    if s.loss not in ON_POLICY_LOSSES:
+        raise ValueError(
+            f"config algo.loss: {s.loss!r} is not an on-policy loss; expected one of "
+            f"{sorted(ON_POLICY_LOSSES)}"
         )
-    elif s.loss == "a2c":  # the paper's actor-critic baseline
-        loss = A2CLoss(
-            policy,
-            critic,
-            entropy_bonus=s.entropy_coeff > 0,
-            entropy_coeff=s.entropy_coeff,
-            critic_coeff=s.critic_coeff,
-            loss_critic_type="l2",
-        )
-    else:  # REINFORCE with a learned baseline: advantages from GAE with lmbda = 1
-        loss = ReinforceLoss(policy, critic, loss_critic_type="l2")
+    loss = ON_POLICY_LOSSES[s.loss](policy, critic, loss_cls, s)
     loss.set_keys(
         reward=(G, "reward"),
         action=(G, "action"),
@@ -184,3 +173,45 @@ def build_ppo(
     )
     loss.make_value_estimator(ValueEstimators.GAE, gamma=s.gamma, lmbda=s.lmbda)
     return PPOModules(coordination=coord, policy=policy, critic=critic, loss=loss)
+
+
+# -- the on-policy losses, by algo.loss -----------------------------------------------------------
+def _ppo_loss(policy: Any, critic: Any, ppo_cls: type, s: TrainSettings) -> Any:
+    """PPO's clipped objective: ``IPPOLoss`` (a critic per agent) or ``MAPPOLoss`` (central)."""
+    return ppo_cls(
+        policy,
+        critic,
+        clip_epsilon=s.clip_epsilon,
+        entropy_coeff=s.entropy_coeff,
+        critic_coeff=s.critic_coeff,
+        loss_critic_type="l2",
+        normalize_advantage=s.normalize_advantage,
+    )
+
+
+def _a2c_loss(policy: Any, critic: Any, ppo_cls: type, s: TrainSettings) -> Any:
+    """The paper's actor-critic baseline (TorchRL's ``A2CLoss``)."""
+    return A2CLoss(
+        policy,
+        critic,
+        entropy_bonus=s.entropy_coeff > 0,
+        entropy_coeff=s.entropy_coeff,
+        critic_coeff=s.critic_coeff,
+        loss_critic_type="l2",
+    )
+
+
+def _reinforce_loss(policy: Any, critic: Any, ppo_cls: type, s: TrainSettings) -> Any:
+    """REINFORCE with a learned baseline: advantages from GAE with ``lmbda = 1``."""
+    return ReinforceLoss(policy, critic, loss_critic_type="l2")
+
+
+#: ``algo.loss`` → ``build(policy, critic, ppo_cls, settings)``, a TorchRL ``LossModule`` whose
+#: keys :func:`build_ppo` then sets to the agent group's (``ppo_cls``: ``IPPOLoss`` or
+#: ``MAPPOLoss``, by the critic); :func:`smile_marl.algos.rules.register_on_policy_loss` adds
+#: one.
+ON_POLICY_LOSSES: dict[str, Callable[[Any, Any, type, TrainSettings], Any]] = {
+    "ppo": _ppo_loss,
+    "a2c": _a2c_loss,
+    "reinforce": _reinforce_loss,
+}

@@ -277,6 +277,10 @@ def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 _ABSENT = "(absent)"
 
 
+#: Keys added to the config after runs were made without them: absent means this value.
+ABSENT_MEANS: dict[str, Any] = {"plugins": []}
+
+
 def resume_changes(saved: dict[str, Any], new: dict[str, Any]) -> dict[str, tuple[Any, Any]]:
     """``{key: (saved, new)}`` for every setting a resume may not change.
 
@@ -289,6 +293,9 @@ def resume_changes(saved: dict[str, Any], new: dict[str, Any]) -> dict[str, tupl
         if key.split(".")[0] in NEUTRAL_KEYS:
             continue
         old, now = a.get(key, _ABSENT), b.get(key, _ABSENT)
+        if key in ABSENT_MEANS:  # a key added since: a saved run without it had its default
+            old = ABSENT_MEANS[key] if old is _ABSENT else old
+            now = ABSENT_MEANS[key] if now is _ABSENT else now
         if _same(old, now):
             continue
         if key == "total_frames" and _is_int(old) and _is_int(now) and now > old:

@@ -106,8 +106,17 @@ class TrainedRun:
         )
 
 
-def load_trained(run_dir: str | Path, *, checkpoint: str | Path | None = None) -> TrainedRun:
+def load_trained(
+    run_dir: str | Path,
+    *,
+    checkpoint: str | Path | None = None,
+    plugins: list[str] | None = None,
+) -> TrainedRun:
     """Load the policy of the run in ``run_dir`` (its ``checkpoint.pt``, or ``checkpoint``).
+
+    ``plugins``: modules or ``.py`` files to import first (:mod:`smile_marl.plugins`), for a run
+    of a DoI method or learning rule of your own. The ones its ``config.yaml`` names are never
+    imported by themselves: that would run code named by whoever wrote the run dir.
 
     Raises:
         ValueError: ``run_dir`` is not a run dir (no ``config.yaml`` / no checkpoint), or the
@@ -121,7 +130,9 @@ def load_trained(run_dir: str | Path, *, checkpoint: str | Path | None = None) -
     from smile_marl.algos.config import derive
     from smile_marl.algos.normalization import RunningNorm
     from smile_marl.algos.ppo import build_ppo
+    from smile_marl.algos.rules import get_rule, rule_names
     from smile_marl.algos.run_dir import read_config
+    from smile_marl.plugins import load_plugins
 
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
@@ -137,17 +148,26 @@ def load_trained(run_dir: str | Path, *, checkpoint: str | Path | None = None) -
             f"run dir {str(run_dir)!r}: no checkpoint at {str(ckpt_path)!r}; train first "
             "(smile-train run_dir=...) or pass the checkpoint's path"
         )
+    load_plugins(plugins, where="plugins")
+    saved = read_config(config_path)
     try:
-        s = derive(_with_defaults(read_config(config_path)))
+        s = derive(_with_defaults(saved))
+        get_rule(s.loss)
     except ValueError as err:
         if str(err).startswith("run config "):
             raise
-        raise ValueError(f"run config {str(config_path)!r}: {err}") from None
-    if s.loss in ("cem", "ddpg"):
+        named = saved.get("plugins") if isinstance(saved, dict) else None
+        hint = (
+            f" (the run used plugins {named}: pass them to import, e.g. smile-explain --plugin)"
+            if named and not plugins
+            else ""
+        )
+        raise ValueError(f"run config {str(config_path)!r}: {err}{hint}") from None
+    if not get_rule(s.loss).acting_policy:
+        readable = [r for r in rule_names() if get_rule(r).acting_policy]
         raise ValueError(
-            f"run dir {str(run_dir)!r}: trained with algo={s.loss}, a whole-robot baseline with "
-            "its own networks; load_trained (and smile-explain) read the policies of "
-            "algo=ppo, a2c and reinforce"
+            f"run dir {str(run_dir)!r}: trained with algo={s.loss}, which keeps its own networks; "
+            f"load_trained (and smile-explain) read the policies of algo={', '.join(readable)}"
         )
     ck = load_checkpoint(ckpt_path)  # weights_only: a crafted file is refused, never run
     if "policy" not in ck:
@@ -225,7 +245,7 @@ def _with_defaults(saved: dict[str, Any]) -> Any:
     from hydra.core.global_hydra import GlobalHydra
     from omegaconf import OmegaConf
 
-    from smile_marl.algos.train import CONFIG_DIR
+    from smile_marl.algos.config import CONFIG_DIR
 
     if GlobalHydra.instance().is_initialized() or not CONFIG_DIR.is_dir():
         return saved

@@ -17,6 +17,7 @@ run_dir: null             # null: runs/<env>__<doi>__<seed>__<time>
 resume: false             # continue the run in run_dir (same settings; total_frames may grow)
 overwrite: false          # a fresh run into a used run_dir: move its files to run_dir/replaced/<time>/
 progress: true            # the progress bar on stderr
+plugins: []               # your DoI methods / learning rules: modules or .py files (smile_marl.plugins)
 
 hydra:
   run:

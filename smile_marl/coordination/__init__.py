@@ -27,6 +27,7 @@ from smile_marl.coordination.base import (
     CoordinationConfig,
     CoordinationModule,
     doi_diagnostics,
+    env_kwargs,
     make,
     register,
 )
@@ -60,6 +61,7 @@ __all__ = [
     "Physical",
     "PhysicalConfig",
     "doi_diagnostics",
+    "env_kwargs",
     "make",
     "register",
 ]

@@ -46,6 +46,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 from tensordict import TensorDictBase
@@ -281,3 +282,43 @@ class APODT(CoordinationModule):
 
     def update_doi(self, td: TensorDictBase) -> torch.Tensor:
         return self.podt.update_doi(td)
+
+    # -- training hooks: eq. 5 in the policy update ---------------------------------------------
+    @classmethod
+    def from_env(
+        cls, kwargs: dict[str, Any], *, n_agents: int, action_dim: int, adjacency: Any
+    ) -> dict[str, Any]:
+        return PODT.from_env(kwargs, n_agents=n_agents, action_dim=action_dim, adjacency=adjacency)
+
+    @contextlib.contextmanager
+    def minibatch_pass(self) -> Iterator[None]:
+        """The policy loss in :meth:`shared_forward`; where eq. 5 can run in the same backward
+        pass (τ < 1, ``scale="raw"``), its attention is captured for :meth:`auxiliary_loss`."""
+        single = self.tau < 1.0 and self.config.scale == "raw"
+        capture = self.capture_attention() if single else contextlib.nullcontext()
+        self.__dict__["_pass"] = None
+        with self.shared_forward(), capture as cap:
+            yield
+        if single and cap:
+            self.__dict__["_pass"] = {"w_a": cap[0]}
+
+    def auxiliary_loss(self, td: TensorDictBase) -> torch.Tensor | None:
+        """``c · loss_{a→p}`` of :meth:`single_pass_alignment` when the pass was captured."""
+        state = self.__dict__.get("_pass")
+        if state is None:
+            return None
+        state["align"] = self.single_pass_alignment(state["w_a"], td)
+        return self.single_pass_coefficient * state["align"]
+
+    def after_backward(self, td: TensorDictBase) -> float | None:
+        """Eq. 5: :meth:`finish_single_pass` after a captured pass, else :meth:`mix_gradients`;
+        returns the alignment loss."""
+        state = self.__dict__.get("_pass")
+        self.__dict__["_pass"] = None
+        if state is not None and "align" in state:
+            self.finish_single_pass()
+            return float(state["align"].detach())
+        return float(self.mix_gradients(td))
+
+    def after_update(self, td: TensorDictBase) -> None:
+        self.update_doi(td)

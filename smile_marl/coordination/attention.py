@@ -37,8 +37,8 @@ import torch
 from smile_marl.coordination.base import (
     CoordinationConfig,
     CoordinationModule,
-    _check_int,
-    _check_positive,
+    check_int,
+    check_positive,
 )
 from smile_marl.coordination.nets import AgentMLP
 
@@ -74,11 +74,11 @@ class AttentionConfig(CoordinationConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         for name in ("feature_dim", "key_dim", "value_dim"):
-            _check_int(name, getattr(self, name), minimum=1)
+            check_int(name, getattr(self, name), minimum=1)
         self.hidden = tuple(self.hidden)
         for h in self.hidden:
-            _check_int("hidden width", h, minimum=1)
-        _check_positive("temperature", self.temperature)
+            check_int("hidden width", h, minimum=1)
+        check_positive("temperature", self.temperature)
         if not isinstance(self.local_skip, bool):
             raise ValueError(f"local_skip must be a bool, got {self.local_skip!r}")
         if self.agent_id is None:

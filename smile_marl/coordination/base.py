@@ -56,6 +56,7 @@ __all__ = [
     "CoordinationConfig",
     "CoordinationModule",
     "doi_diagnostics",
+    "env_kwargs",
     "make",
     "register",
 ]
@@ -79,13 +80,13 @@ class CoordinationConfig:
 
     def __post_init__(self) -> None:
         for name in ("n_agents", "local_dim"):
-            _check_int(name, getattr(self, name), minimum=1)
-        _check_int("global_dim", self.global_dim, minimum=0)
+            check_int(name, getattr(self, name), minimum=1)
+        check_int("global_dim", self.global_dim, minimum=0)
         if not isinstance(self.group, str) or not self.group:
             raise ValueError(f"group must be a non-empty string, got {self.group!r}")
 
 
-def _check_int(name: str, value: Any, *, minimum: int, maximum: int | None = None) -> None:
+def check_int(name: str, value: Any, *, minimum: int, maximum: int | None = None) -> None:
     ok = isinstance(value, int) and not isinstance(value, bool) and value >= minimum
     if ok and maximum is not None:
         ok = value <= maximum
@@ -94,7 +95,7 @@ def _check_int(name: str, value: Any, *, minimum: int, maximum: int | None = Non
         raise ValueError(f"{name} must be an int {span}, got {value!r}")
 
 
-def _check_positive(name: str, value: Any) -> None:
+def check_positive(name: str, value: Any) -> None:
     if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
         raise ValueError(f"{name} must be a positive number, got {value!r}")
 
@@ -103,9 +104,23 @@ class CoordinationModule(TensorDictModuleBase):
     """Base class: validates the observation, calls :meth:`coordinate`, writes the outputs.
 
     Subclasses set ``config_cls`` and implement :attr:`enhanced_dim` and :meth:`coordinate`.
+
+    **Training hooks** (no-op defaults; the trainer calls them for every method and never names
+    one). Per run: :meth:`from_env` completes the method's config from the robot (adjacency,
+    action size, derived values); :meth:`predictor_parameters` are trained by
+    :meth:`predictor_loss`, one epoch per batch, before the policy update. Per minibatch of the
+    policy update: the loss runs inside :meth:`minibatch_pass`; :meth:`auxiliary_loss` is added
+    to the policy loss before the backward pass; :meth:`after_backward` runs between the backward
+    pass and the optimiser step (A-PODT's eq. 5) and may return a statistic
+    (``doi/alignment_loss``). Per batch, after the update: :meth:`after_update` (PODT's running
+    DoI). :attr:`graph_kind` tells ``smile-explain`` what kind of graph it draws.
     """
 
     config_cls: ClassVar[type[CoordinationConfig]] = CoordinationConfig
+    #: ``"learned"`` (a function of the state), ``"running"`` (a running estimate, fixed during a
+    #: rollout), ``"fixed"`` (set by the robot or the method) or ``"none"`` (no coordination:
+    #: each agent sees itself; the only method a whole-robot, single-agent run takes)
+    graph_kind: ClassVar[str] = "learned"
 
     def __init__(self, config: CoordinationConfig) -> None:
         super().__init__()
@@ -206,6 +221,38 @@ class CoordinationModule(TensorDictModuleBase):
         by the policy gradient; empty for methods without one."""
         return []
 
+    # -- training hooks (no-op defaults) -------------------------------------------------------
+    @classmethod
+    def from_env(
+        cls, kwargs: dict[str, Any], *, n_agents: int, action_dim: int, adjacency: Any
+    ) -> dict[str, Any]:
+        """The method's config kwargs completed from the robot: ``n_agents``, each agent's
+        ``action_dim`` and the kinematic ``adjacency`` ``[n, n]`` are there to take. Returns a new
+        dict; the default takes nothing."""
+        return dict(kwargs)
+
+    def predictor_loss(self, td: TensorDictBase) -> torch.Tensor:
+        """The supervised loss of :meth:`predictor_parameters` on a minibatch of transitions
+        (called only for a method that has such parameters)."""
+        raise NotImplementedError(f"{type(self).__name__} has predictor parameters but no loss")
+
+    def minibatch_pass(self) -> contextlib.AbstractContextManager[Any]:
+        """The context the policy loss of one minibatch runs in: :meth:`shared_forward`."""
+        return self.shared_forward()
+
+    def auxiliary_loss(self, td: TensorDictBase) -> torch.Tensor | None:
+        """A term added to the policy loss of the minibatch ``td`` before its backward pass
+        (called after :meth:`minibatch_pass`'s block); None adds nothing."""
+        return None
+
+    def after_backward(self, td: TensorDictBase) -> float | None:
+        """Called between the backward pass and the optimiser step, with the gradients in
+        place (eq. 5 mixes them here); a float is logged as ``doi/alignment_loss``."""
+        return None
+
+    def after_update(self, td: TensorDictBase) -> None:
+        """Called with the whole batch once the policy update of an iteration is done."""
+
     def extra_repr(self) -> str:
         fields = ", ".join(
             f"{f.name}={getattr(self.config, f.name)!r}"
@@ -250,6 +297,18 @@ def make(
         )
     cfg = cfg_cls(n_agents=n_agents, local_dim=local_dim, global_dim=global_dim, **config)
     return module_cls(cfg)
+
+
+def env_kwargs(
+    method: str, kwargs: dict[str, Any], *, n_agents: int, action_dim: int, adjacency: Any
+) -> dict[str, Any]:
+    """``kwargs`` for :func:`make` of ``method``, completed from the robot by the method's
+    :meth:`~CoordinationModule.from_env` (ValueError for an unknown method)."""
+    if method not in METHODS:
+        raise ValueError(f"unknown coordination method {method!r}; registered: {sorted(METHODS)}")
+    return METHODS[method].from_env(
+        kwargs, n_agents=n_agents, action_dim=action_dim, adjacency=adjacency
+    )
 
 
 def doi_diagnostics(doi: torch.Tensor, *, link_threshold: float | None = None) -> dict[str, float]:

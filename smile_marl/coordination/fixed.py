@@ -50,6 +50,7 @@ class Independent(CoordinationModule):
     """``ŝ_i = s_i ⊕ s_g``: each agent sees only its own joint and the root; DoI = identity."""
 
     config_cls = IndependentConfig
+    graph_kind = "none"
 
     def __init__(self, config: IndependentConfig) -> None:
         super().__init__(config)
@@ -66,6 +67,8 @@ class Independent(CoordinationModule):
 
 class _FixedGraph(CoordinationModule):
     """Eq. 1 with a constant weight matrix ``w`` (a buffer)."""
+
+    graph_kind = "fixed"
 
     def __init__(self, config: CoordinationConfig, weights: torch.Tensor) -> None:
         super().__init__(config)
@@ -134,6 +137,13 @@ class PhysicalConfig(CoordinationConfig):
 
 class Physical(_FixedGraph):
     config_cls = PhysicalConfig
+
+    @classmethod
+    def from_env(
+        cls, kwargs: dict[str, Any], *, n_agents: int, action_dim: int, adjacency: Any
+    ) -> dict[str, Any]:
+        """The robot's kinematic adjacency is the graph."""
+        return {**kwargs, "adjacency": adjacency}
 
     def __init__(self, config: PhysicalConfig) -> None:
         adj = torch.as_tensor(np.asarray(config.adjacency, dtype=np.float64)).float()

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 from tensordict import TensorDictBase
@@ -38,8 +39,8 @@ from tensordict import TensorDictBase
 from smile_marl.coordination.base import (
     CoordinationConfig,
     CoordinationModule,
-    _check_int,
-    _check_positive,
+    check_int,
+    check_positive,
 )
 from smile_marl.coordination.nets import AgentMLP
 
@@ -70,12 +71,12 @@ class PODTConfig(CoordinationConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _check_int("top_k", self.top_k, minimum=0, maximum=self.n_agents - 1)
-        _check_int("action_dim", self.action_dim, minimum=1)
+        check_int("top_k", self.top_k, minimum=0, maximum=self.n_agents - 1)
+        check_int("action_dim", self.action_dim, minimum=1)
         self.hidden = tuple(self.hidden)
         for h in self.hidden:
-            _check_int("hidden width", h, minimum=1)
-        _check_positive("ema", self.ema)
+            check_int("hidden width", h, minimum=1)
+        check_positive("ema", self.ema)
         if self.ema > 1:
             raise ValueError(f"ema must be in (0, 1], got {self.ema!r}")
         if self.weighting not in ("binary", "doi"):
@@ -88,6 +89,22 @@ class PODT(CoordinationModule):
     """PODT coordination; see the module docstring."""
 
     config_cls = PODTConfig
+    graph_kind = "running"
+
+    @classmethod
+    def from_env(
+        cls, kwargs: dict[str, Any], *, n_agents: int, action_dim: int, adjacency: Any
+    ) -> dict[str, Any]:
+        """``top_k="auto"`` (the configs' default) becomes ``min(2, n_agents - 1)`` links; the
+        predictors take each agent's ``action_dim`` unless it is given."""
+        kwargs = dict(kwargs)
+        if kwargs.get("top_k") == "auto":
+            kwargs["top_k"] = min(2, n_agents - 1)
+        kwargs.setdefault("action_dim", action_dim)
+        return kwargs
+
+    def after_update(self, td: TensorDictBase) -> None:
+        self.update_doi(td)
 
     def __init__(self, config: PODTConfig) -> None:
         super().__init__(config)

@@ -40,7 +40,6 @@ from __future__ import annotations
 import functools
 import json
 import os
-import re
 import signal
 import subprocess
 import sys
@@ -62,8 +61,9 @@ __all__ = [
 ]
 
 from smile_marl.algos import run_dir as rd
-from smile_marl.algos.train import CONFIG_DIR
+from smile_marl.algos.config import CONFIG_DIR
 from smile_marl.cpus import available_cpus
+from smile_marl.experiments.names import check_name
 
 DEFAULT_METHODS = CONFIG_DIR / "grid" / "methods.yml"
 DEFAULT_GRID = CONFIG_DIR / "grid" / "paper.yml"
@@ -261,20 +261,6 @@ def _load_yaml(path: Path, what: str) -> Any:
 
 # A method's name becomes part of a folder name: letters, digits, '_', '.', '-', no '__' (the
 # separator of <env>__<method>__<seed>), never '.' or '..' or a path.
-_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
-
-
-def check_name(name: Any, what: str) -> str:
-    """``name`` if it is safe as part of a run dir's name, else a ValueError naming ``what``."""
-    text = str(name)
-    if not _NAME.fullmatch(text) or "__" in text or ".." in text:
-        raise ValueError(
-            f"{what} {text!r}: expected letters, digits, '_', '.' and '-' (no path separator, "
-            "no '..', no '__')"
-        )
-    return text
-
-
 def _str_list(raw: Any, where: str, key: str) -> list[str]:
     if not isinstance(raw, list) or not all(isinstance(v, str) for v in raw):
         raise ValueError(f"{where}: {key} must be a list of strings, got {raw!r}")

@@ -155,7 +155,7 @@ def published_rows(out: str | Path, *, table: str = "final_returns.csv") -> list
     the file and row (its line) of a table without the expected columns, a bad env or method
     name, a seed or frames that is not a non-negative int, or a return that is not a finite
     number (a NaN return is not a finished run)."""
-    from smile_marl.experiments.grid import check_name
+    from smile_marl.experiments.names import check_name
 
     table_path = Path(out) / table
     if not table_path.is_file():

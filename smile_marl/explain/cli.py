@@ -43,6 +43,7 @@ def explain(
     height: int = 320,
     max_steps: int | None = None,
     colours: dict[str, str] | None = None,
+    plugins: list[str] | None = None,
     log: Any = print,
 ) -> dict[str, Any]:
     """The Python API behind ``smile-explain``; returns the summary written to ``summary.json``.
@@ -75,11 +76,12 @@ def explain(
         raise ValueError(f"renderer: expected 'auto', 'gl' or 'schematic', got {renderer!r}")
     style = GraphStyle(threshold=threshold, **(colours or {}))
 
-    run = load_trained(run_dir, checkpoint=checkpoint)
+    run = load_trained(run_dir, checkpoint=checkpoint, plugins=plugins)
     out = Path(out) if out is not None else Path(run_dir) / "explain"
     staging, created = _staging_folder(out)
     try:
-        notes = _method_notes(run.method, single_agent=run.group == "robot")
+        kind = type(run.coordination).graph_kind
+        notes = _method_notes(run.method, kind=kind, single_agent=run.group == "robot")
         for note in notes:
             log(f"smile-explain: {note}")
         log(f"smile-explain: rolling out {episodes} episode(s) of {run.env_id} (doi={run.method})")
@@ -96,17 +98,17 @@ def explain(
             notes.append(f"schematic frames (matplotlib): {reason}")
             log(f"smile-explain: {notes[-1]}")
         std = float(trace.doi.std(axis=0).mean())
-        learned = run.group == "joint" and run.method in ("attention", "apodt")
+        learned = run.group == "joint" and kind == "learned"
         if learned and std < 1e-3:
             notes.append(
                 f"the DoI barely changes with the state (mean std over steps {std:.2g}): the "
                 "learned graph is close to a fixed one"
             )
             log(f"smile-explain: {notes[-1]}")
-        if run.method == "podt":
+        if kind == "running":
             notes.append(
-                "PODT's DoI is a running estimate per training batch, fixed during a rollout: the "
-                "graph is the same in every posture"
+                f"doi={run.method}: the DoI is a running estimate per training batch, fixed "
+                "during a rollout: the graph is the same in every posture"
             )
         info = {
             "run_dir": str(Path(run_dir)),
@@ -151,9 +153,9 @@ def explain(
     return summary
 
 
-def _method_notes(method: str, *, single_agent: bool) -> list[str]:
-    if single_agent or method == "none":
-        what = "a single-agent run" if single_agent else "doi=none"
+def _method_notes(method: str, *, kind: str, single_agent: bool) -> list[str]:
+    if single_agent or kind == "none":
+        what = "a single-agent run" if single_agent else f"doi={method}"
         return [f"{what}: the agents do not coordinate; the graph is empty (DoI = identity)"]
     return []
 
@@ -238,6 +240,14 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--bidirectional-color", default="#1f77b4", metavar="#RRGGBB")
     p.add_argument("--one-way-color", default="#ff7f0e", metavar="#RRGGBB")
     p.add_argument("--focus-color", default="#d62728", metavar="#RRGGBB")
+    p.add_argument(
+        "--plugin",
+        action="append",
+        default=[],
+        metavar="MODULE_OR_FILE",
+        help="import this plugin first (the run's own DoI method or learning rule); repeatable. "
+        "A run dir's config names its plugins, but they are imported only when you say so",
+    )
     return p
 
 
@@ -267,6 +277,7 @@ def _explain_or_say_why(args: argparse.Namespace) -> None:
             width=args.width,
             height=args.height,
             max_steps=args.max_steps,
+            plugins=args.plugin,
             colours={
                 "bidirectional": args.bidirectional_color,
                 "one_way": args.one_way_color,

@@ -1,5 +1,5 @@
 """``python -m smile_marl.study``: export the study's runs and derive its results table."""
 
-from smile_marl.study.export import main
+from smile_marl.study.cli import main
 
 main()

@@ -16,7 +16,6 @@ JSONs alone.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import math
@@ -195,44 +194,3 @@ def derive_results(out: str | Path) -> Path:
         for env, method, seed, frames, ret in sorted(rows):
             w.writerow([env, method, seed, frames, repr(float(ret))])
     return table
-
-
-def main(argv: list[str] | None = None) -> None:
-    from smile_marl.errors import exit_on_user_error
-
-    ap = argparse.ArgumentParser(
-        prog="python -m smile_marl.study", description=__doc__.splitlines()[0]
-    )
-    sub = ap.add_subparsers(dest="command", required=True)
-    ex = sub.add_parser("export", help="export the finished runs under --root")
-    ex.add_argument("--root", required=True)
-    ex.add_argument("--out", default="docs/study")
-    res = sub.add_parser("results", help="derive results.csv from the run JSONs")
-    res.add_argument("--out", default="docs/study")
-    rep = sub.add_parser("report", help="regenerate the report (README.md, plots) from the JSONs")
-    rep.add_argument("--out", default="docs/study")
-    cmp = sub.add_parser("compare", help="compare the numbers of two exports of the same runs")
-    cmp.add_argument("a", help="a folder of run JSONs (e.g. docs/study/first_registration/runs)")
-    cmp.add_argument("b", help="another (e.g. docs/study/runs)")
-    args = ap.parse_args(argv)
-    with exit_on_user_error("smile_marl.study"):
-        if args.command == "export":
-            paths = export(args.root, args.out)
-            print(f"smile_marl.study: {len(paths)} run(s) exported to {args.out}/runs")
-        elif args.command == "compare":
-            from smile_marl.study.reproduce import compare_exports
-
-            rows = compare_exports(args.a, args.b)
-            for name, _, detail in rows:
-                print(f"  {name}: {detail}")
-            same = sum(ok for _, ok, _ in rows)
-            print(f"smile_marl.study: {same} of {len(rows)} run(s) in both are identical")
-            if same != len(rows):
-                raise SystemExit(1)
-        elif args.command == "results":
-            print(f"smile_marl.study: {derive_results(args.out)}")
-        else:
-            from smile_marl.study.report import write_report
-
-            write_report(args.out)
-            print(f"smile_marl.study: report in {args.out}/README.md")

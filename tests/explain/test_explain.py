@@ -311,6 +311,6 @@ def test_console_script_from_another_folder(trained, tmp_path: Path) -> None:
 
 
 def test_a_cem_run_is_refused_plainly(tiny_cfg_cem, tmp_path: Path) -> None:
-    with pytest.raises(ValueError, match="trained with algo=cem, a whole-robot baseline"):
+    with pytest.raises(ValueError, match="trained with algo=cem, which keeps its own networks"):
         explain(tiny_cfg_cem, out=tmp_path / "o", **FAST)
     assert not (tmp_path / "o").exists()

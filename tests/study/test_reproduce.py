@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from smile_marl.study.export import main
+from smile_marl.study.cli import main
 from smile_marl.study.reproduce import compare_exports
 
 

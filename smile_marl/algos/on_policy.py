@@ -1,0 +1,367 @@
+"""The on-policy learning rules: PPO, A2C and REINFORCE over TorchRL's losses.
+
+Per iteration: collect ``frames_per_batch`` frames from ``num_envs`` robots with a TorchRL
+``Collector`` over the batched env (observations normalised by running statistics pooled over
+the robots); scale rewards by the running std of the discounted return; GAE; train the PODT
+predictors (``podt``/``apodt``) one epoch; ``epochs`` epochs of minibatches, where A-PODT
+mixes the attention parameters' gradients by eq. 5 after each backward pass; fold the batch into
+the PODT graph; anneal the learning rate; log; checkpoint atomically. At the end: a
+deterministic evaluation (``eval.json``) and a learning curve (``learning_curve.png``).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import random
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+__all__ = ["RewardScaler", "evaluate", "minibatch_update", "run_on_policy"]
+
+
+# -- reward scaling ----------------------------------------------------------------------------
+class RewardScaler:
+    """Divide rewards by the running std of each robot's discounted return (CleanRL's
+    ``NormalizeReward``), with a state dict for checkpoints."""
+
+    def __init__(self, num_envs: int, gamma: float) -> None:
+        self.gamma = gamma
+        self.returns = np.zeros(num_envs)
+        self.count, self.mean, self.m2 = 1e-4, 0.0, 0.0
+
+    def scale(self, reward: np.ndarray, done: np.ndarray) -> np.ndarray:
+        """``reward``, ``done``: ``[N, T]`` (time last); returns the scaled rewards."""
+        seen = np.empty_like(reward)
+        for t in range(reward.shape[1]):
+            self.returns = self.returns * self.gamma + reward[:, t]
+            seen[:, t] = self.returns
+            self.returns[done[:, t]] = 0.0
+        batch = seen.ravel()
+        n, mean, var = batch.size, batch.mean(), batch.var()
+        delta, total = mean - self.mean, self.count + n
+        self.mean += delta * n / total
+        self.m2 += var * n + delta**2 * self.count * n / total
+        self.count = total
+        return reward / math.sqrt(self.m2 / self.count + 1e-8)
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "returns": self.returns.copy(),
+            "count": self.count,
+            "mean": self.mean,
+            "m2": self.m2,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.returns = np.array(state["returns"])
+        self.count, self.mean, self.m2 = state["count"], state["mean"], state["m2"]
+
+
+# -- helpers -----------------------------------------------------------------------------------
+_LOSS_STATS = {
+    "obj": ("loss_objective", "loss_actor"),
+    "crit": ("loss_critic", "loss_value"),
+    "ent": ("entropy",),
+    "kl": ("kl_approx",),
+    "clip": ("clip_fraction",),
+}
+
+
+def _mean(values: list[float]) -> float | None:
+    """The mean, or None (an empty CSV cell) for a statistic the loss does not report."""
+    finite = [v for v in values if not math.isnan(v)]
+    return float(np.mean(finite)) if finite else None
+
+
+def _carrier(collector: Any) -> Any:
+    carrier = getattr(collector, "_carrier", None)
+    if carrier is None:
+        raise RuntimeError(
+            "this TorchRL Collector keeps no '_carrier' (the data of the step in flight); exact "
+            "resume needs it: use the torchrl version pinned in setup.cfg"
+        )
+    return carrier
+
+
+def _explained_variance(value: Any, target: Any) -> float:
+    var = float(target.var())
+    return float("nan") if var == 0 else 1.0 - float((target - value).var()) / var
+
+
+def minibatch_update(
+    data: Any,
+    *,
+    loss: Any,
+    optim: Any,
+    params: list[Any],
+    coord: Any,
+    s: Any,
+    generator: Any,
+) -> dict[str, list[float]]:
+    """``s.epochs`` epochs over ``data`` (a flat TensorDict of frames with advantages and value
+    targets) in minibatches of ``s.minibatch_size``, shuffled by ``generator``: the on-policy
+    update of one iteration.
+
+    Each minibatch: one forward of ``loss`` inside ``coord.minibatch_pass()`` (actor and
+    critic share the coordination pass), the backward pass of the summed ``loss_*`` terms plus
+    ``coord.auxiliary_loss``, ``coord.after_backward`` (A-PODT's eq. 5), gradient clipping of
+    ``params`` to ``s.max_grad_norm``, one ``optim`` step: the coordination module's training
+    hooks (:class:`~smile_marl.coordination.CoordinationModule`), whatever the method.
+    Returns per-minibatch lists: ``obj``, ``crit``, ``ent``, ``kl``, ``clip`` (NaN where the
+    loss does not report one) and ``al`` (what ``after_backward`` returned: A-PODT's alignment
+    loss).
+    """
+    import torch
+
+    n = data.shape[0]
+    device = data.device if data.device is not None else torch.device("cpu")
+    stats: dict[str, list[float]] = {k: [] for k in ("obj", "crit", "ent", "kl", "clip", "al")}
+    for _ in range(s.epochs):
+        for idx in torch.randperm(n, generator=generator).split(s.minibatch_size):
+            mb = data[idx.to(device)]
+            with coord.minibatch_pass():  # actor and critic share one coordination pass
+                out = loss(mb)
+            total = sum(v for k, v in out.items() if k.startswith("loss_"))
+            extra = coord.auxiliary_loss(mb)  # A-PODT: eq. 5 in the same backward pass
+            if extra is not None:
+                total = total + extra
+            optim.zero_grad()
+            total.backward()
+            aligned = coord.after_backward(mb)  # A-PODT: eq. 5's gradient mixing
+            if aligned is not None:
+                stats["al"].append(aligned)
+            torch.nn.utils.clip_grad_norm_(params, s.max_grad_norm)
+            optim.step()
+            for name, keys in _LOSS_STATS.items():  # PPO, A2C and REINFORCE name them apart
+                value = next((out[k] for k in keys if k in out.keys()), None)
+                stats[name].append(float("nan") if value is None else float(value.detach()))
+    return stats
+
+
+def run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
+    """PPO, A2C or REINFORCE (TorchRL's losses) in the run dir ``opened``."""
+    import torch
+    from torchrl.collectors import Collector
+
+    from smile_marl.algos import logging as metric_log
+    from smile_marl.algos.build import base_env, build_modules, make_training_env
+    from smile_marl.algos.checkpoint import save_checkpoint
+    from smile_marl.algos.episodes import finish_run
+    from smile_marl.coordination import doi_diagnostics
+
+    run_dir, ckpt_path, resolved = opened.run_dir, opened.checkpoint_path, opened.resolved
+
+    torch.set_num_threads(s.threads)
+    torch.manual_seed(s.seed)
+    np.random.seed(s.seed)  # noqa: NPY002 - for third-party code using the global RNG
+    random.seed(s.seed)
+    # Same results run after run (and after resume) on CPU: no nondeterministic kernels.
+    torch.use_deterministic_algorithms(True, warn_only=True)
+    device = torch.device(s.device)
+
+    env = make_training_env(s)
+    base = base_env(env)
+    G = base.group  # "joint", or "robot" for the single-agent baseline
+    mods = build_modules(s, env)
+    loss = mods.loss.to(device)
+    coord = mods.coordination
+    predictor_params = coord.predictor_parameters()
+    has_predictor = bool(predictor_params)
+    pred_ids = {id(p) for p in predictor_params}
+    ppo_params = [p for p in loss.parameters() if id(p) not in pred_ids]
+    # fused: one kernel for all parameters instead of a loop over the many small per-agent
+    # tensors (~3x cheaper optimiser steps on CPU, the same update rule)
+    optim = torch.optim.Adam(ppo_params, lr=s.lr, eps=1e-5, fused=True)
+    pred_optim = (
+        torch.optim.Adam(predictor_params, lr=s.predictor_lr, fused=True) if has_predictor else None
+    )
+    collect_policy = mods.policy if device.type == "cpu" else copy.deepcopy(mods.policy).cpu()
+    collector = Collector(
+        env,
+        collect_policy,
+        frames_per_batch=s.frames_per_batch,
+        total_frames=-1,
+        device="cpu",
+        storing_device="cpu",
+        auto_register_policy_transforms=False,
+    )
+    scaler = RewardScaler(s.num_envs, s.gamma)
+    perm_gen = torch.Generator().manual_seed(s.seed + 1)
+
+    start_it, frames, elapsed = 0, 0, 0.0
+    ck = opened.checkpoint
+    if ck is not None:
+        mods.policy.load_state_dict(ck["policy"])
+        mods.critic.load_state_dict(ck["critic"])
+        loss.load_state_dict(ck["loss"])
+        optim.load_state_dict(ck["optim"])
+        if pred_optim is not None:
+            pred_optim.load_state_dict(ck["pred_optim"])
+        collector.load_state_dict(ck["collector"])
+        if ck["transform"] is not None:  # after the collector's own reset touched the stats
+            env.transform.load_state_dict(ck["transform"])
+        base.engine.set_state(ck["engine"])
+        _carrier(collector).update(ck["carrier"])
+        scaler.load_state_dict(ck["scaler"])
+        torch.set_rng_state(ck["torch_rng"])
+        perm_gen.set_state(ck["perm_rng"])
+        np.random.set_state(ck["numpy_rng"])  # noqa: NPY002 - restores the global RNG
+        random.setstate(ck["python_rng"])
+        start_it, frames, elapsed = ck["iteration"], ck["frames"], ck["elapsed"]
+        if collect_policy is not mods.policy:
+            collect_policy.load_state_dict(mods.policy.state_dict())
+    evals = metric_log.EvalLog(run_dir, s.eval_every, resume_from=start_it if ck else None)
+
+    def checkpoint(iteration: int) -> None:
+        save_checkpoint(
+            {
+                "iteration": iteration,
+                "frames": frames,
+                "elapsed": elapsed,
+                "policy": mods.policy.state_dict(),
+                "critic": mods.critic.state_dict(),
+                "loss": loss.state_dict(),
+                "optim": optim.state_dict(),
+                "pred_optim": None if pred_optim is None else pred_optim.state_dict(),
+                "collector": collector.state_dict(),
+                "transform": env.transform.state_dict() if env is not base else None,
+                "engine": base.engine.get_state(),
+                "carrier": _carrier(collector).clone(),
+                "scaler": scaler.state_dict(),
+                "torch_rng": torch.get_rng_state(),
+                "perm_rng": perm_gen.get_state(),
+                "numpy_rng": np.random.get_state(),  # noqa: NPY002
+                "python_rng": random.getstate(),
+                "env_id": s.env_id,
+                "method": s.method,
+                "config": resolved,
+            },
+            ckpt_path,
+        )
+
+    if ck is None:
+        checkpoint(0)  # the run can resume from its first moment: its dir is never left bare
+    logger = opened.open_logger(s, resume_from=start_it if ck is not None else None)
+    batches = iter(collector)
+    last_return: float | None = None
+    for it in range(start_it, s.iterations):
+        t0 = time.perf_counter()
+        batch = next(batches)  # [N, T]
+        t_collect = time.perf_counter() - t0
+        frames += batch.numel()
+        done = batch["next", "done"][..., 0]
+        ended = batch["next", "episode_return"][..., 0][done]
+        lengths = batch["next", "episode_length"][..., 0][done]
+        doi_stats = doi_diagnostics(batch[G, "doi"])
+
+        t1 = time.perf_counter()
+        reward = batch["next", G, "reward"]
+        if s.scale_rewards:
+            team = reward[..., 0, 0].numpy().astype(np.float64)
+            scaled = scaler.scale(team, done.numpy())
+            batch["next", G, "reward"] = torch.from_numpy(scaled.astype(np.float32))[
+                ..., None, None
+            ].expand_as(reward)
+        batch = batch.to(device)
+        with torch.no_grad():
+            loss.value_estimator(
+                batch,
+                params=loss.critic_network_params,
+                target_params=loss.target_critic_network_params,
+            )
+        ev = _explained_variance(batch[G, "state_value"], batch[G, "value_target"])
+        data = batch.reshape(-1)
+        n = data.shape[0]
+        pred_error = float("nan")
+        if has_predictor:
+            errs = []
+            for idx in torch.randperm(n, generator=perm_gen).split(s.minibatch_size):
+                mb = data[idx.to(device)]
+                pred_optim.zero_grad()
+                lp = coord.predictor_loss(mb)
+                lp.backward()
+                pred_optim.step()
+                errs.append(float(lp.detach()))
+            pred_error = float(np.mean(errs))
+        if s.anneal_lr:
+            for group in optim.param_groups:
+                group["lr"] = s.lr * (1.0 - it / s.iterations)
+        stats = minibatch_update(
+            data, loss=loss, optim=optim, params=ppo_params, coord=coord, s=s, generator=perm_gen
+        )
+        coord.after_update(data)  # PODT's running DoI, after the update (PPO's ratio used the
+        # collecting graph)
+        if collect_policy is not mods.policy:
+            collect_policy.load_state_dict(mods.policy.state_dict())
+        t_update = time.perf_counter() - t1
+        elapsed += time.perf_counter() - t0
+
+        if len(ended):
+            last_return = float(ended.float().mean())
+        sps = batch.numel() / (time.perf_counter() - t0)
+        eval_mean = None
+        if evals.due(frames - batch.numel(), frames, last=it + 1 == s.iterations):
+            result = evaluate(mods.policy, env, s, frames=frames)
+            evals.record(it + 1, frames, result, final=it + 1 == s.iterations)
+            eval_mean = result["mean"]
+        logger.log(
+            {
+                "iteration": it + 1,
+                "frames": frames,
+                "time": round(elapsed, 3),
+                "charts/episodic_return": float(ended.float().mean()) if len(ended) else None,
+                "charts/episodic_length": float(lengths.float().mean()) if len(ended) else None,
+                "charts/episodes": len(ended),
+                "charts/SPS": sps,
+                "charts/learning_rate": optim.param_groups[0]["lr"],
+                "losses/policy_loss": _mean(stats["obj"]),
+                "losses/value_loss": _mean(stats["crit"]),
+                "losses/entropy": _mean(stats["ent"]),
+                "losses/approx_kl": _mean(stats["kl"]),
+                "losses/clipfrac": _mean(stats["clip"]),
+                "losses/explained_variance": ev,
+                "doi/row_entropy": doi_stats["row_entropy"],
+                "doi/off_diagonal_mass": doi_stats["off_diagonal_mass"],
+                "doi/links": doi_stats["links"],
+                "doi/prediction_error": pred_error if has_predictor else None,
+                "doi/alignment_loss": float(np.mean(stats["al"])) if stats["al"] else None,
+                "eval/return_mean": eval_mean,
+                "time/collect": t_collect,
+                "time/update": t_update,
+            }
+        )
+        if s.progress:
+            metric_log.print_progress(it + 1, s.iterations, frames, sps, last_return)
+        if (it + 1) % s.checkpoint_every == 0 or it + 1 == s.iterations:
+            checkpoint(it + 1)
+    if s.progress:
+        sys.stderr.write("\n")
+    collector.shutdown()
+
+    result = evals.final(frames, lambda: evaluate(mods.policy, env, s, frames=frames))
+    return finish_run(run_dir, result, logger, evals, iteration=s.iterations)
+
+
+def evaluate(policy: Any, train_env: Any, s: Any, *, frames: int) -> dict[str, Any]:
+    """Deterministic (mean-action) returns of ``s.eval_episodes`` fresh episodes (env seeds
+    ``s.seed + 10000 + k``; :mod:`smile_marl.algos.evaluation`)."""
+    from torchrl.envs import TransformedEnv
+
+    from smile_marl.algos.episodes import summary
+    from smile_marl.algos.evaluation import (
+        EVAL_SEED_OFFSET,
+        deterministic_returns,
+        evaluation_env,
+    )
+
+    frozen = train_env.transform.frozen_copy() if isinstance(train_env, TransformedEnv) else None
+    env = evaluation_env(
+        s, episodes=s.eval_episodes, seed=s.seed + EVAL_SEED_OFFSET, transform=frozen
+    )
+    returns = deterministic_returns(copy.deepcopy(policy).cpu(), env, max_cycles=s.max_cycles)
+    method = s.method if s.view == "joints" else s.loss  # robot view: ppo, a2c, reinforce
+    return summary(s, method, returns, frames=frames)

@@ -1,0 +1,127 @@
+"""Plugins: a DoI method with its own auxiliary loss and a new learning rule, from a file outside
+the package, trained through ``smile-train`` (examples/plugins/); their config groups from the
+user's own folder; nothing that reads a run dir imports the plugins it names."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("torchrl")
+
+from smile_marl.plugins import load_plugins
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "plugins"
+PLUGIN = EXAMPLE / "smile_plugin_example.py"
+TINY = [
+    "algo.num_envs=4",
+    "algo.frames_per_batch=512",
+    "algo.minibatch_size=256",
+    "algo.epochs=1",
+    "algo.eval.episodes=2",
+    "env.max_cycles=100",
+    "logger=none",
+    "progress=false",
+    "env=hopper",
+]
+
+
+def _train(*args: str, cwd: Path, plugin: bool = True) -> subprocess.CompletedProcess:
+    exe = Path(sys.executable).with_name("smile-train")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "smile_marl.algos.train"]
+    extra = [f"plugins=[{PLUGIN}]"] if plugin else []
+    extra.append(f"hydra.searchpath=[file://{EXAMPLE / 'configs'}]")
+    return subprocess.run(
+        [*cmd, *extra, *TINY, *args], capture_output=True, text=True, cwd=cwd, timeout=600
+    )
+
+
+@pytest.mark.slow
+def test_a_plugin_doi_method_with_an_auxiliary_loss_trains_through_smile_train(
+    tmp_path: Path,
+) -> None:
+    runs = {}
+    for sparsity in (0.0, 10.0):
+        run_dir = tmp_path / f"s{sparsity}"
+        out = _train("doi=learned_static", f"doi.kwargs.sparsity={sparsity}",
+                     "total_frames=1024", f"run_dir={run_dir}", cwd=tmp_path)  # fmt: skip
+        assert out.returncode == 0, out.stderr
+        assert "learned_static seed=0: final evaluation return" in out.stdout
+        assert json.loads((run_dir / "eval.json").read_text())["frames"] == 1024
+        runs[sparsity] = run_dir
+    import yaml
+
+    saved = yaml.safe_load((runs[0.0] / "config.yaml").read_text())
+    assert saved["plugins"] == [str(PLUGIN)] and saved["doi"]["method"] == "learned_static"
+
+    # the run loads back only with its plugin named: a run dir never imports code by itself
+    from smile_marl import coordination
+    from smile_marl.algos.trained import load_trained
+
+    if "learned_static" not in coordination.METHODS:
+        with pytest.raises(ValueError, match=r"the run used plugins \[.*smile_plugin_example"):
+            load_trained(runs[0.0])
+    import torch
+
+    entropy = {}
+    for sparsity, run_dir in runs.items():
+        run = load_trained(run_dir, plugins=[str(PLUGIN)])
+        w = run.coordination.weights().detach()
+        entropy[sparsity] = float(-(w * torch.log(w)).sum(-1).mean())
+    assert entropy[10.0] < entropy[0.0]  # the auxiliary loss reached the backward pass
+
+
+@pytest.mark.slow
+def test_a_plugin_learning_rule_trains_resumes_and_checks_its_own_settings(
+    tmp_path: Path,
+) -> None:
+    robot = ["algo=random_search", "env.view=robot", "doi=none"]
+    run_dir = tmp_path / "rs"
+    out = _train(*robot, "total_frames=2000", f"run_dir={run_dir}", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    rows = (run_dir / "metrics.csv").read_text().splitlines()
+    first = len(rows)
+    assert first >= 3 and json.loads((run_dir / "eval.json").read_text())["frames"] >= 2000
+    out = _train(*robot, "total_frames=4000", "resume=true", f"run_dir={run_dir}", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert len((run_dir / "metrics.csv").read_text().splitlines()) > first  # it went on
+    bad = _train(*robot, "algo.random_search.noise=-1", f"run_dir={tmp_path / 'x'}", cwd=tmp_path)
+    assert bad.returncode == 2 and not (tmp_path / "x").exists()
+    assert bad.stderr.strip().splitlines() == [
+        "smile-train: config algo.random_search.noise: expected a number > 0, got -1"
+    ]
+    joints = _train("algo=random_search", f"run_dir={tmp_path / 'y'}", cwd=tmp_path)
+    assert joints.returncode == 2
+    assert "env.view: expected robot with algo=random_search" in joints.stderr
+    changed = _train(*robot, "total_frames=4000", "resume=true", f"run_dir={run_dir}", "plugins=[]",
+                     cwd=tmp_path, plugin=False)  # fmt: skip
+    assert changed.returncode == 2 and "algo.loss: expected one of" in changed.stderr
+
+
+def test_without_the_plugin_its_names_are_unknown_in_one_line(tmp_path: Path) -> None:
+    out = _train("doi=learned_static", f"run_dir={tmp_path / 'r'}", cwd=tmp_path, plugin=False)
+    assert out.returncode == 2 and not (tmp_path / "r").exists()
+    assert len(out.stderr.strip().splitlines()) == 1
+    assert "doi.method: expected one of" in out.stderr and "'learned_static'" in out.stderr
+
+
+def test_load_plugins_errors_name_the_plugin(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match=r"config plugins: cannot import 'no_such_mod_x'"):
+        load_plugins(["no_such_mod_x"])
+    with pytest.raises(ValueError, match=r"cannot import '.*missing\.py' \(FileNotFoundError"):
+        load_plugins([str(tmp_path / "missing.py")])
+    broken = tmp_path / "broken.py"
+    broken.write_text("raise RuntimeError('my plugin is broken')\n")
+    with pytest.raises(ValueError, match=r"\(RuntimeError: my plugin is broken\)"):
+        load_plugins([str(broken)])
+    with pytest.raises(ValueError, match="expected a list of module names"):
+        load_plugins("my_plugin.py")
+    ok = tmp_path / "ok_plugin.py"
+    ok.write_text("COUNT = globals().get('COUNT', 0) + 1\n")
+    first = load_plugins([str(ok)])[0]
+    assert load_plugins([str(ok)])[0] is first and first.COUNT == 1  # imported once
+    assert load_plugins(None) == [] and load_plugins([]) == []
