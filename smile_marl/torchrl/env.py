@@ -91,6 +91,11 @@ class JointsTorchRLEnv(EnvBase):
     ) -> None:
         if view not in VIEWS:
             raise ValueError(f"view must be one of {list(VIEWS)}, got {view!r}")
+        # what rebuilds this env in another process (__reduce__): the constructor's arguments
+        self._init_kwargs = dict(
+            num_envs=num_envs, seed=seed, device=device, nthread=nthread,
+            max_cycles=max_cycles, view=view, **robot_kwargs,
+        )  # fmt: skip
         self.engine = BatchedJointsEnv(
             env_id, num_envs, seed=seed, nthread=nthread, max_cycles=max_cycles, **robot_kwargs
         )
@@ -117,6 +122,15 @@ class JointsTorchRLEnv(EnvBase):
         self._group_batch = torch.Size([num_envs, self._n])
         self.layout = e.layout
         self.decomposition = e.decomposition
+
+    # -- pickling ------------------------------------------------------------------------------
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickle (and ``copy.deepcopy``) as the constructor's arguments plus the simulation's
+        state (:meth:`BatchedJointsEnv.get_state`: states, RNGs, counters): the copy, rebuilt in
+        another process (a TorchRL or Ray collector's worker), continues bit for bit. MuJoCo's
+        batch itself does not pickle. ``nthread=None`` stays None: the copy takes the CPUs of the
+        process it is rebuilt in."""
+        return (_rebuild, (self.env_id, self._init_kwargs, self.engine.get_state()))
 
     # -- specs ---------------------------------------------------------------------------------
     def _make_specs(self) -> None:
@@ -378,6 +392,12 @@ class JointsTorchRLEnv(EnvBase):
     def close(self, *, raise_if_closed: bool = True) -> None:
         self.engine.close()
         super().close(raise_if_closed=raise_if_closed)
+
+
+def _rebuild(env_id: str, kwargs: dict[str, Any], state: dict[str, Any]) -> JointsTorchRLEnv:
+    env = JointsTorchRLEnv(env_id, **kwargs)
+    env.engine.set_state(state)
+    return env
 
 
 def make_torchrl_env(

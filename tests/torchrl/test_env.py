@@ -290,3 +290,45 @@ def test_fused_step_falls_back_where_it_could_differ() -> None:
     with pytest.raises(ValueError, match="must have shape"):
         env.step_and_maybe_reset(td.set(("joint", "action"), torch.zeros(2, 3, 2)))
     assert env.engine.episode_stats()[1].tolist() == [0, 0]  # nothing was stepped
+
+
+def _roll(env, td, actions):
+    out = []
+    for a in actions:
+        td = td.clone()
+        td.update(a)
+        td, nxt = env.step_and_maybe_reset(td)
+        out.append(td["next"].clone())
+        td = nxt
+    return out, td
+
+
+def _continue_pickled(payload: bytes, td: TensorDict, actions: list) -> list:
+    import pickle
+
+    return _roll(pickle.loads(payload), td, actions)[0]
+
+
+def test_an_env_pickles_and_its_copy_continues_bit_for_bit() -> None:
+    """pickle (as a collector's or Ray's worker receives it) and deepcopy rebuild the env from
+    its arguments and continue from its simulation state, episode ends and resets included,
+    also in a freshly spawned process."""
+    import copy
+    import multiprocessing
+    import pickle
+
+    env = smile_marl.make_torchrl_env("smile/HopperJoints-v0", num_envs=3, seed=5, nthread=1)
+    torch.manual_seed(0)
+    actions = [env.full_action_spec.rand() for _ in range(90)]
+    _, td = _roll(env, env.reset(), actions[:30])
+    payload = pickle.dumps(env)
+    copies = [pickle.loads(payload), copy.deepcopy(env)]
+    ref, _ = _roll(env, td.clone(), actions[30:])
+    assert any(bool(step["done"].any()) for step in ref)  # episodes end and reset on the way
+    for other in copies:
+        got, _ = _roll(other, td.clone(), actions[30:])
+        assert all((a == b).all() for a, b in zip(ref, got))
+    assert copies[0].engine is not env.engine and copies[0].engine.nthread == 1
+    with multiprocessing.get_context("spawn").Pool(1) as pool:
+        spawned = pool.apply(_continue_pickled, (payload, td.clone(), actions[30:]))
+    assert all((a == b).all() for a, b in zip(ref, spawned))
