@@ -208,11 +208,10 @@ def test_a2c_and_reinforce_baselines(tiny_cfg, algo: str) -> None:
     assert math.isfinite(float(rows[-1]["losses/policy_loss"]))
 
 
-def test_unknown_loss_is_a_config_error(tiny_cfg) -> None:
-    from smile_marl.algos.config import derive
-
+def test_unknown_loss_is_a_config_error(tiny_cfg, tmp_path) -> None:
     with pytest.raises(ValueError, match=r"config algo\.loss: expected one of \['ppo', 'a2c'"):
-        derive(tiny_cfg("algo.loss=sac"))
+        train.run(tiny_cfg("algo.loss=sac"))
+    assert not (tmp_path / "run").exists()  # refused before the run dir was made
 
 
 def _cem_cfg(tiny_cfg, run_dir, **kw):
@@ -257,10 +256,9 @@ def test_cem_baseline_and_exact_resume(tiny_cfg, tmp_path, monkeypatch) -> None:
 
 
 def test_cem_config_errors(tiny_cfg, tmp_path) -> None:
-    from smile_marl.algos.config import derive
-
     with pytest.raises(ValueError, match=r"config env\.view: expected robot with algo=cem"):
-        derive(tiny_cfg("algo=cem", "doi=none"))
+        train.run(tiny_cfg("algo=cem", "doi=none", run_dir=tmp_path / "joints"))
+    assert not (tmp_path / "joints").exists()
     with pytest.raises(ValueError, match=r"config algo\.cem\.population: expected an int >= 2"):
         train.run(_cem_cfg(tiny_cfg, tmp_path / "r", **{"algo.cem.population": 1}))
     assert not (tmp_path / "r").exists()

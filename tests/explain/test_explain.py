@@ -142,7 +142,9 @@ def test_every_robot(trained, tmp_path: Path, env_name: str) -> None:
         _not_blank(frame)
     if env_name in ("swimmer", "many_swimmer"):
         assert set(summary["postures"]) == {"swimming"}
-    assert summary["notes"] and "PODT" in " ".join(summary["notes"])
+    assert summary["notes"] and "doi=podt: the DoI is a running estimate" in " ".join(
+        summary["notes"]
+    )
 
 
 @pytest.mark.parametrize("doi", ["none", "full", "physical", "attention", "podt"])
