@@ -46,14 +46,17 @@ show train env=hopper total_frames=1024 run_dir="$W/run"
 show train env=hopper total_frames=1024 run_dir="$W/run" overwrite=true
 ls "$W/run/replaced"/*/ | tr '\n' ' '; echo
 
-say "3. one writer per run dir: a second smile-train on a live run dir"
-train env=hopper total_frames=8192 run_dir="$W/live" > "$W/first.log" 2>&1 &
-first=$!
-while [ ! -e "$W/live/checkpoint.pt" ]; do sleep 0.2; done
-show train env=hopper total_frames=8192 run_dir="$W/live" resume=true
+say "3. one writer per run dir: a second smile-train on a live run dir; SIGKILL leaves no lock"
+LONG="env=hopper total_frames=30720 algo.checkpoint_every=1 run_dir=$W/live"
+( exec "$BIN/smile-train" $TINY $LONG ) > "$W/first.log" 2>&1 &
+first=$!  # the trainer itself (exec), so that kill -9 kills it
+while [ "$(wc -l < "$W/live/metrics.csv" 2>/dev/null || echo 0)" -lt 4 ]; do sleep 0.2; done
+show train $LONG resume=true
 kill -9 $first; wait $first 2>/dev/null
-show train env=hopper total_frames=8192 run_dir="$W/live" resume=true
-echo "metrics.csv iterations: $(tail -n +2 "$W/live/metrics.csv" | cut -d, -f1 | tr '\n' ' ')"
+echo "killed the first trainer (pid $first) with SIGKILL at iteration $(tail -n 1 "$W/live/metrics.csv" | cut -d, -f1)"
+show train $LONG resume=true
+its=$(tail -n +2 "$W/live/metrics.csv" | cut -d, -f1)
+echo "metrics.csv: $(echo "$its" | wc -l) rows, $(echo "$its" | sort -u | wc -l) distinct iterations ($(echo "$its" | head -1)..$(echo "$its" | tail -1)), for 60 iterations"
 
 say "4. a resume is the same run: changed settings are refused; booleans are booleans"
 show train env=hopper total_frames=2048 run_dir="$W/run" resume=true algo.frames_per_batch=256
