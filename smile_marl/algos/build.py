@@ -39,9 +39,9 @@ def make_training_env(
     s: TrainSettings, *, num_envs: int | None = None, seed: int | None = None
 ) -> Any:
     """:func:`make_batched_env` inside a
-    :class:`~smile_marl.algos.normalization.NormalizedEnv` when ``s.normalize_observations``
+    :class:`~smile_marl.torchrl.normalization.NormalizedEnv` when ``s.normalize_observations``
     (fresh running statistics of ``(group, "observation")`` and ``"state"``)."""
-    from smile_marl.algos.normalization import NormalizedEnv, RunningNorm
+    from smile_marl.torchrl.normalization import NormalizedEnv, RunningNorm
 
     base = make_batched_env(s, num_envs=num_envs, seed=seed)
     if not s.normalize_observations:

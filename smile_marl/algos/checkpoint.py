@@ -182,14 +182,15 @@ def _v1_allowlist() -> list[Any]:
     import codecs
 
     from tensordict import TensorDict
-    from tensordict._reductions import _make_td
+
+    from smile_marl.torchrl.internals import tensordict_rebuilder
 
     try:
         from numpy._core import multiarray
     except ImportError:  # pragma: no cover - numpy < 2
         from numpy.core import multiarray  # type: ignore[no-redef]
     allowed: list[Any] = [getattr(multiarray, name) for name in _V1_NUMPY]
-    allowed += [np.ndarray, np.dtype, codecs.encode, TensorDict, _make_td]
+    allowed += [np.ndarray, np.dtype, codecs.encode, TensorDict, tensordict_rebuilder()]
     allowed += [type(np.dtype(c)) for c in "?bBhHiIlLqQefdgFDG"]  # numpy's dtype classes
     return allowed
 

@@ -77,16 +77,6 @@ def _mean(values: list[float]) -> float | None:
     return float(np.mean(finite)) if finite else None
 
 
-def _carrier(collector: Any) -> Any:
-    carrier = getattr(collector, "_carrier", None)
-    if carrier is None:
-        raise RuntimeError(
-            "this TorchRL Collector keeps no '_carrier' (the data of the step in flight); exact "
-            "resume needs it: use the torchrl version pinned in setup.cfg"
-        )
-    return carrier
-
-
 def _explained_variance(value: Any, target: Any) -> float:
     var = float(target.var())
     return float("nan") if var == 0 else 1.0 - float((target - value).var()) / var
@@ -152,6 +142,7 @@ def run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
     from smile_marl.algos.checkpoint import save_checkpoint
     from smile_marl.algos.episodes import finish_run
     from smile_marl.coordination import doi_diagnostics
+    from smile_marl.torchrl.internals import collector_carrier
 
     run_dir, ckpt_path, resolved = opened.run_dir, opened.checkpoint_path, opened.resolved
 
@@ -205,7 +196,7 @@ def run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
         if ck["transform"] is not None:  # after the collector's own reset touched the stats
             env.transform.load_state_dict(ck["transform"])
         base.engine.set_state(ck["engine"])
-        _carrier(collector).update(ck["carrier"])
+        collector_carrier(collector).update(ck["carrier"])
         scaler.load_state_dict(ck["scaler"])
         torch.set_rng_state(ck["torch_rng"])
         perm_gen.set_state(ck["perm_rng"])
@@ -230,7 +221,7 @@ def run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
                 "collector": collector.state_dict(),
                 "transform": env.transform.state_dict() if env is not base else None,
                 "engine": base.engine.get_state(),
-                "carrier": _carrier(collector).clone(),
+                "carrier": collector_carrier(collector).clone(),
                 "scaler": scaler.state_dict(),
                 "torch_rng": torch.get_rng_state(),
                 "perm_rng": perm_gen.get_state(),

@@ -97,6 +97,7 @@ class PPOModules:
     policy: ProbabilisticActor
     critic: TensorDictModuleBase
     loss: IPPOLoss | MAPPOLoss | A2CLoss | ReinforceLoss
+    head: nn.Module | None = None  # the policy's Gaussian head (enhanced state → loc, scale)
 
 
 def build_ppo(
@@ -172,7 +173,9 @@ def build_ppo(
         terminated=(G, "terminated"),
     )
     loss.make_value_estimator(ValueEstimators.GAE, gamma=s.gamma, lmbda=s.lmbda)
-    return PPOModules(coordination=coord, policy=policy, critic=critic, loss=loss)
+    return PPOModules(
+        coordination=coord, policy=policy, critic=critic, loss=loss, head=actor_net.module
+    )
 
 
 # -- the on-policy losses, by algo.loss -----------------------------------------------------------

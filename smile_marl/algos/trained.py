@@ -64,7 +64,7 @@ class TrainedRun:
         obs, st = self._inputs(observations, state)
         with torch.no_grad():
             if self.normalizer is not None:
-                obs, st = self.normalizer._normalize(0, obs), self.normalizer._normalize(1, st)
+                obs, st = self.normalizer.normalize(0, obs), self.normalizer.normalize(1, st)
             # The policy's deterministic action is its Gaussian's mean: the coordination module
             # and the head, called directly (the TensorDict path costs ~15x more per step).
             enhanced, doi = self.coordination.coordinate(obs)
@@ -128,11 +128,11 @@ def load_trained(
     import smile_marl
     from smile_marl.algos.checkpoint import load_checkpoint
     from smile_marl.algos.config import derive
-    from smile_marl.algos.normalization import RunningNorm
     from smile_marl.algos.ppo import build_ppo
     from smile_marl.algos.rules import get_rule, rule_names
     from smile_marl.algos.run_dir import read_config
     from smile_marl.plugins import load_plugins
+    from smile_marl.torchrl.normalization import RunningNorm
 
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
@@ -233,7 +233,7 @@ def load_trained(
         group=group,
         frames=int(ck.get("frames", 0)),
         coordination=mods.coordination,
-        head=mods.policy.module[0].module[1].module,  # TensorDictSequential(coord, LocScale)
+        head=mods.head,
     )
 
 

@@ -33,7 +33,9 @@ send them. Sub-env ``k`` of an env made with
 TorchRL's generic ``step`` + ``step_mdp`` (tested against it), without their per-call key
 walks; sub-envs that are done are reset by TorchRL's own ``maybe_reset``. The generic path runs
 instead whenever something could make them differ: ``run_type_checks``, post-step-mdp hooks, a
-preset ``"next"``, partial steps (``"_step"``), another device or batch size, or a subclass.
+preset ``"next"``, partial steps (``"_step"``), another device or batch size, or a subclass. The
+tensordict internals it uses are listed, and pinned by a test, in
+:mod:`smile_marl.torchrl.internals`.
 """
 
 from __future__ import annotations

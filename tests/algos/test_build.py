@@ -7,7 +7,7 @@ import torch
 
 from smile_marl.algos.build import base_env, build_modules, make_batched_env, make_training_env
 from smile_marl.algos.config import derive
-from smile_marl.algos.normalization import NormalizedEnv
+from smile_marl.torchrl.normalization import NormalizedEnv
 
 pytestmark = pytest.mark.torchrl
 

@@ -7,7 +7,7 @@ import torch
 from torchrl.envs import Compose, EnvBase, RewardSum, Transform, TransformedEnv
 
 import smile_marl
-from smile_marl.algos.normalization import NormalizedEnv, RunningNorm
+from smile_marl.torchrl.normalization import NormalizedEnv, RunningNorm
 from tests.torchrl.helpers import assert_steps_match
 
 pytestmark = pytest.mark.torchrl
