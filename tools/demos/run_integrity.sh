@@ -50,7 +50,7 @@ say "3. one writer per run dir: a second smile-train on a live run dir; SIGKILL 
 LONG="env=hopper total_frames=30720 algo.checkpoint_every=1 run_dir=$W/live"
 ( exec "$BIN/smile-train" $TINY $LONG ) > "$W/first.log" 2>&1 &
 first=$!  # the trainer itself (exec), so that kill -9 kills it
-while [ "$(wc -l < "$W/live/metrics.csv" 2>/dev/null || echo 0)" -lt 4 ]; do sleep 0.2; done
+while [ "$( { [ -f "$W/live/metrics.csv" ] && wc -l < "$W/live/metrics.csv"; } || echo 0)" -lt 4 ]; do sleep 0.2; done
 show train $LONG resume=true
 kill -9 $first; wait $first 2>/dev/null
 echo "killed the first trainer (pid $first) with SIGKILL at iteration $(tail -n 1 "$W/live/metrics.csv" | cut -d, -f1)"
