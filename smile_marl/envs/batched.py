@@ -54,6 +54,7 @@ class BatchStep:
     unstable: np.ndarray  # [N] bool, the simulation diverged and MuJoCo reset it
     episode_return: np.ndarray  # [N] float64, the return so far in each sub-env's episode
     episode_length: np.ndarray  # [N] int64
+    info: dict[str, np.ndarray] | None = None  # reward_terms=True: {term: [N] float64}
 
 
 class _Advance(NamedTuple):
@@ -69,6 +70,7 @@ class _Advance(NamedTuple):
     unstable: np.ndarray  # [N] bool
     done: np.ndarray  # [N] bool, terminated | truncated
     any_done: bool
+    info: dict[str, np.ndarray] | None = None  # reward_terms=True: {term: [N] float64}
 
 
 class _Fields:
@@ -90,6 +92,11 @@ class BatchedJointsEnv:
         nthread: simulation threads (default: the CPUs this process may use,
             :func:`smile_marl.cpus.available_cpus`).
         max_cycles: steps after which a sub-env is truncated.
+        reward_terms: also return each step's reward terms and velocities
+            (:attr:`info_names`: ``reward_forward``, ``reward_ctrl``, ``reward_contact``,
+            ``reward_survive`` as the robot has them, then ``x_velocity`` (and ``y_velocity``)),
+            the values the PettingZoo env puts in its infos, as ``BatchStep.info``; they are 0 in
+            a sub-env whose simulation diverged, as its reward is.
         **robot_kwargs: the robot's Gymnasium v5 arguments, as for :func:`smile_marl.make`.
 
     Raises:
@@ -104,8 +111,11 @@ class BatchedJointsEnv:
         seed: int | None = None,
         nthread: int | None = None,
         max_cycles: int = 1000,
+        reward_terms: bool = False,
         **robot_kwargs: Any,
     ) -> None:
+        if not isinstance(reward_terms, bool):
+            raise ValueError(f"reward_terms must be True or False, got {reward_terms!r}")
         if (
             not isinstance(num_envs, (int, np.integer))
             or isinstance(num_envs, bool)
@@ -130,6 +140,11 @@ class BatchedJointsEnv:
         self.agents: list[str] = list(t.possible_agents)
         self.num_envs, self.n_agents = int(num_envs), len(self.agents)
         self.max_cycles = max_cycles
+        self.reward_terms = reward_terms
+        planar = self.robot.position_dims == 1
+        velocities = ("x_velocity",) if planar else ("x_velocity", "y_velocity")
+        #: the names of ``BatchStep.info`` with ``reward_terms=True``
+        self.info_names: tuple[str, ...] = (*self.robot.reward_term_names(), *velocities)
         self.dt = t.dt
         self._frame_skip = self.robot.frame_skip
         self._rne = self.robot.needs_rne_post_constraint
@@ -264,6 +279,7 @@ class BatchedJointsEnv:
             unstable=r.unstable,
             episode_return=self._returns.copy(),
             episode_length=self._steps.copy(),
+            info=r.info,
         )
 
     def advance(self, action: Any) -> _Advance:
@@ -292,8 +308,9 @@ class BatchedJointsEnv:
         velocity = (after - before) / self.dt
         state = self.layout.state(f)
         unstable = self._unstable(state)
-        reward, _ = robot.reward(velocity, a, f)
+        reward, terms = robot.reward(velocity, a, f)
         reward = np.asarray(reward, dtype=np.float64)
+        info = self._info(terms, velocity) if self.reward_terms else None
         terminated = robot.terminates(f)
         if not isinstance(terminated, np.ndarray):  # a robot that never terminates
             terminated = (np.ones if terminated else np.zeros)(self.num_envs, dtype=bool)
@@ -304,6 +321,9 @@ class BatchedJointsEnv:
         else:
             state[unstable] = np.nan_to_num(state[unstable], nan=0.0, posinf=0.0, neginf=0.0)
             reward[unstable] = 0.0
+            if info is not None:
+                for values in info.values():
+                    values[unstable] = 0.0
             terminated[unstable] = False
             truncated = truncated | unstable
         self._state = state
@@ -322,7 +342,18 @@ class BatchedJointsEnv:
             unstable=unstable,
             done=ended,
             any_done=any_done,
+            info=info,
         )
+
+    def _info(self, terms: dict[str, Any], velocity: np.ndarray) -> dict[str, np.ndarray]:
+        """``{name: [N] float64}`` in :attr:`info_names` order (fresh arrays)."""
+        N = self.num_envs
+        out = {k: np.array(np.broadcast_to(terms[k], (N,)), dtype=np.float64) for k in terms}
+        v = np.asarray(velocity, dtype=np.float64).reshape(N, -1)
+        out["x_velocity"] = v[:, 0].copy()
+        if v.shape[1] > 1:
+            out["y_velocity"] = v[:, 1].copy()
+        return {k: out[k] for k in self.info_names}
 
     def _unstable(self, state: np.ndarray) -> np.ndarray | None:
         """``[N]`` sub-envs whose simulation diverged in this step (MuJoCo's bad-state counters

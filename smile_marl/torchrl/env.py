@@ -14,7 +14,13 @@ key                                                    shape               dtype
 ``"state"``                                            ``[N, S]``          float32
 ``"episode_return"`` / ``"episode_length"``            ``[N, 1]``          float32 / int64
 ``"unstable"``                                         ``[N, 1]``          bool
+``("info", term)`` (``reward_terms=True`` only)        ``[N, 1]``          float32
 =====================================================  ==================  ==================
+
+With ``reward_terms=True`` the ``"info"`` entries are each step's reward terms and velocities
+(``reward_forward``, ``reward_ctrl``, ``reward_contact``/``reward_survive`` where the robot has
+them, ``x_velocity``, ``y_velocity`` for Ant and Humanoid), the PettingZoo env's infos, as
+observations (0 at a reset); they cost nothing when off, the default.
 
 ``episode_return`` and ``episode_length`` count the current episode including this step (read
 them where ``done`` is set for finished episodes).
@@ -76,6 +82,7 @@ class JointsTorchRLEnv(EnvBase):
         max_cycles: steps after which a sub-env is truncated.
         view: ``"joints"`` (one agent per joint, group ``"joint"``) or ``"robot"`` (one agent
             for the whole robot, group ``"robot"``).
+        reward_terms: add ``("info", term)`` entries (the reward terms and velocities).
         **robot_kwargs: the robot's Gymnasium v5 arguments.
     """
 
@@ -89,6 +96,7 @@ class JointsTorchRLEnv(EnvBase):
         nthread: int | None = None,
         max_cycles: int = 1000,
         view: str = "joints",
+        reward_terms: bool = False,
         **robot_kwargs: Any,
     ) -> None:
         if view not in VIEWS:
@@ -96,11 +104,20 @@ class JointsTorchRLEnv(EnvBase):
         # what rebuilds this env in another process (__reduce__): the constructor's arguments
         self._init_kwargs = dict(
             num_envs=num_envs, seed=seed, device=device, nthread=nthread,
-            max_cycles=max_cycles, view=view, **robot_kwargs,
+            max_cycles=max_cycles, view=view, reward_terms=reward_terms, **robot_kwargs,
         )  # fmt: skip
         self.engine = BatchedJointsEnv(
-            env_id, num_envs, seed=seed, nthread=nthread, max_cycles=max_cycles, **robot_kwargs
+            env_id,
+            num_envs,
+            seed=seed,
+            nthread=nthread,
+            max_cycles=max_cycles,
+            reward_terms=reward_terms,
+            **robot_kwargs,
         )
+        # the root keys a step's "next" hands to the next root (and that the root drops)
+        self._root_next = (*_ROOT_NEXT, "info") if reward_terms else _ROOT_NEXT
+        self._root_skip = _ROOT_DROP | set(self._root_next)
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         self.env_id = env_id
         self.view = view
@@ -157,6 +174,11 @@ class JointsTorchRLEnv(EnvBase):
             },
             shape=(N,),
         )
+        if e.reward_terms:
+            self.full_observation_spec["info"] = Composite(
+                {k: Unbounded((N, 1), dtype=torch.float32, device=dev) for k in e.info_names},
+                shape=(N,),
+            )
         self.full_action_spec = Composite(
             {
                 G: Composite(
@@ -246,6 +268,7 @@ class JointsTorchRLEnv(EnvBase):
             terminated=out.terminated,
             truncated=out.truncated,
             reward=out.reward,
+            info=out.info,
         )
         return td, out.any_done
 
@@ -302,7 +325,7 @@ class JointsTorchRLEnv(EnvBase):
         G = self.group
         out: dict[str, Any] = {}
         for key, value in tensordict._tensordict.items():  # (a TensorDict: see _fast_step_ok)
-            if key in _ROOT_SKIP or key == G:  # the group is rebuilt below
+            if key in self._root_skip or key == G:  # the group is rebuilt below
                 continue
             out[key] = value.copy() if is_tensor_collection(value) else value
         group_in = tensordict._get_str(G, None)
@@ -317,8 +340,11 @@ class JointsTorchRLEnv(EnvBase):
         out[G] = TensorDict._new_unsafe(
             group, batch_size=self._group_batch, device=self.device, nested=False
         )
-        for key in _ROOT_NEXT:
-            out[key] = nxt._get_str(key, None)
+        for key in self._root_next:
+            value = nxt._get_str(key, None)
+            # a nested TensorDict ("info") gets a structure of its own, as step_mdp gives it: a
+            # reset below replaces its entries in the root without touching the step's "next"
+            out[key] = value.copy() if is_tensor_collection(value) else value
         return TensorDict._new_unsafe(
             out, batch_size=self.batch_size, device=self.device, nested=False
         )
@@ -341,6 +367,7 @@ class JointsTorchRLEnv(EnvBase):
         terminated: np.ndarray,
         truncated: np.ndarray,
         reward: np.ndarray | None = None,
+        info: dict[str, np.ndarray] | None = None,
     ) -> TensorDictBase:
         """The step's (or reset's) TensorDict from the engine's ``[N]`` / ``[N, ...]`` arrays,
         each of which this TensorDict then owns (``torch.from_numpy`` shares their memory)."""
@@ -372,23 +399,27 @@ class JointsTorchRLEnv(EnvBase):
         device = self.device
         cpu = device is None or device.type == "cpu"
         dev = device if cpu else None
-        td = TensorDict._new_unsafe(
-            {
-                self.group: TensorDict._new_unsafe(
-                    group, batch_size=self._group_batch, device=dev, nested=False
-                ),
-                "state": torch.from_numpy(state32),
-                "episode_return": col(e.returns.astype(np.float32)),
-                "episode_length": col(e.steps.copy()),
-                "unstable": col(unstable),
-                "done": done_t,
-                "terminated": term_t,
-                "truncated": trunc_t,
-            },
-            batch_size=self.batch_size,
-            device=dev,
-            nested=False,
-        )
+        root = {
+            self.group: TensorDict._new_unsafe(
+                group, batch_size=self._group_batch, device=dev, nested=False
+            ),
+            "state": torch.from_numpy(state32),
+            "episode_return": col(e.returns.astype(np.float32)),
+            "episode_length": col(e.steps.copy()),
+            "unstable": col(unstable),
+            "done": done_t,
+            "terminated": term_t,
+            "truncated": trunc_t,
+        }
+        if e.reward_terms:  # the step's terms, or zeros at a reset
+            values = info or {k: np.zeros(N) for k in e.info_names}
+            root["info"] = TensorDict._new_unsafe(
+                {k: col(values[k].astype(np.float32)) for k in e.info_names},
+                batch_size=self.batch_size,
+                device=dev,
+                nested=False,
+            )
+        td = TensorDict._new_unsafe(root, batch_size=self.batch_size, device=dev, nested=False)
         return td if cpu else td.to(device)
 
     def close(self, *, raise_if_closed: bool = True) -> None:
@@ -412,7 +443,8 @@ def make_torchrl_env(
 ) -> JointsTorchRLEnv:
     """``N`` robots of ``env_id`` as a TorchRL env with ``batch_size=[num_envs]``.
 
-    See :class:`JointsTorchRLEnv` for the keys; extra kwargs are the robot's arguments,
+    See :class:`JointsTorchRLEnv` for the keys; extra kwargs are the robot's arguments, ``view``,
+    ``reward_terms``,
     ``max_cycles`` and ``nthread``.
     """
     return JointsTorchRLEnv(env_id, num_envs=num_envs, seed=seed, device=device, **kwargs)

@@ -243,3 +243,35 @@ def test_get_data_is_the_pettingzoo_envs_state_with_its_contacts() -> None:
             batch.get_data(bad, data)
     with pytest.raises(ValueError, match=r"mujoco\.MjData"):
         batch.get_data(0, single.model)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_reward_terms_are_the_pettingzoo_envs_infos(env_id: str) -> None:
+    """reward_terms=True: BatchStep.info holds the PettingZoo env's reward terms and velocities,
+    bit for bit (sub-env k is the env seeded s + k), and the terms sum to the reward."""
+    batch = BatchedJointsEnv(env_id, 2, seed=3, nthread=1, reward_terms=True)
+    plain = BatchedJointsEnv(env_id, 2, seed=3, nthread=1)
+    batch.reset()
+    plain.reset()
+    single = smile_marl.make(env_id)
+    single.reset(seed=4)
+    assert batch.info_names[-1].endswith("_velocity") and "reward_ctrl" in batch.info_names
+    rng = np.random.default_rng(0)
+    for _ in range(15):
+        a = rng.uniform(-1, 1, (2, batch.n_agents))
+        out, ref = batch.step(a), plain.step(a)
+        np.testing.assert_array_equal(out.reward, ref.reward)  # the terms change nothing
+        assert ref.info is None
+        _, _, terms, _, infos = single.step(
+            {agent: a[1, i : i + 1] for i, agent in enumerate(single.agents)}
+        )
+        info = next(iter(infos.values()))
+        assert list(out.info) == list(batch.info_names)
+        for name in batch.info_names:
+            assert out.info[name].shape == (2,) and out.info[name][1] == info[name], name
+        total = sum(v for k, v in out.info.items() if k.startswith("reward_"))
+        np.testing.assert_allclose(total, out.reward, rtol=1e-12, atol=1e-12)
+        if out.terminated.any() or out.truncated.any() or any(terms.values()):
+            break
+    with pytest.raises(ValueError, match="reward_terms must be True or False"):
+        BatchedJointsEnv(env_id, 1, reward_terms="yes")

@@ -332,3 +332,33 @@ def test_an_env_pickles_and_its_copy_continues_bit_for_bit() -> None:
     with multiprocessing.get_context("spawn").Pool(1) as pool:
         spawned = pool.apply(_continue_pickled, (payload, td.clone(), actions[30:]))
     assert all((a == b).all() for a, b in zip(ref, spawned))
+
+
+@pytest.mark.parametrize("env_id", ["smile/HopperJoints-v0", "smile/AntJoints-v0"])
+def test_reward_terms_in_the_torchrl_env(env_id: str) -> None:
+    """reward_terms=True: ("info", term) entries that pass check_env_specs, equal the engine's
+    terms (float32), sum to the team reward, are 0 at a reset, ride to the next root as
+    observations do, and keep the fused path equal to TorchRL's generic one."""
+    env = smile_marl.make_torchrl_env(env_id, num_envs=3, seed=4, max_cycles=7, reward_terms=True)
+    check_env_specs(env)
+    names = env.engine.info_names
+    assert set(env.full_observation_spec["info"].keys()) == set(names)
+    td = env.reset()
+    assert all(float(td["info", k].abs().sum()) == 0.0 for k in names)
+    td.update(env.full_action_spec.rand())
+    td, _ = env.step_and_maybe_reset(td)
+    step = td["next"]
+    total = sum(step["info", k] for k in names if k.startswith("reward_"))
+    torch.testing.assert_close(total, step["joint", "reward"][:, 0], rtol=1e-5, atol=1e-5)
+    assert "x_velocity" in names and step["info", "x_velocity"].abs().sum() > 0
+    fast, ref = (
+        smile_marl.make_torchrl_env(env_id, num_envs=3, seed=4, max_cycles=7, reward_terms=True)
+        for _ in range(2)
+    )
+    ended = assert_steps_match(
+        fast, ref, group="joint", generic_step=_generic_step_and_maybe_reset,
+        gate="_fast_step_ok", scale=1.5,
+    )  # fmt: skip
+    assert ended >= 3
+    plain = smile_marl.make_torchrl_env(env_id, num_envs=3, seed=4, max_cycles=7)
+    assert "info" not in plain.full_observation_spec.keys()  # off by default: nothing added
