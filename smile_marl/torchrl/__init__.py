@@ -2,6 +2,6 @@
 
 from __future__ import annotations
 
-from smile_marl.torchrl.env import JointsTorchRLEnv, make_torchrl_env
+from smile_marl.torchrl.env import JointsTorchRLEnv, make_torchrl_env, worker_env_makers
 
-__all__ = ["JointsTorchRLEnv", "make_torchrl_env"]
+__all__ = ["JointsTorchRLEnv", "make_torchrl_env", "worker_env_makers"]

@@ -56,7 +56,7 @@ from torchrl.envs import EnvBase
 
 from smile_marl.envs.batched import BatchedJointsEnv
 
-__all__ = ["JointsTorchRLEnv", "make_torchrl_env"]
+__all__ = ["JointsTorchRLEnv", "make_torchrl_env", "worker_env_makers"]
 
 GROUP = "joint"
 _DONE = ("done", "terminated", "truncated")
@@ -448,3 +448,30 @@ def make_torchrl_env(
     ``max_cycles`` and ``nthread``.
     """
     return JointsTorchRLEnv(env_id, num_envs=num_envs, seed=seed, device=device, **kwargs)
+
+
+def worker_env_makers(
+    env_id: str, workers: int, *, num_envs: int = 1, seed: int = 0, **kwargs: Any
+) -> list[Any]:
+    """One env constructor per collector worker, each with a seed range of its own: worker ``k``
+    builds ``make_torchrl_env(env_id, num_envs=num_envs, seed=seed + k * num_envs, **kwargs)``,
+    so its sub-env ``j`` is the PettingZoo env seeded ``seed + k * num_envs + j`` and no two
+    workers collect the same episodes. For TorchRL's ``MultiSyncCollector``/``MultiaSyncCollector``
+    and ``RayCollector`` (which also take env instances: an env pickles with its state)::
+
+        collector = MultiSyncCollector(worker_env_makers("smile/HopperJoints-v0", 2, num_envs=8),
+                                       policy, frames_per_batch=4096, total_frames=-1)
+
+    Each maker is a ``functools.partial`` (picklable: it crosses process boundaries)."""
+    import functools
+
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be a positive int, got {workers!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"seed must be a non-negative int, got {seed!r}")
+    return [
+        functools.partial(
+            make_torchrl_env, env_id, num_envs=num_envs, seed=seed + k * num_envs, **kwargs
+        )
+        for k in range(workers)
+    ]

@@ -362,3 +362,38 @@ def test_reward_terms_in_the_torchrl_env(env_id: str) -> None:
     assert ended >= 3
     plain = smile_marl.make_torchrl_env(env_id, num_envs=3, seed=4, max_cycles=7)
     assert "info" not in plain.full_observation_spec.keys()  # off by default: nothing added
+
+
+def test_worker_env_makers_give_each_worker_its_own_seed_range() -> None:
+    """Worker k's sub-env j is the PettingZoo env seeded seed + k * num_envs + j: two workers
+    never collect the same episodes; the makers pickle (they cross process boundaries)."""
+    import pickle
+
+    from smile_marl.torchrl import worker_env_makers
+
+    makers = worker_env_makers("smile/HopperJoints-v0", 2, num_envs=3, seed=10, nthread=1)
+    makers = [pickle.loads(pickle.dumps(m)) for m in makers]
+    envs = [m() for m in makers]
+    first = [env.reset()["state"] for env in envs]
+    assert not any(torch.equal(first[0][j], first[1][i]) for i in range(3) for j in range(3))
+    single = smile_marl.make("smile/HopperJoints-v0")
+    for k, j in ((0, 0), (1, 2)):
+        single.reset(seed=10 + k * 3 + j)
+        np.testing.assert_array_equal(first[k][j].numpy(), single.state().astype(np.float32))
+    with pytest.raises(ValueError, match="workers must be a positive int"):
+        worker_env_makers("smile/HopperJoints-v0", 0)
+    with pytest.raises(ValueError, match="seed must be a non-negative int"):
+        worker_env_makers("smile/HopperJoints-v0", 2, seed=-1)
+
+
+def test_multi_sync_collector_workers_collect_different_episodes() -> None:
+    from smile_marl.torchrl import worker_env_makers
+
+    makers = worker_env_makers("smile/HopperJoints-v0", 2, num_envs=2, seed=0, nthread=1)
+    collector = MultiSyncCollector(makers, policy=None, frames_per_batch=40, total_frames=40)
+    try:
+        (batch,) = list(collector)
+    finally:
+        collector.shutdown()
+    first = batch[..., 0]["state"].reshape(-1, batch["state"].shape[-1])  # each sub-env's start
+    assert len({tuple(row.tolist()) for row in first}) == first.shape[0]  # four different starts
