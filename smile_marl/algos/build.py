@@ -41,13 +41,22 @@ def make_training_env(
     """:func:`make_batched_env` inside a
     :class:`~smile_marl.torchrl.normalization.NormalizedEnv` when ``s.normalize_observations``
     (fresh running statistics of ``(group, "observation")`` and ``"state"``)."""
-    from smile_marl.torchrl.normalization import NormalizedEnv, RunningNorm
+    from smile_marl.torchrl.normalization import NormalizedEnv
 
     base = make_batched_env(s, num_envs=num_envs, seed=seed)
     if not s.normalize_observations:
         return base
+    return NormalizedEnv(base, observation_norm(base))
+
+
+def observation_norm(base: Any) -> Any:
+    """Fresh running statistics of ``(group, "observation")`` and ``"state"`` for the batched env
+    ``base`` (the trainer's, and the one :func:`~smile_marl.algos.trained.load_trained` fills
+    from a checkpoint)."""
+    from smile_marl.torchrl.normalization import RunningNorm
+
     shapes = [(base.n_group_agents, base.agent_obs_dim), (base.layout.state_dim,)]
-    return NormalizedEnv(base, RunningNorm([(base.group, "observation"), "state"], shapes))
+    return RunningNorm([(base.group, "observation"), "state"], shapes)
 
 
 def base_env(env: Any) -> Any:

@@ -123,16 +123,12 @@ def load_trained(
             checkpoint belongs to another robot or method than the run's config, or does not fit
             the policy the config builds.
     """
-    import torch
-
-    import smile_marl
+    from smile_marl.algos.build import build_modules, make_batched_env, observation_norm
     from smile_marl.algos.checkpoint import load_checkpoint
     from smile_marl.algos.config import derive
-    from smile_marl.algos.ppo import build_ppo
     from smile_marl.algos.rules import get_rule, rule_names
     from smile_marl.algos.run_dir import read_config
     from smile_marl.plugins import load_plugins
-    from smile_marl.torchrl.normalization import RunningNorm
 
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
@@ -180,22 +176,10 @@ def load_trained(
                 f"config.yaml says {want!r}; use the checkpoint of this run"
             )
 
-    env = smile_marl.make(s.env_id, max_cycles=s.max_cycles, **s.env_kwargs)
-    layout, dec = env.layout, env.decomposition
-    joints = s.view == "joints"
-    n = len(env.possible_agents) if joints else 1
-    action_dim = 1 if joints else len(env.possible_agents)
-    group = "joint" if joints else "robot"
-    mods = build_ppo(
-        n_agents=n,
-        local_dim=layout.local_dim if joints else layout.state_dim,
-        global_dim=layout.global_dim if joints else 0,
-        state_dim=layout.state_dim,
-        action_dim=action_dim,
-        adjacency=torch.as_tensor(dec.adjacency),
-        s=s,
-        group=group,
-    )
+    # the modules and widths exactly as the trainer derives them (build_modules), for a one-robot
+    # batched env of the run's settings
+    env = make_batched_env(s, num_envs=1, seed=0)
+    mods = build_modules(s, env)
     env.close()
     try:
         mods.policy.load_state_dict(ck["policy"])
@@ -212,9 +196,7 @@ def load_trained(
                 f"checkpoint {str(ckpt_path)!r}: no observation statistics, but config.yaml "
                 "trains with normalize_observations=true"
             )
-        obs_shape = (n, layout.local_dim + layout.global_dim) if joints else (1, layout.state_dim)
-        keys = [(group, "observation"), "state"]
-        normalizer = RunningNorm(keys, [obs_shape, (layout.state_dim,)])
+        normalizer = observation_norm(env)
         try:
             normalizer.load_state_dict(ck["transform"])
         except RuntimeError as err:
@@ -229,12 +211,12 @@ def load_trained(
         settings=s,
         policy=mods.policy,
         normalizer=normalizer,
-        agents=list(env.possible_agents),
-        group=group,
+        agents=list(env.engine.agents),
+        group=env.group,
         frames=int(ck.get("frames", 0)),
         coordination=mods.coordination,
         head=mods.head,
-    )
+    )  # (the env was only read: its sizes and agents)
 
 
 def _with_defaults(saved: dict[str, Any]) -> Any:
