@@ -112,13 +112,14 @@ def record_evaluation(run_dir: str | Path, *, episodes: int, seed: int) -> Evalu
     step of each sub-env's first episode (:class:`EvaluationSteps`)."""
     import mujoco
 
+    from smile_marl.algos.build import base_env
     from smile_marl.algos.evaluation import deterministic_returns, evaluation_env
     from smile_marl.algos.trained import load_trained
     from smile_marl.explain.trace import ground_contacts
 
     run = load_trained(run_dir)
     env = evaluation_env(run.settings, episodes=episodes, seed=seed, transform=run.normalizer)
-    engine = env.base_env.engine if hasattr(env, "base_env") else env.engine
+    engine = base_env(env).engine
     model = engine.model
     data, vel = mujoco.MjData(model), np.zeros(6)
     n = len(run.agents)

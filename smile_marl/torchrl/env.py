@@ -115,9 +115,8 @@ class JointsTorchRLEnv(EnvBase):
             reward_terms=reward_terms,
             **robot_kwargs,
         )
-        # the root keys a step's "next" hands to the next root (and that the root drops)
-        self._root_next = (*_ROOT_NEXT, "info") if reward_terms else _ROOT_NEXT
-        self._root_skip = _ROOT_DROP | set(self._root_next)
+        self._reward_terms = reward_terms  # ("info", ...) rides from "next" to the next root
+        self._root_skip = _ROOT_SKIP | {"info"} if reward_terms else _ROOT_SKIP
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         self.env_id = env_id
         self.view = view
@@ -340,11 +339,11 @@ class JointsTorchRLEnv(EnvBase):
         out[G] = TensorDict._new_unsafe(
             group, batch_size=self._group_batch, device=self.device, nested=False
         )
-        for key in self._root_next:
-            value = nxt._get_str(key, None)
-            # a nested TensorDict ("info") gets a structure of its own, as step_mdp gives it: a
-            # reset below replaces its entries in the root without touching the step's "next"
-            out[key] = value.copy() if is_tensor_collection(value) else value
+        for key in _ROOT_NEXT:
+            out[key] = nxt._get_str(key, None)
+        if self._reward_terms:  # a structure of its own, as step_mdp gives it: a reset below
+            # replaces its entries in the root without touching the step's "next"
+            out["info"] = nxt._get_str("info", None).copy()
         return TensorDict._new_unsafe(
             out, batch_size=self.batch_size, device=self.device, nested=False
         )
