@@ -6,8 +6,9 @@ Importing this package registers the ``smile/…Joints-v0`` IDs in PettingZoo's 
     env = smile_marl.make("smile/HalfCheetahJoints-v0")          # a pettingzoo ParallelEnv
     env = pettingzoo.make("parallel", "smile/HalfCheetahJoints-v0")
 
-The environment half needs only numpy, mujoco, gymnasium and pettingzoo; the TorchRL half
-(``pip install "smile-marl[torchrl]"``) is imported lazily.
+The environment half needs only numpy, mujoco, gymnasium and pettingzoo; the batched TorchRL env
+(``pip install "smile-marl[torchrl]"``) and the trainer (``pip install "smile-marl[train]"``) are
+imported lazily.
 """
 
 from __future__ import annotations

@@ -15,8 +15,9 @@ trained through ``smile-train`` with no file of smile_marl edited (docs/training
   policy on running-normalised states), whole robot, in the batched simulator: ``directions``
   perturbations ``δ_k``, one episode each of ``θ ± ν·δ_k``, and
   ``θ ← θ + α / (directions · σ_R) · Σ_k (R⁺_k − R⁻_k) δ_k``. Its settings come from its own
-  config group (``algo.random_search.*``), its run dir is the one smile-train opened (config,
-  ``metrics.csv``, checkpoints with resume, ``evals.jsonl``, ``eval.json``).
+  config group (``algo.random_search.*``); it trains in smile_marl's run skeleton
+  (:class:`~smile_marl.algos.skeleton.RunSkeleton`: the run dir smile-train opened, its
+  config, ``metrics.csv``, checkpoints with resume, ``evals.jsonl``, ``eval.json``).
 """
 
 from __future__ import annotations
@@ -30,12 +31,11 @@ import numpy as np
 import torch
 
 from smile_marl import coordination
-from smile_marl.algos import logging as metric_log
-from smile_marl.algos.checkpoint import save_checkpoint
 from smile_marl.algos.config import get_int, get_setting
-from smile_marl.algos.episodes import batched_env, finish_run, play_episodes, summary
+from smile_marl.algos.episodes import batched_env, play_episodes, summary
 from smile_marl.algos.evaluation import EVAL_SEED_OFFSET
 from smile_marl.algos.rules import LearningRule, register_rule
+from smile_marl.algos.skeleton import NumpyGenerator, RunSkeleton, StateHooks, seed_run
 
 
 # -- a DoI method with an auxiliary loss ---------------------------------------------------------
@@ -120,73 +120,76 @@ class _Norm:
         self.count = total
 
 
+class _Linear:
+    """The policy's weights ``θ [A, S]`` (a checkpointed component: state_dict/load_state_dict)."""
+
+    def __init__(self, A: int, S: int) -> None:
+        self.theta = np.zeros((A, S))
+
+    def state_dict(self) -> np.ndarray:
+        return self.theta
+
+    def load_state_dict(self, theta: np.ndarray) -> None:
+        self.theta = theta
+
+
 def run_random_search(opened: Any, s: Any, c: RandomSearchSettings) -> dict[str, Any]:
-    run_dir = opened.run_dir
+    seed_run(s)
     env = batched_env(s, 2 * c.directions, seed=s.seed)
     S, A = env.layout.state_dim, env.n_agents
-    theta, norm = np.zeros((A, S)), _Norm(S)
+    policy, norm = _Linear(A, S), _Norm(S)
     rng = np.random.default_rng(s.seed)
-    it, frames, elapsed = 0, 0, 0.0
-    ck = opened.checkpoint
-    if ck is not None:
-        theta, it, frames, elapsed = ck["theta"], ck["iteration"], ck["frames"], ck["elapsed"]
-        norm.mean, norm.var, norm.count = ck["norm"]
-        rng.bit_generator.state = ck["rng"]
-    evals = metric_log.EvalLog(run_dir, s.eval_every, resume_from=it if ck else None)
 
     def act(thetas: np.ndarray):  # [K, A, S] → act(states [K, S]) → actions [K, A]
         return lambda states: np.tanh(np.einsum("kas,ks->ka", thetas, norm(states)))
 
-    def evaluate_theta() -> dict[str, Any]:
+    def evaluate_theta(frames: int) -> dict[str, Any]:
         eval_env = batched_env(s, s.eval_episodes, seed=s.seed + EVAL_SEED_OFFSET)
-        returns, _, _ = play_episodes(eval_env, act(np.repeat(theta[None], s.eval_episodes, 0)))
+        thetas = np.repeat(policy.theta[None], s.eval_episodes, 0)
+        returns, _, _ = play_episodes(eval_env, act(thetas))
         eval_env.close()
         return summary(s, "random_search", returns, frames=frames)
 
-    def checkpoint() -> None:
-        save_checkpoint(
-            {"iteration": it, "frames": frames, "elapsed": elapsed, "theta": theta,
-             "norm": (norm.mean, norm.var, norm.count), "rng": rng.bit_generator.state,
-             "env_id": s.env_id, "method": s.method, "loss": "random_search",
-             "config": opened.resolved},
-            opened.checkpoint_path,
-        )  # fmt: skip
+    def set_norm(state: Any) -> None:
+        norm.mean, norm.var, norm.count = state
 
-    if ck is None:
-        checkpoint()
-    logger = opened.open_logger(s, resume_from=it if ck is not None else None)
-    while frames < s.total_frames:
+    # the run dir's checkpoints, resume, evaluations, metrics.csv rows and eval.json
+    run = RunSkeleton(
+        opened,
+        s,
+        components={
+            "theta": policy,
+            "norm": StateHooks(lambda: (norm.mean, norm.var, norm.count), set_norm),
+            "rng": NumpyGenerator(rng),
+        },
+        evaluate=evaluate_theta,
+        metadata={"loss": "random_search"},
+    )
+    while run.frames < s.total_frames:
         t0 = time.perf_counter()
+        theta = policy.theta
         delta = rng.standard_normal((c.directions, A, S))
         thetas = np.concatenate([theta + c.noise * delta, theta - c.noise * delta])
-        env.seed(s.seed + 1 + it * 2 * c.directions)
+        env.seed(s.seed + 1 + run.iteration * 2 * c.directions)
         returns, lengths, seen = play_episodes(env, act(thetas))
         norm.update(seen)
         plus, minus = returns[: c.directions], returns[c.directions :]
         sigma = float(returns.std()) or 1.0
         step = np.einsum("k,kas->as", plus - minus, delta)
-        theta = theta + c.step_size / (c.directions * sigma) * step
-        it += 1
-        before, frames = frames, frames + int(lengths.sum())
+        policy.theta = theta + c.step_size / (c.directions * sigma) * step
+        frames = run.frames + int(lengths.sum())
         dt = time.perf_counter() - t0
-        elapsed += dt
-        eval_mean = None
-        if evals.due(before, frames, last=frames >= s.total_frames):
-            result = evaluate_theta()
-            evals.record(it, frames, result, final=frames >= s.total_frames)
-            eval_mean = result["mean"]
-        logger.log(
-            {"iteration": it, "frames": frames, "time": round(elapsed, 3),
-             "charts/episodic_return": float(returns.mean()),
+        run.end_iteration(
+            {"charts/episodic_return": float(returns.mean()),
              "charts/episodic_length": float(lengths.mean()),
              "charts/episodes": len(returns), "charts/SPS": lengths.sum() / dt,
-             "eval/return_mean": eval_mean, "time/collect": dt, "time/update": 0.0}
+             "time/collect": dt, "time/update": 0.0},
+            frames=frames, seconds=dt, last=frames >= s.total_frames, sps=lengths.sum() / dt,
+            last_return=float(returns.mean()),
+            iterations=math.ceil(s.total_frames / max(1.0, frames / (run.iteration + 1))),
         )  # fmt: skip
-        if it % s.checkpoint_every == 0 or frames >= s.total_frames:
-            checkpoint()
     env.close()
-    result = evals.final(frames, evaluate_theta)
-    return finish_run(run_dir, result, logger, evals, iteration=it)
+    return run.finish()
 
 
 def _prepare(cfg: Any, s: Any):

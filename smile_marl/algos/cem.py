@@ -15,14 +15,13 @@ Configured by ``algo=cem`` (``configs/algo/cem.yaml``) with ``env.view=robot doi
 from __future__ import annotations
 
 import math
-import sys
 import time
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from smile_marl.algos.episodes import batched_env, finish_run, play_episodes, summary
+from smile_marl.algos.episodes import batched_env, play_episodes, summary
 from smile_marl.algos.evaluation import EVAL_SEED_OFFSET
 
 __all__ = ["CEMSettings", "run_cem"]
@@ -99,103 +98,79 @@ def _episodes(
     return play_episodes(env, lambda state: policy(theta, norm(state)))
 
 
+class _Search:
+    """The search distribution: mean ``mu`` and std ``sigma`` over ``θ``."""
+
+    def __init__(self, dim: int, init_std: float) -> None:
+        self.mu, self.sigma = np.zeros(dim), np.full(dim, init_std)
+
+
 def run_cem(opened: Any, s: Any, c: CEMSettings) -> dict[str, Any]:
     """Train with CEM (``algo.loss=cem``) in the run dir ``opened`` (``smile-train``'s)."""
-    from smile_marl.algos import logging as metric_log
-    from smile_marl.algos.checkpoint import save_checkpoint
+    from smile_marl.algos.skeleton import NumpyGenerator, RunSkeleton, StateHooks, seed_run
 
-    run_dir, ckpt_path, resolved = opened.run_dir, opened.checkpoint_path, opened.resolved
+    seed_run(s)
     env = batched_env(s, c.population, seed=s.seed)
     S, A = env.layout.state_dim, env.n_agents
     policy = _Policy(S, A)
     rng = np.random.default_rng(s.seed)
-    mu, sigma = np.zeros(policy.dim), np.full(policy.dim, c.init_std)
+    search = _Search(policy.dim, c.init_std)
     norm = _StateNorm(S)
-    gen, frames, elapsed = 0, 0, 0.0
-    ck = opened.checkpoint
-    if ck is not None:
-        mu, sigma, gen, frames, elapsed = (
-            ck["mu"],
-            ck["sigma"],
-            ck["generation"],
-            ck["frames"],
-            ck["elapsed"],
-        )
-        norm.mean, norm.var, norm.count = ck["norm"]
-        rng.bit_generator.state = ck["rng"]
-    evals = metric_log.EvalLog(run_dir, s.eval_every, resume_from=gen if ck else None)
 
-    def evaluate_mean() -> dict[str, Any]:
+    def evaluate_mean(frames: int) -> dict[str, Any]:
         """The mean policy ``μ``'s deterministic returns on the held-out evaluation seeds."""
         eval_env = batched_env(s, s.eval_episodes, seed=s.seed + EVAL_SEED_OFFSET)
-        rets, _, _ = _episodes(eval_env, policy, np.repeat(mu[None], s.eval_episodes, 0), norm)
+        mus = np.repeat(search.mu[None], s.eval_episodes, 0)
+        rets, _, _ = _episodes(eval_env, policy, mus, norm)
         eval_env.close()
         return summary(s, "cem", rets, frames=frames)
 
-    def checkpoint() -> None:
-        save_checkpoint(
-            {
-                "generation": gen,
-                "frames": frames,
-                "elapsed": elapsed,
-                "mu": mu,
-                "sigma": sigma,
-                "norm": (norm.mean, norm.var, norm.count),
-                "rng": rng.bit_generator.state,
-                "env_id": s.env_id,
-                "method": s.method,
-                "loss": "cem",
-                "config": resolved,
-            },
-            ckpt_path,
-        )
+    def set_norm(state: Any) -> None:
+        norm.mean, norm.var, norm.count = state
 
-    if ck is None:
-        checkpoint()  # the run can resume from its first moment
-    logger = opened.open_logger(s, resume_from=gen if ck is not None else None)
+    run = RunSkeleton(
+        opened,
+        s,
+        components={
+            "mu": StateHooks(lambda: search.mu, lambda v: setattr(search, "mu", v)),
+            "sigma": StateHooks(lambda: search.sigma, lambda v: setattr(search, "sigma", v)),
+            "norm": StateHooks(lambda: (norm.mean, norm.var, norm.count), set_norm),
+            "rng": NumpyGenerator(rng),
+        },
+        evaluate=evaluate_mean,
+        metadata={"loss": "cem"},
+    )
     last = None
-    while frames < s.total_frames:
+    while run.frames < s.total_frames:
         t0 = time.perf_counter()
+        frames = run.frames
         progress = min(1.0, frames / s.total_frames)
-        std = np.sqrt(sigma**2 + (c.extra_std * (1.0 - progress)) ** 2)
-        theta = mu + std * rng.standard_normal((c.population, policy.dim))
-        env.seed(s.seed + 1 + gen * c.population)  # new initial states every generation
+        std = np.sqrt(search.sigma**2 + (c.extra_std * (1.0 - progress)) ** 2)
+        theta = search.mu + std * rng.standard_normal((c.population, policy.dim))
+        env.seed(s.seed + 1 + run.iteration * c.population)  # new initial states every generation
         returns, lengths, seen = _episodes(env, policy, theta, norm)
         norm.update(seen)
         elite = theta[np.argsort(-returns)[: c.elites]]
-        mu, sigma = elite.mean(0), elite.std(0)
-        gen += 1
-        before, frames = frames, frames + int(lengths.sum())
+        search.mu, search.sigma = elite.mean(0), elite.std(0)
+        frames += int(lengths.sum())
         dt = time.perf_counter() - t0
-        elapsed += dt
         last = float(returns.mean())
-        eval_mean = None
-        if evals.due(before, frames, last=frames >= s.total_frames):
-            result = evaluate_mean()
-            evals.record(gen, frames, result, final=frames >= s.total_frames)
-            eval_mean = result["mean"]
-        logger.log(
+        gen = run.iteration + 1
+        run.end_iteration(
             {
-                "iteration": gen,
-                "frames": frames,
-                "time": round(elapsed, 3),
                 "charts/episodic_return": last,
                 "charts/episodic_length": float(lengths.mean()),
                 "charts/episodes": c.population,
                 "charts/SPS": lengths.sum() / dt,
-                "eval/return_mean": eval_mean,
                 "time/collect": dt,
                 "time/update": 0.0,
-            }
+            },
+            frames=frames,
+            seconds=dt,
+            last=frames >= s.total_frames,
+            sps=lengths.sum() / dt,
+            last_return=last,
+            iterations=max(gen, math.ceil(s.total_frames / max(1, frames / gen))),
         )
-        est = max(gen, math.ceil(s.total_frames / max(1, frames / gen)))
-        if s.progress:
-            metric_log.print_progress(gen, est, frames, lengths.sum() / dt, last)
-        if gen % s.checkpoint_every == 0 or frames >= s.total_frames:
-            checkpoint()
-    if s.progress:
-        sys.stderr.write("\n")
     env.close()
-
-    result = evals.final(frames, evaluate_mean)
-    return finish_run(run_dir, result, logger, evals, iteration=gen)
+    return run.finish()

@@ -20,7 +20,6 @@ run), ``eval.json`` from the deterministic actor, the learning curve. Configured
 from __future__ import annotations
 
 import math
-import sys
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -213,39 +212,30 @@ def run_ddpg(opened: Any, s: Any, d: DDPGSettings) -> dict[str, Any]:
     """Train with DDPG (``algo.loss=ddpg``) in the run dir ``opened`` (``smile-train``'s)."""
     import torch
 
-    from smile_marl.algos import logging as metric_log
-    from smile_marl.algos.checkpoint import save_checkpoint
-    from smile_marl.algos.episodes import batched_env, finish_run, play_episodes, summary
+    from smile_marl.algos.episodes import batched_env, play_episodes, summary
     from smile_marl.algos.evaluation import EVAL_SEED_OFFSET
+    from smile_marl.algos.skeleton import (
+        NumpyGenerator,
+        RunSkeleton,
+        StateHooks,
+        TorchGenerator,
+        TorchRNG,
+        seed_run,
+    )
 
-    run_dir, ckpt_path, resolved = opened.run_dir, opened.checkpoint_path, opened.resolved
-    torch.set_num_threads(s.threads)
-    torch.manual_seed(s.seed)
+    seed_run(s)
     env = batched_env(s, d.num_envs, seed=s.seed)
     S, A = env.layout.state_dim, env.n_agents
     low, high = torch.as_tensor(env.ctrl_low).float(), torch.as_tensor(env.ctrl_high).float()
     scale = (high - low) / 2  # exploration noise is relative to the control range
     learner = DDPGLearner(S, A, low, high, d, gamma=s.gamma)
-    actor_net, loss = learner.actor, learner.loss
+    actor_net = learner.actor
     buffer = _Buffer(min(d.buffer_size, s.total_frames), S, A)
     gen = torch.Generator().manual_seed(s.seed + 1)
     rng = np.random.default_rng(s.seed)
-    frames, it, elapsed = 0, 0, 0.0
     env.reset()
-    ck = opened.checkpoint
-    if ck is not None:
-        loss.load_state_dict(ck["loss"])
-        learner.actor_optim.load_state_dict(ck["actor_optim"])
-        learner.critic_optim.load_state_dict(ck["critic_optim"])
-        buffer.load_state_dict(ck["buffer"])
-        env.set_state(ck["engine"])
-        gen.set_state(ck["torch_gen"])
-        rng.bit_generator.state = ck["numpy_rng"]
-        torch.set_rng_state(ck["torch_rng"])
-        frames, it, elapsed = ck["frames"], ck["iteration"], ck["elapsed"]
-    evals = metric_log.EvalLog(run_dir, s.eval_every, resume_from=it if ck else None)
 
-    def evaluate_actor() -> dict[str, Any]:
+    def evaluate_actor(frames: int) -> dict[str, Any]:
         """The deterministic actor's returns on the held-out evaluation seeds."""
         eval_env = batched_env(s, s.eval_episodes, seed=s.seed + EVAL_SEED_OFFSET)
 
@@ -257,36 +247,27 @@ def run_ddpg(opened: Any, s: Any, d: DDPGSettings) -> dict[str, Any]:
         eval_env.close()
         return summary(s, "ddpg", rets, frames=frames)
 
-    def checkpoint() -> None:
-        save_checkpoint(
-            {
-                "iteration": it,
-                "frames": frames,
-                "elapsed": elapsed,
-                "loss": loss.state_dict(),
-                "actor_optim": learner.actor_optim.state_dict(),
-                "critic_optim": learner.critic_optim.state_dict(),
-                "buffer": buffer.state_dict(),
-                "engine": env.get_state(),
-                "torch_gen": gen.get_state(),
-                "numpy_rng": rng.bit_generator.state,
-                "torch_rng": torch.get_rng_state(),
-                "env_id": s.env_id,
-                "method": s.method,
-                "loss_name": "ddpg",
-                "config": resolved,
-            },
-            ckpt_path,
-        )
-
-    if ck is None:
-        checkpoint()  # the run can resume from its first moment
-    logger = opened.open_logger(s, resume_from=it if ck is not None else None)
+    run = RunSkeleton(
+        opened,
+        s,
+        components={
+            "loss": learner.loss,
+            "actor_optim": learner.actor_optim,
+            "critic_optim": learner.critic_optim,
+            "buffer": buffer,
+            "engine": StateHooks(env.get_state, env.set_state),
+            "torch_gen": TorchGenerator(gen),
+            "numpy_rng": NumpyGenerator(rng),
+            "torch_rng": TorchRNG(),
+        },
+        evaluate=evaluate_actor,
+        metadata={"loss_name": "ddpg"},
+    )
     ended_returns: list[float] = []
     ended_lengths: list[int] = []
     losses: dict[str, list[float]] = {"actor": [], "value": []}
     t_row, update_s = time.perf_counter(), 0.0
-    frames_row = frames
+    frames = frames_row = run.frames
     last = None
     while frames < s.total_frames:
         obs = torch.as_tensor(env.state(), dtype=torch.float32)
@@ -323,20 +304,10 @@ def run_ddpg(opened: Any, s: Any, d: DDPGSettings) -> dict[str, Any]:
             update_s += time.perf_counter() - t_update
         if frames - frames_row >= d.log_every or frames >= s.total_frames:
             dt = time.perf_counter() - t_row
-            elapsed += dt
-            it += 1
             if ended_returns:
                 last = float(np.mean(ended_returns))
-            eval_mean = None
-            if evals.due(frames_row, frames, last=frames >= s.total_frames):
-                result = evaluate_actor()
-                evals.record(it, frames, result, final=frames >= s.total_frames)
-                eval_mean = result["mean"]
-            logger.log(
+            run.end_iteration(
                 {
-                    "iteration": it,
-                    "frames": frames,
-                    "time": round(elapsed, 3),
                     "charts/episodic_return": float(np.mean(ended_returns))
                     if ended_returns
                     else None,
@@ -356,21 +327,17 @@ def run_ddpg(opened: Any, s: Any, d: DDPGSettings) -> dict[str, Any]:
                     # and the row's seconds outside the updates (stepping, acting, the buffer)
                     "time/update": update_s / len(losses["value"]) if losses["value"] else None,
                     "time/collect": dt - update_s,
-                    "eval/return_mean": eval_mean,
-                }
+                },
+                frames=frames,
+                seconds=dt,
+                last=frames >= s.total_frames,
+                sps=(frames - frames_row) / dt,
+                last_return=last,
+                iterations=math.ceil(s.total_frames / d.log_every),
             )
-            est = math.ceil(s.total_frames / d.log_every)
-            if s.progress:
-                metric_log.print_progress(it, est, frames, (frames - frames_row) / dt, last)
             ended_returns, ended_lengths = [], []
             losses = {"actor": [], "value": []}
             update_s = 0.0
-            if it % s.checkpoint_every == 0 or frames >= s.total_frames:
-                checkpoint()
             t_row, frames_row = time.perf_counter(), frames
-    if s.progress:
-        sys.stderr.write("\n")
     env.close()
-
-    result = evals.final(frames, evaluate_actor)
-    return finish_run(run_dir, result, logger, evals, iteration=it)
+    return run.finish()

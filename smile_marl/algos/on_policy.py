@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import copy
 import math
-import random
-import sys
 import time
 from typing import Any
 
@@ -137,21 +135,20 @@ def run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
     import torch
     from torchrl.collectors import Collector
 
-    from smile_marl.algos import logging as metric_log
     from smile_marl.algos.build import base_env, build_modules, make_training_env
-    from smile_marl.algos.checkpoint import save_checkpoint
-    from smile_marl.algos.episodes import finish_run
+    from smile_marl.algos.skeleton import (
+        NumpyGlobalRNG,
+        PythonRNG,
+        RunSkeleton,
+        StateHooks,
+        TorchGenerator,
+        TorchRNG,
+        seed_run,
+    )
     from smile_marl.coordination import doi_diagnostics
     from smile_marl.torchrl.internals import collector_carrier
 
-    run_dir, ckpt_path, resolved = opened.run_dir, opened.checkpoint_path, opened.resolved
-
-    torch.set_num_threads(s.threads)
-    torch.manual_seed(s.seed)
-    np.random.seed(s.seed)  # noqa: NPY002 - for third-party code using the global RNG
-    random.seed(s.seed)
-    # Same results run after run (and after resume) on CPU: no nondeterministic kernels.
-    torch.use_deterministic_algorithms(True, warn_only=True)
+    seed_run(s)
     device = torch.device(s.device)
 
     env = make_training_env(s)
@@ -182,68 +179,40 @@ def run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
     )
     scaler = RewardScaler(s.num_envs, s.gamma)
     perm_gen = torch.Generator().manual_seed(s.seed + 1)
+    run = RunSkeleton(
+        opened,
+        s,
+        components={  # loaded in this order on a resume
+            "policy": mods.policy,
+            "critic": mods.critic,
+            "loss": loss,
+            "optim": optim,
+            "pred_optim": pred_optim,
+            "collector": collector,
+            # after the collector, whose own reset touched the observation statistics
+            "transform": env.transform if env is not base else None,
+            "engine": StateHooks(base.engine.get_state, base.engine.set_state),
+            "carrier": StateHooks(
+                lambda: collector_carrier(collector).clone(),
+                lambda state: collector_carrier(collector).update(state),
+            ),
+            "scaler": scaler,
+            "torch_rng": TorchRNG(),
+            "perm_rng": TorchGenerator(perm_gen),
+            "numpy_rng": NumpyGlobalRNG(),
+            "python_rng": PythonRNG(),
+        },
+        evaluate=lambda frames: evaluate(mods.policy, env, s, frames=frames),
+    )
+    if run.resumed and collect_policy is not mods.policy:
+        collect_policy.load_state_dict(mods.policy.state_dict())
 
-    start_it, frames, elapsed = 0, 0, 0.0
-    ck = opened.checkpoint
-    if ck is not None:
-        mods.policy.load_state_dict(ck["policy"])
-        mods.critic.load_state_dict(ck["critic"])
-        loss.load_state_dict(ck["loss"])
-        optim.load_state_dict(ck["optim"])
-        if pred_optim is not None:
-            pred_optim.load_state_dict(ck["pred_optim"])
-        collector.load_state_dict(ck["collector"])
-        if ck["transform"] is not None:  # after the collector's own reset touched the stats
-            env.transform.load_state_dict(ck["transform"])
-        base.engine.set_state(ck["engine"])
-        collector_carrier(collector).update(ck["carrier"])
-        scaler.load_state_dict(ck["scaler"])
-        torch.set_rng_state(ck["torch_rng"])
-        perm_gen.set_state(ck["perm_rng"])
-        np.random.set_state(ck["numpy_rng"])  # noqa: NPY002 - restores the global RNG
-        random.setstate(ck["python_rng"])
-        start_it, frames, elapsed = ck["iteration"], ck["frames"], ck["elapsed"]
-        if collect_policy is not mods.policy:
-            collect_policy.load_state_dict(mods.policy.state_dict())
-    evals = metric_log.EvalLog(run_dir, s.eval_every, resume_from=start_it if ck else None)
-
-    def checkpoint(iteration: int) -> None:
-        save_checkpoint(
-            {
-                "iteration": iteration,
-                "frames": frames,
-                "elapsed": elapsed,
-                "policy": mods.policy.state_dict(),
-                "critic": mods.critic.state_dict(),
-                "loss": loss.state_dict(),
-                "optim": optim.state_dict(),
-                "pred_optim": None if pred_optim is None else pred_optim.state_dict(),
-                "collector": collector.state_dict(),
-                "transform": env.transform.state_dict() if env is not base else None,
-                "engine": base.engine.get_state(),
-                "carrier": collector_carrier(collector).clone(),
-                "scaler": scaler.state_dict(),
-                "torch_rng": torch.get_rng_state(),
-                "perm_rng": perm_gen.get_state(),
-                "numpy_rng": np.random.get_state(),  # noqa: NPY002
-                "python_rng": random.getstate(),
-                "env_id": s.env_id,
-                "method": s.method,
-                "config": resolved,
-            },
-            ckpt_path,
-        )
-
-    if ck is None:
-        checkpoint(0)  # the run can resume from its first moment: its dir is never left bare
-    logger = opened.open_logger(s, resume_from=start_it if ck is not None else None)
     batches = iter(collector)
     last_return: float | None = None
-    for it in range(start_it, s.iterations):
+    for it in range(run.iteration, s.iterations):
         t0 = time.perf_counter()
         batch = next(batches)  # [N, T]
         t_collect = time.perf_counter() - t0
-        frames += batch.numel()
         done = batch["next", "done"][..., 0]
         ended = batch["next", "episode_return"][..., 0][done]
         lengths = batch["next", "episode_length"][..., 0][done]
@@ -289,21 +258,13 @@ def run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
         if collect_policy is not mods.policy:
             collect_policy.load_state_dict(mods.policy.state_dict())
         t_update = time.perf_counter() - t1
-        elapsed += time.perf_counter() - t0
+        seconds = time.perf_counter() - t0
 
         if len(ended):
             last_return = float(ended.float().mean())
         sps = batch.numel() / (time.perf_counter() - t0)
-        eval_mean = None
-        if evals.due(frames - batch.numel(), frames, last=it + 1 == s.iterations):
-            result = evaluate(mods.policy, env, s, frames=frames)
-            evals.record(it + 1, frames, result, final=it + 1 == s.iterations)
-            eval_mean = result["mean"]
-        logger.log(
+        run.end_iteration(
             {
-                "iteration": it + 1,
-                "frames": frames,
-                "time": round(elapsed, 3),
                 "charts/episodic_return": float(ended.float().mean()) if len(ended) else None,
                 "charts/episodic_length": float(lengths.float().mean()) if len(ended) else None,
                 "charts/episodes": len(ended),
@@ -320,21 +281,18 @@ def run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
                 "doi/links": doi_stats["links"],
                 "doi/prediction_error": pred_error if has_predictor else None,
                 "doi/alignment_loss": float(np.mean(stats["al"])) if stats["al"] else None,
-                "eval/return_mean": eval_mean,
                 "time/collect": t_collect,
                 "time/update": t_update,
-            }
+            },
+            frames=run.frames + batch.numel(),
+            seconds=seconds,
+            last=it + 1 == s.iterations,
+            sps=sps,
+            last_return=last_return,
+            iterations=s.iterations,
         )
-        if s.progress:
-            metric_log.print_progress(it + 1, s.iterations, frames, sps, last_return)
-        if (it + 1) % s.checkpoint_every == 0 or it + 1 == s.iterations:
-            checkpoint(it + 1)
-    if s.progress:
-        sys.stderr.write("\n")
     collector.shutdown()
-
-    result = evals.final(frames, lambda: evaluate(mods.policy, env, s, frames=frames))
-    return finish_run(run_dir, result, logger, evals, iteration=s.iterations)
+    return run.finish()
 
 
 def evaluate(policy: Any, train_env: Any, s: Any, *, frames: int) -> dict[str, Any]:

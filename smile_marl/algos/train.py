@@ -66,7 +66,7 @@ def main() -> None:
     if not CONFIG_DIR.is_dir():
         raise SystemExit(
             f"smile-train: no configs/ folder at {CONFIG_DIR}: this smile_marl was installed "
-            "without its package data; reinstall it (pip install smile-marl[torchrl])"
+            "without its package data; reinstall it (pip install 'smile-marl[train]')"
         )
     import hydra
 

@@ -29,6 +29,7 @@ def test_the_wheel_holds_the_configs_and_trains_from_another_folder(tmp_path: Pa
     for cfg in ("config.yaml", "algo/ppo.yaml", "doi/apodt.yaml", "env/halfcheetah.yaml",
                 "grid/paper.yml", "grid/study_methods.yml"):  # fmt: skip
         assert f"smile_marl/configs/{cfg}" in names, cfg
+    assert "smile_marl/integrations/benchmarl_tasks/halfcheetah_joints.yaml" in names
     site = tmp_path / "site"
     install = subprocess.run(
         [sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(site),

@@ -6,6 +6,7 @@ import csv
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -14,7 +15,7 @@ import pytest
 
 from smile_marl.algos import logging as metric_log
 from smile_marl.algos import train
-from smile_marl.algos.checkpoint import load_checkpoint
+from smile_marl.algos.checkpoint import load_checkpoint, save_checkpoint
 from smile_marl.algos.logging import METRICS
 
 pytestmark = pytest.mark.torchrl
@@ -248,11 +249,18 @@ def test_cem_baseline_and_exact_resume(tiny_cfg, tmp_path, monkeypatch) -> None:
     with pytest.raises(KeyboardInterrupt):
         train.run(_cem_cfg(tiny_cfg, tmp_path / "cut"))
     monkeypatch.setattr(cem, "_episodes", real)
-    resumed = train.run(_cem_cfg(tiny_cfg, tmp_path / "cut", resume="true"))
-    assert resumed["returns"] == full["returns"] and resumed["frames"] == full["frames"]
-    cut = list(csv.DictReader(open(tmp_path / "cut" / "metrics.csv")))
+    # the same cut, as CEM wrote it before the run skeleton (it counted "generation"s)
+    shutil.copytree(tmp_path / "cut", tmp_path / "legacy")
+    ck = load_checkpoint(tmp_path / "legacy" / "checkpoint.pt")
+    assert ck["iteration"] == 2
+    ck["generation"] = ck.pop("iteration")
+    save_checkpoint(ck, tmp_path / "legacy" / "checkpoint.pt")
     strip = lambda rs: [(r["frames"], r["charts/episodic_return"]) for r in rs]  # noqa: E731
-    assert strip(cut) == strip(rows)
+    for name in ("cut", "legacy"):
+        resumed = train.run(_cem_cfg(tiny_cfg, tmp_path / name, resume="true"))
+        assert resumed["returns"] == full["returns"] and resumed["frames"] == full["frames"]
+        cut = list(csv.DictReader(open(tmp_path / name / "metrics.csv")))
+        assert strip(cut) == strip(rows)
 
 
 def test_cem_config_errors(tiny_cfg, tmp_path) -> None:

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Run-dir integrity, case by case, as a user meets it (issue #17's closing evidence):
-#   tools/demos/run_integrity.sh [VENV]      (VENV: a venv with .[torchrl] installed; default .venv)
+#   tools/demos/run_integrity.sh [VENV]      (VENV: a venv with .[train] installed; default .venv)
 # Every case prints the command and what it printed, with its exit status. Tiny runs, ~3 min.
 set -u
 cd "$(dirname "$0")/../.."

@@ -1,0 +1,1 @@
+"""Adapters to other frameworks' APIs (imported on demand: each needs its framework)."""
