@@ -25,7 +25,9 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     # the decentralised critic reads ŝ_i too: what the shared forward saves a pass of
-    s, mods, mb = setup(["doi=apodt", "doi.critic=decentralized"], args.minibatch, args.threads)
+    s, mods, mb = setup(
+        ["doi=apodt", "algo.model.critic=decentralized"], args.minibatch, args.threads
+    )
     coord, loss = mods.coordination, mods.loss
 
     def total(out):

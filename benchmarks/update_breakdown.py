@@ -21,7 +21,10 @@ from collections.abc import Callable
 
 warnings.filterwarnings("ignore")
 
-DEFAULT_VARIANTS = ["doi=attention doi.critic=centralized", "doi=none doi.critic=centralized"]
+DEFAULT_VARIANTS = [
+    "doi=attention algo.model.critic=centralized",
+    "doi=none algo.model.critic=centralized",
+]
 
 
 def setup(overrides: list[str], minibatch: int, threads: int) -> tuple:

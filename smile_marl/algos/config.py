@@ -2,6 +2,13 @@
 
 :func:`derive` turns the composed Hydra config into a :class:`TrainSettings`, raising one
 ValueError that names the key and the allowed values for anything wrong, before any work starts.
+
+The tree: ``env`` (the robot), ``doi`` (the DoI method: ``method`` and its ``kwargs``), ``algo``
+(the learning rule's own group: ``loss``, ``eval``, ``checkpoint_every`` and the rule's keys;
+for the on-policy rules the collector, PPO, the optimiser, ``predictor_lr`` and ``model``, the
+critic choice included), ``logger``, and the top-level run keys. Keys that moved, in configs
+and overrides written before they did, are read at their new place (:data:`MOVED_KEYS`:
+``doi.critic`` is ``algo.model.critic``, ``doi.predictor_lr`` is ``algo.predictor_lr``).
 """
 
 from __future__ import annotations
@@ -16,6 +23,7 @@ from typing import Any
 __all__ = [
     "CONFIG_DIR",
     "LOGGERS",
+    "MOVED_KEYS",
     "SEED_MAX",
     "TrainSettings",
     "check_known_keys",
@@ -23,6 +31,8 @@ __all__ = [
     "get_int",
     "get_setting",
     "get_widths",
+    "moved_overrides",
+    "with_moved_keys",
 ]
 
 # The Hydra config tree ships inside the package (package data), so that a wheel trains; the
@@ -53,41 +63,48 @@ class TrainSettings:
     method: str
     loss: str
     doi_kwargs: dict[str, Any]
-    critic: str
-    predictor_lr: float
     total_frames: int
     seed: int
     device: str
     threads: int
     logger: dict[str, Any]
-    num_envs: int
-    frames_per_batch: int
-    epochs: int
-    minibatch_size: int
-    lr: float
-    anneal_lr: bool
-    max_grad_norm: float
-    clip_epsilon: float
-    entropy_coeff: float
-    critic_coeff: float
-    lmbda: float
-    normalize_advantage: bool
-    normalize_observations: bool
-    scale_rewards: bool
-    hidden: tuple[int, ...]
-    activation: str
-    share_params: bool
-    init_log_std: float
     eval_episodes: int
     eval_every: int  # frames between periodic evaluations (0: only the final one)
     checkpoint_every: int
     resume: bool = False
     overwrite: bool = False
     progress: bool = True
+    # The on-policy rules' group (algo=ppo, a2c, reinforce): None where the rule's group has
+    # no collector (CEM, DDPG: their settings are their own dataclasses, from algo.<rule>).
+    num_envs: int | None = None
+    frames_per_batch: int | None = None
+    epochs: int | None = None
+    minibatch_size: int | None = None
+    lr: float | None = None
+    anneal_lr: bool | None = None
+    max_grad_norm: float | None = None
+    clip_epsilon: float | None = None
+    entropy_coeff: float | None = None
+    critic_coeff: float | None = None
+    lmbda: float | None = None
+    normalize_advantage: bool | None = None
+    normalize_observations: bool | None = None
+    scale_rewards: bool | None = None
+    predictor_lr: float | None = None
+    hidden: tuple[int, ...] | None = None
+    activation: str | None = None
+    share_params: bool | None = None
+    init_log_std: float | None = None
+    critic: str | None = None
     # derived
     steps_per_batch: int = field(default=0)
     iterations: int = field(default=0)
     minibatches: int = field(default=0)
+
+    @property
+    def on_policy(self) -> bool:
+        """The config has the on-policy group's collector and PPO settings."""
+        return self.frames_per_batch is not None
 
 
 def _fail(key: str, expected: str, got: Any) -> None:
@@ -196,6 +213,101 @@ def _plain(value: Any) -> Any:
     return value
 
 
+def _on_policy(cfg: Any, total: int) -> dict[str, Any]:
+    """The on-policy group's settings (collector, PPO, optimiser, model) and what derives from
+    them: steps per batch, iterations, minibatches."""
+    num_envs = _int(cfg, "algo.num_envs")
+    frames = _int(cfg, "algo.frames_per_batch")
+    if frames % num_envs:
+        _fail("algo.frames_per_batch", f"a multiple of algo.num_envs={num_envs}", frames)
+    minibatch = _int(cfg, "algo.minibatch_size")
+    if minibatch > frames:
+        _fail("algo.minibatch_size", f"<= algo.frames_per_batch={frames}", minibatch)
+    if frames % minibatch:
+        _fail("algo.minibatch_size", f"a divisor of algo.frames_per_batch={frames}", minibatch)
+    if total < frames:
+        _fail("total_frames", f">= algo.frames_per_batch={frames} (one iteration)", total)
+    return {
+        "num_envs": num_envs,
+        "frames_per_batch": frames,
+        "epochs": _int(cfg, "algo.epochs"),
+        "minibatch_size": minibatch,
+        "lr": _num(cfg, "algo.lr"),
+        "anneal_lr": _bool(cfg, "algo.anneal_lr"),
+        "max_grad_norm": _num(cfg, "algo.max_grad_norm"),
+        "clip_epsilon": _num(cfg, "algo.clip_epsilon", high=1.0),
+        "entropy_coeff": _num(cfg, "algo.entropy_coeff", open_low=False),
+        "critic_coeff": _num(cfg, "algo.critic_coeff", open_low=False),
+        "lmbda": _num(cfg, "algo.lmbda", high=1.0, open_low=False),
+        "normalize_advantage": _bool(cfg, "algo.normalize_advantage"),
+        "normalize_observations": _bool(cfg, "algo.normalize_observations"),
+        "scale_rewards": _bool(cfg, "algo.scale_rewards"),
+        # configs from before it was a setting trained with the default
+        "predictor_lr": _num(cfg, "algo.predictor_lr") if _has(cfg, "algo.predictor_lr") else 1e-3,
+        "hidden": _widths(cfg, "algo.model.hidden"),
+        "activation": _choice(cfg, "algo.model.activation", ACTIVATIONS),
+        "share_params": _bool(cfg, "algo.model.share_params"),
+        "init_log_std": _num(cfg, "algo.model.init_log_std", low=-math.inf),
+        "critic": _choice(cfg, "algo.model.critic", CRITICS),
+        "steps_per_batch": frames // num_envs,
+        "iterations": math.ceil(total / frames),
+        "minibatches": frames // minibatch,
+    }
+
+
+def _has(cfg: Any, key: str) -> bool:
+    try:
+        _get(cfg, key)
+    except ValueError:
+        return False
+    return True
+
+
+# -- keys that moved ------------------------------------------------------------------------------
+MOVED_KEYS: dict[str, str] = {
+    "doi.critic": "algo.model.critic",  # the critic is the learning rule's model, not the method's
+    "doi.predictor_lr": "algo.predictor_lr",  # an optimiser setting of the on-policy rules
+}
+
+
+def with_moved_keys(cfg: Any) -> Any:
+    """``cfg`` (a DictConfig or nested dict: a composed config, or a run dir's ``config.yaml``)
+    with every key of :data:`MOVED_KEYS` at its new place, as plain data; ``cfg`` itself when it
+    holds none (a config written since). An old key's value wins over the new key's default."""
+    plain = _plain(cfg)
+    if not isinstance(plain, dict) or not any(_has(plain, old) for old in MOVED_KEYS):
+        return cfg
+    import copy
+
+    out = copy.deepcopy(plain)
+    for old, new in MOVED_KEYS.items():
+        if not _has(out, old):
+            continue
+        *head, last = old.split(".")
+        parent = out
+        for part in head:
+            parent = parent[part]
+        value = parent.pop(last)
+        *head, last = new.split(".")
+        node = out
+        for part in head:
+            node = node.setdefault(part, {})
+        node[last] = value
+    return out
+
+
+def moved_overrides(overrides: list[str] | tuple[str, ...]) -> list[str]:
+    """Command-line overrides with the keys of :data:`MOVED_KEYS` renamed
+    (``doi.critic=centralized`` → ``algo.model.critic=centralized``), so that commands and
+    methods files written before the move compose to the same run."""
+    out = []
+    for item in overrides:
+        prefix = item[: len(item) - len(item.lstrip("+~"))]
+        key, sep, value = item[len(prefix) :].partition("=")
+        out.append(f"{prefix}{MOVED_KEYS.get(key, key)}{sep}{value}")
+    return out
+
+
 def derive(cfg: Any) -> TrainSettings:
     """Validate the composed config (a DictConfig or nested dict) and derive dependent values."""
     import torch
@@ -203,6 +315,7 @@ def derive(cfg: Any) -> TrainSettings:
     import smile_marl
     from smile_marl import coordination
 
+    cfg = with_moved_keys(cfg)
     env_id = _choice(cfg, "env.id", smile_marl.registered_ids())
     method = _choice(cfg, "doi.method", sorted(coordination.METHODS))
     device = _choice(cfg, "device", DEVICES)
@@ -221,20 +334,7 @@ def derive(cfg: Any) -> TrainSettings:
             f"config logger: backend {logger['backend']} needs the {package} package, which is "
             f"not installed (pip install {package}); or use logger=csv"
         )
-    hidden = _widths(cfg, "algo.model.hidden")
-
-    num_envs = _int(cfg, "algo.num_envs")
-    frames = _int(cfg, "algo.frames_per_batch")
-    if frames % num_envs:
-        _fail("algo.frames_per_batch", f"a multiple of algo.num_envs={num_envs}", frames)
-    minibatch = _int(cfg, "algo.minibatch_size")
-    if minibatch > frames:
-        _fail("algo.minibatch_size", f"<= algo.frames_per_batch={frames}", minibatch)
-    if frames % minibatch:
-        _fail("algo.minibatch_size", f"a divisor of algo.frames_per_batch={frames}", minibatch)
     total = _int(cfg, "total_frames")
-    if total < frames:
-        _fail("total_frames", f">= algo.frames_per_batch={frames} (one iteration)", total)
     seed = _get(cfg, "seed")
     if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed <= SEED_MAX:
         _fail("seed", f"an int in [0, {SEED_MAX}]", seed)
@@ -259,39 +359,17 @@ def derive(cfg: Any) -> TrainSettings:
         gamma=_num(cfg, "env.gamma", high=1.0),
         method=method,
         doi_kwargs=dict(_plain(_get(cfg, "doi.kwargs")) or {}),
-        critic=_choice(cfg, "doi.critic", CRITICS),
-        predictor_lr=_num(cfg, "doi.predictor_lr") if "predictor_lr" in _get(cfg, "doi") else 1e-3,
         total_frames=total,
         seed=int(seed),
         device=device,
         logger=logger,
-        num_envs=num_envs,
-        frames_per_batch=frames,
-        epochs=_int(cfg, "algo.epochs"),
-        minibatch_size=minibatch,
-        lr=_num(cfg, "algo.lr"),
-        anneal_lr=_bool(cfg, "algo.anneal_lr"),
-        max_grad_norm=_num(cfg, "algo.max_grad_norm"),
-        clip_epsilon=_num(cfg, "algo.clip_epsilon", high=1.0),
-        entropy_coeff=_num(cfg, "algo.entropy_coeff", open_low=False),
-        critic_coeff=_num(cfg, "algo.critic_coeff", open_low=False),
-        lmbda=_num(cfg, "algo.lmbda", high=1.0, open_low=False),
-        normalize_advantage=_bool(cfg, "algo.normalize_advantage"),
-        normalize_observations=_bool(cfg, "algo.normalize_observations"),
-        scale_rewards=_bool(cfg, "algo.scale_rewards"),
-        hidden=hidden,
-        activation=_choice(cfg, "algo.model.activation", ACTIVATIONS),
-        share_params=_bool(cfg, "algo.model.share_params"),
-        init_log_std=_num(cfg, "algo.model.init_log_std", low=-math.inf),
         eval_episodes=_int(cfg, "algo.eval.episodes"),
         eval_every=_int(cfg, "algo.eval.every", minimum=0),
         checkpoint_every=_int(cfg, "algo.checkpoint_every"),
         resume=_bool(cfg, "resume", default=False),
         overwrite=_bool(cfg, "overwrite", default=False),
         progress=_bool(cfg, "progress", default=True),
-        steps_per_batch=frames // num_envs,
-        iterations=math.ceil(total / frames),
-        minibatches=frames // minibatch,
+        **(_on_policy(cfg, total) if "frames_per_batch" in _get(cfg, "algo") else {}),
     )
     # The coordination config is validated by its own dataclass, early: a bad doi.kwargs fails
     # here, before any env is built.
@@ -328,18 +406,44 @@ def _leaves(d: Any, prefix: str = "") -> list[str]:
     return out
 
 
-def known_keys() -> set[str]:
+def known_keys(loss: str | None = None) -> set[str]:
     """Every setting the config tree defines: config.yaml's top-level keys and the keys of every
-    option of the ``env``, ``doi``, ``algo`` and ``logger`` groups."""
+    option of the ``env``, ``doi``, ``algo`` and ``logger`` groups; with ``loss``, the ``algo``
+    keys of the options that train that rule only (``algo=cem`` has no ``algo.lr``), where the
+    tree has one (a plugin's rule brings its own group: then every option's)."""
     import yaml
 
     top = yaml.safe_load((CONFIG_DIR / "config.yaml").read_text())
     keys = {k for k in top if k not in ("defaults", "hydra")}
+    algo: dict[str, tuple[set[str], list[str], Any]] = {}  # option: (keys, defaults, its loss)
     for group in ("env", "doi", "algo", "logger"):
         for path in sorted((CONFIG_DIR / group).glob("*.yaml")):
-            data = yaml.safe_load(path.read_text()) or {}
-            data.pop("defaults", None)
-            keys |= set(_leaves(data, f"{group}."))
+            text = path.read_text()
+            data = yaml.safe_load(text) or {}
+            defaults = data.pop("defaults", None) or []
+            # a file in Hydra's _global_ package (doi/apodt.yaml) names its groups itself
+            is_global = any(ln.split() == ["#", "@package", "_global_"] for ln in text.splitlines())
+            found = set(_leaves(data, "" if is_global else f"{group}."))
+            if group == "algo" and not is_global:
+                parents = [d for d in defaults if isinstance(d, str) and d != "_self_"]
+                algo[path.stem] = (found, parents, data.get("loss"))
+            else:
+                keys |= found
+
+    def chain(option: str, seen: tuple[str, ...] = ()) -> tuple[set[str], Any]:
+        own, parents, own_loss = algo.get(option, (set(), [], None))
+        found, rule = set(own), own_loss
+        for parent in parents:
+            if parent not in seen:
+                more, their_loss = chain(parent, (*seen, option))
+                found |= more
+                rule = rule if rule is not None else their_loss
+        return found, rule
+
+    resolved = {option: chain(option) for option in algo}
+    mine = [found for found, rule in resolved.values() if rule == loss]
+    for found in mine if loss is not None and mine else [f for f, _ in resolved.values()]:
+        keys |= found
     return keys
 
 
@@ -354,7 +458,8 @@ def check_known_keys(cfg: Any, *, free: tuple[str, ...] = ()) -> None:
     plain = _plain(cfg)
     if not isinstance(plain, dict):
         return
-    known = known_keys()
+    rule = plain.get("algo", {}).get("loss") if isinstance(plain.get("algo"), dict) else None
+    known = known_keys(rule if isinstance(rule, str) else None)
     for key in _leaves(plain):
         if key in known or any(key.startswith(f"{sub}.") for sub in (*FREE_KEYS, *free)):
             continue

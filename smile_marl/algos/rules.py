@@ -111,6 +111,13 @@ def register_on_policy_loss(
 def _on_policy(cfg: Any, s: Any) -> Callable[[Any], dict[str, Any]]:
     from smile_marl.algos.on_policy import run_on_policy
 
+    if not s.on_policy:
+        raise ValueError(
+            f"config algo: algo.loss={s.loss} trains in the on-policy loop, whose settings "
+            "(algo.num_envs, algo.frames_per_batch, algo.lr, algo.model, …) the composed algo "
+            "group lacks; start the group from ppo.yaml (defaults: [ppo, _self_])"
+        )
+
     return lambda opened: run_on_policy(opened, s)
 
 

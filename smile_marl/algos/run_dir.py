@@ -287,7 +287,10 @@ def resume_changes(saved: dict[str, Any], new: dict[str, Any]) -> dict[str, tupl
     Allowed: ``total_frames`` growing (extending the run), and every key under
     :data:`NEUTRAL_KEYS`. Everything else, keys present on one side only included, must be equal.
     """
-    a, b = _flatten(saved), _flatten(new)
+    from smile_marl.algos.config import with_moved_keys
+
+    # a run saved before a key moved (doi.critic → algo.model.critic) is compared at its new place
+    a, b = _flatten(with_moved_keys(saved)), _flatten(with_moved_keys(new))
     changes: dict[str, tuple[Any, Any]] = {}
     for key in sorted(a.keys() | b.keys()):
         if key.split(".")[0] in NEUTRAL_KEYS:

@@ -70,9 +70,15 @@ def main() -> None:
         )
     import hydra
 
+    from smile_marl.algos.config import moved_overrides
     from smile_marl.errors import exit_on_user_error
 
     args = sys.argv[1:]
+    moved = moved_overrides(args)
+    for before, now in zip(args, moved):
+        if before != now:  # an override written before its key moved
+            sys.stderr.write(f"smile-train: {before} is now {now} (read as such)\n")
+    sys.argv[1:] = args = moved
     if not any(a.startswith("-") for a in args):  # a plain run (not --help, --cfg, -m, …)
         with exit_on_user_error("smile-train"):
             _compose_or_say_why([a for a in args if _composed_here(a)])

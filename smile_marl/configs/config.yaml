@@ -2,8 +2,8 @@
 # Stable top-level keys; everything else lives in the groups below (see docs/training.md).
 defaults:
   - env: halfcheetah      # halfcheetah hopper walker2d swimmer ant humanoid many_swimmer
-  - doi: apodt            # none full physical attention podt apodt
-  - algo: ppo             # collector, loss, optimiser, model, evaluation
+  - algo: ppo             # collector, loss, optimiser, model (critic included), evaluation
+  - doi: apodt            # none full physical attention podt apodt (after algo: apodt sets its critic)
   - logger: csv           # wandb tensorboard csv none (metrics.csv is always written)
   - override hydra/job_logging: disabled    # no train.log in the working folder
   - override hydra/hydra_logging: disabled

@@ -61,7 +61,7 @@ __all__ = [
 ]
 
 from smile_marl.algos import run_dir as rd
-from smile_marl.algos.config import CONFIG_DIR
+from smile_marl.algos.config import CONFIG_DIR, moved_overrides, with_moved_keys
 from smile_marl.cpus import available_cpus
 from smile_marl.experiments.names import check_name
 
@@ -154,7 +154,7 @@ class RunSpec:
             "-m",
             "smile_marl.algos.train",
             f"env={self.env}",
-            *self.overrides,
+            *moved_overrides(self.overrides),  # a methods file from before a key moved
             f"seed={self.seed}",
             f"total_frames={self.frames}",
             f"run_dir={self.run_dir}",
@@ -192,6 +192,7 @@ def config_changes(
     saved = _saved_config(run_dir)
     if saved is None:
         return {}
+    saved = with_moved_keys(saved)  # saved before a key moved: compared at its new place
     have = _flatten({k: saved.get(k, {}) for k in _COMPARED})
     want = _composed(env, tuple(overrides))
     changes = {k: (have[k], want[k]) for k in sorted(want.keys() & have.keys())}
@@ -224,7 +225,7 @@ def _composed(env: str, overrides: tuple[str, ...]) -> dict[str, Any]:
     from omegaconf import OmegaConf
 
     with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
-        cfg = compose("config", overrides=[f"env={env}", *overrides])
+        cfg = compose("config", overrides=[f"env={env}", *moved_overrides(overrides)])
     return _flatten({k: OmegaConf.to_container(cfg[k], resolve=True) for k in _COMPARED})
 
 

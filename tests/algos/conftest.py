@@ -26,12 +26,25 @@ TINY = [
 
 @pytest.fixture
 def tiny_cfg(tmp_path):
-    """``tiny_cfg(*overrides)`` → a composed config running in a fresh run dir."""
+    """``tiny_cfg(*overrides)`` → a composed config running in a fresh run dir (the ``algo.*``
+    keys of :data:`TINY` only where the chosen learning rule's group has them)."""
 
     def make(*overrides: str, run_dir=None):
         with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
+            groups = [o for o in overrides if o.split("=")[0] in ("algo", "doi", "env")]
+            algo = compose("config", overrides=groups).algo
+            tiny = [o for o in TINY if not o.startswith("algo.") or _has(algo, o)]
             return compose(
-                "config", overrides=[*TINY, f"run_dir={run_dir or tmp_path / 'run'}", *overrides]
+                "config", overrides=[*tiny, f"run_dir={run_dir or tmp_path / 'run'}", *overrides]
             )
 
     return make
+
+
+def _has(algo, override: str) -> bool:
+    node = algo
+    for part in override.split("=")[0].split(".")[1:]:
+        if part not in node:
+            return False
+        node = node[part]
+    return True

@@ -37,7 +37,7 @@ def test_the_batched_env_takes_the_settings_robot_seed_and_episode_length(tiny_c
     ("overrides", "group", "n_agents"),
     [
         (("env=walker2d", "doi=apodt"), "joint", 6),
-        (("env=hopper", "doi=none", "doi.critic=centralized"), "joint", 3),
+        (("env=hopper", "doi=none", "algo.model.critic=centralized"), "joint", 3),
         (("env=swimmer", "env.view=robot", "doi=none"), "robot", 1),
     ],
 )

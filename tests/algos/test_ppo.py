@@ -97,7 +97,7 @@ def test_actor_and_critic_share_one_coordination_module(tiny_cfg) -> None:
 
 
 def test_a_centralised_critic_reads_the_state_not_the_coordination_module(tiny_cfg) -> None:
-    _, mods, data = _setup(tiny_cfg, "doi=apodt", "doi.critic=centralized")
+    _, mods, data = _setup(tiny_cfg, "doi=apodt", "algo.model.critic=centralized")
     assert id(mods.coordination) not in set(map(id, mods.critic.modules()))
     assert mods.critic.in_keys == ["state"]
     values = mods.critic(data.exclude(("joint", "state_value")))["joint", "state_value"]
@@ -107,7 +107,7 @@ def test_a_centralised_critic_reads_the_state_not_the_coordination_module(tiny_c
 @pytest.mark.parametrize("doi", ["apodt", "attention", "podt", "none"])
 def test_shared_forward_saves_a_pass_and_changes_no_gradient(tiny_cfg, doi: str, monkeypatch):
     # the decentralised critic reads ŝ_i too: two passes through the module, or one shared
-    _, mods, data = _setup(tiny_cfg, f"doi={doi}", "doi.critic=decentralized")
+    _, mods, data = _setup(tiny_cfg, f"doi={doi}", "algo.model.critic=decentralized")
     coord, params = mods.coordination, list(mods.loss.parameters())
     calls = {"n": 0}
     real = coord.coordinate

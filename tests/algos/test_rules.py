@@ -130,7 +130,7 @@ def test_an_on_policy_loss_of_ones_own_trains_in_the_on_policy_loop(tiny_cfg, tm
     register_on_policy_loss("ppo_wide_clip", wide_clip)
     try:
         summary = train.run(tiny_cfg("algo.loss=ppo_wide_clip", "env=hopper", "doi=none",
-                                     "doi.critic=centralized"))  # fmt: skip
+                                     "algo.model.critic=centralized"))  # fmt: skip
         assert built == ["MAPPOLoss"] and summary["loss"] == "ppo_wide_clip"
         rows = (tmp_path / "run" / "metrics.csv").read_text().splitlines()
         assert len(rows) == 1 + 3  # three iterations of the usual loop, its metrics

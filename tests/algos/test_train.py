@@ -60,7 +60,7 @@ def test_every_method_trains_and_writes_its_run_dir(doi: str, tiny_cfg, tmp_path
 
 
 def test_centralized_critic_mappo(tiny_cfg) -> None:
-    summary = train.run(tiny_cfg("doi=none", "doi.critic=centralized"))
+    summary = train.run(tiny_cfg("doi=none", "algo.model.critic=centralized"))
     assert summary["method"] == "none"
 
 

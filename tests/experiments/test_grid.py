@@ -433,7 +433,10 @@ def test_published_a_podt_variants_pin_their_settings() -> None:
             if not method.startswith("apodt") or (name, method) == ("methods.yml", "apodt"):
                 continue
             keys = {o.split("=")[0] for o in spec["overrides"]}
-            assert {"doi.kwargs.support", "doi.kwargs.tau", "doi.critic"} <= keys, (name, method)
+            assert {"doi.kwargs.support", "doi.kwargs.tau", "algo.model.critic"} <= keys, (
+                name,
+                method,
+            )
 
 
 @pytest.mark.parametrize(
@@ -527,3 +530,31 @@ def test_a_crafted_checkpoint_in_the_grid_root_fails_its_run_and_runs_nothing(
     log = (d.parent / f"{runs[0].name}.log").read_text()
     assert "refused by the safe load" in log and "exec" in log
     assert not marker.exists()
+
+
+def test_a_run_saved_and_a_methods_file_written_before_a_key_moved_still_match(
+    tmp_path: Path,
+) -> None:
+    """``doi.critic`` moved to ``algo.model.critic``: a run dir that says ``doi.critic`` and a
+    methods file that asks for it (the study's, frozen at registration) compare at the new key,
+    and the run's command asks smile-train for the new key."""
+    from omegaconf import OmegaConf
+
+    mfile = tmp_path / "methods.yml"
+    mfile.write_text("mappo:\n  overrides: [doi=none, doi.critic=centralized]\n")
+    gfile = tmp_path / "grid.yml"
+    gfile.write_text(f"root: {tmp_path / 'runs'}\nframes: 512\nenvs: [hopper]\n"
+                     "methods: [mappo]\nseeds: [0]\n")  # fmt: skip
+    (run,) = G.plan(G.load_grid(gfile), G.load_methods(mfile))
+    cmd = run.command(resume=False)
+    assert "algo.model.critic=centralized" in cmd and "doi.critic=centralized" not in cmd
+    want = G._composed("hopper", tuple(run.overrides))
+    assert want["algo.model.critic"] == "centralized"
+    saved = {"env": {"name": "hopper"}, "doi": {"method": "none", "critic": "centralized",
+             "kwargs": {}}, "algo": {}, "seed": 0, "total_frames": 512}  # fmt: skip
+    run.run_dir.mkdir(parents=True)
+    (run.run_dir / "config.yaml").write_text(OmegaConf.to_yaml(saved))
+    assert run.config_changes() == {}
+    saved["doi"]["critic"] = "decentralized"
+    (run.run_dir / "config.yaml").write_text(OmegaConf.to_yaml(saved))
+    assert run.config_changes() == {"algo.model.critic": ("decentralized", "centralized")}

@@ -8,8 +8,12 @@ set -u
 REPO=$1; OUT=$2; PY=${3:-$(cd "$(dirname "$0")/../.." && pwd)/.venv/bin/python}
 mkdir -p "$OUT"; OUT=$(cd "$OUT" && pwd)
 cd "$REPO"
-T="algo.num_envs=4 algo.frames_per_batch=512 algo.minibatch_size=256 algo.epochs=2 algo.eval.episodes=2 algo.checkpoint_every=1 env.max_cycles=100 total_frames=1536 logger=none threads=1"
-run() { name=$1; shift; $PY -m smile_marl.algos.train $T "$@" run_dir="$OUT/$name" > "$OUT/$name.log" 2>&1; echo "$name rc=$?"; }
+# every rule's keys; the on-policy group's (OP) for PPO, A2C and REINFORCE only (CEM's and DDPG's
+# groups ignored them until they stopped inheriting ppo.yaml, and now refuse them)
+T="algo.eval.episodes=2 algo.checkpoint_every=1 env.max_cycles=100 total_frames=1536 logger=none threads=1"
+OP="algo.num_envs=4 algo.frames_per_batch=512 algo.minibatch_size=256 algo.epochs=2"
+run() { name=$1; shift; case " $* " in *" algo=cem "*|*" algo=ddpg "*) op="";; *) op=$OP;; esac
+  $PY -m smile_marl.algos.train $T $op "$@" run_dir="$OUT/$name" > "$OUT/$name.log" 2>&1; echo "$name rc=$?"; }
 run apodt_hc doi=apodt
 run podt_hopper doi=podt env=hopper
 run attention_walker doi=attention env=walker2d

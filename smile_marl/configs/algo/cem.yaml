@@ -1,11 +1,10 @@
 # The cross-entropy method (the paper's CEM baseline) on a linear policy for the whole robot
-# (use with env.view=robot doi=none). Starts from ppo.yaml for the shared keys (eval, checkpoints);
-# the PPO-only keys are unused.
-defaults:
-  - ppo
-  - _self_
-
+# (use with env.view=robot doi=none). Its own keys only, and the two every rule has (eval,
+# checkpoint_every).
 loss: cem
+eval:
+  episodes: 5
+  every: 0                # frames between evaluations, logged as eval/return_mean (0: only at the end)
 checkpoint_every: 1       # generations between checkpoints
 cem:
   population: 16          # candidates per generation, one episode each

@@ -1,12 +1,11 @@
 # DDPG (the paper's off-policy baseline) on the whole robot, TorchRL's DDPGLoss, one update per
 # frame; CleanRL's ddpg_continuous_action settings, except that the actor and the targets update
 # every step (Lillicrap et al.; CleanRL delays them to every 2nd). Use with env.view=robot doi=none.
-# Starts from ppo.yaml for the shared keys (eval, checkpoints); the PPO-only keys are unused.
-defaults:
-  - ppo
-  - _self_
-
+# Its own keys only, and the two every rule has (eval, checkpoint_every).
 loss: ddpg
+eval:
+  episodes: 5
+  every: 0                # frames between evaluations, logged as eval/return_mean (0: only at the end)
 checkpoint_every: 10      # log rows (of log_every frames) between checkpoints
 ddpg:
   num_envs: 1             # robots stepped together (as many updates follow each step)

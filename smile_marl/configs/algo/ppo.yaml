@@ -15,11 +15,14 @@ lmbda: 0.95
 normalize_advantage: true
 normalize_observations: true   # running mean/std of ("joint","observation"), updated per batch
 scale_rewards: true            # divide rewards by the running std of the discounted return
+predictor_lr: 1.0e-3           # Adam's lr for a DoI method's own predictors (PODT's, A-PODT's)
 model:
   hidden: [64, 64]
   activation: tanh
   share_params: false     # one actor/critic per joint (batched weights) or one shared + agent id
   init_log_std: -0.5
+  critic: decentralized   # decentralized: a value per agent on its ŝ_i (IPPO); centralized: one
+                          # value of the robot's state for all agents (MAPPO); doi=apodt sets it
 eval:
   episodes: 5
   every: 0                # frames between evaluations, logged as eval/return_mean (0: only at the end)

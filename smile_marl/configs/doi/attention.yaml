@@ -1,6 +1,5 @@
 # ATTENTION (eq. 2-3): dense, learned, per state.
 method: attention
-critic: decentralized
 kwargs:
   feature_dim: 16
   key_dim: 8

@@ -1,4 +1,3 @@
 # Every joint sees every joint (the centralised input).
 method: full
-critic: decentralized
 kwargs: {}

@@ -1,6 +1,5 @@
 # Fixed weights from the robot's kinematic adjacency (taken from the env).
 method: physical
-critic: decentralized
 kwargs:
   hops: 1
   self_weight: 1.0

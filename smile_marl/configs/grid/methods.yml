@@ -19,54 +19,54 @@ reinforce:  # REINFORCE with a value baseline, TorchRL's ReinforceLoss
 ippo:       # one PPO agent per joint, no coordination
   overrides: [doi=none]
 mappo:      # one PPO agent per joint, centralised critic on the robot state
-  overrides: [doi=none, doi.critic=centralized]
+  overrides: [doi=none, algo.model.critic=centralized]
 attention:  # SMILE: dense attention graph
   overrides: [doi=attention]
   per_env:    # MAPPO's centralised critic where it won on seeds 0-1 (session 7's probes)
-    halfcheetah: [doi.critic=centralized]
-    walker2d: [doi.critic=centralized]
-    swimmer: [doi.critic=centralized]
+    halfcheetah: [algo.model.critic=centralized]
+    walker2d: [algo.model.critic=centralized]
+    swimmer: [algo.model.critic=centralized]
 podt:       # SMILE: prediction-error graph
   overrides: [doi=podt]
   per_env:    # MAPPO's centralised critic where it won on seeds 0-1 (session 7's probes)
-    hopper: [doi.critic=centralized]
-    walker2d: [doi.critic=centralized]
+    hopper: [algo.model.critic=centralized]
+    walker2d: [algo.model.critic=centralized]
 attention_decentral:  # ATTENTION with each agent's critic on its ŝ_i, on every robot (the default
-  overrides: [doi=attention, doi.critic=decentralized]  # until session 7)
+  overrides: [doi=attention, algo.model.critic=decentralized]  # until session 7)
 podt_decentral:       # PODT with each agent's critic on its ŝ_i, on every robot (the default
-  overrides: [doi=podt, doi.critic=decentralized]       # until session 7)
+  overrides: [doi=podt, algo.model.critic=decentralized]       # until session 7)
 apodt:      # SMILE: attention pulled toward the PODT graph (configs/doi/apodt.yaml: all joints,
   overrides: [doi=apodt]  # tau = 0.1 and, since session 5, MAPPO's centralised critic)
 apodt_decentral:  # A-PODT's default in session 4: the same with a decentralised critic on each ŝ_i
-  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, doi.critic=decentralized]
+  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, algo.model.critic=decentralized]
 apodt_sparse:  # A-PODT's default before session 4: attention over the PODT links only, tau = 0.5
-  overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5, doi.critic=decentralized]
+  overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5, algo.model.critic=decentralized]
 cem:        # the cross-entropy method on a linear policy; 64 candidates per generation won on
   overrides: [env.view=robot, doi=none, algo=cem, algo.cem.population=64]  # every robot (tuning)
 ddpg:       # DDPG, one update per frame (TorchRL's DDPGLoss)
   overrides: [env.view=robot, doi=none, algo=ddpg]
 attention_central:  # ATTENTION with MAPPO's centralised critic, as A-PODT has since session 5, on
-  overrides: [doi=attention, doi.critic=centralized]  # every robot (probe, sessions 6-7)
+  overrides: [doi=attention, algo.model.critic=centralized]  # every robot (probe, sessions 6-7)
 podt_central:       # PODT with MAPPO's centralised critic, as A-PODT has since session 5, on
-  overrides: [doi=podt, doi.critic=centralized]       # every robot (probe, sessions 6-7)
+  overrides: [doi=podt, algo.model.critic=centralized]       # every robot (probe, sessions 6-7)
 apodt_central:  # A-PODT with MAPPO's centralised critic on the robot state (the actors unchanged)
-  overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5, doi.critic=centralized]
+  overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5, algo.model.critic=centralized]
 apodt_skip_central:  # A-PODT, ŝ_i also holding the raw s_i, and the centralised critic
   overrides: [doi=apodt, doi.kwargs.support=podt, doi.kwargs.tau=0.5, doi.kwargs.local_skip=true,
-              doi.critic=centralized]
+              algo.model.critic=centralized]
 apodt_dense:  # A-PODT attending over all joints (eq. 2 as written), like ATTENTION, τ = 0.5
-  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.5, doi.critic=decentralized]
+  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.5, algo.model.critic=decentralized]
 apodt_dense_tau01:  # the same, weaker pull: session 4's default (runs relabelled apodt_decentral)
-  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, doi.critic=decentralized]
+  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, algo.model.critic=decentralized]
 apodt_dense_running:  # dense A-PODT pulled toward PODT's running top-k graph (the paper's W_p)
   overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.5, doi.kwargs.target=running,
-              doi.critic=decentralized]
+              algo.model.critic=decentralized]
 apodt_dense_matched:  # apodt_dense_tau01 with eq. 5's alignment gradient at the policy's norm
   overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, doi.kwargs.scale=matched,
-              doi.critic=decentralized]
+              algo.model.critic=decentralized]
 apodt_dense_central_epochs5:  # A-PODT's default of session 5 with 5 PPO epochs per batch, not 10
-  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, doi.critic=centralized,
+  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, algo.model.critic=centralized,
               algo.epochs=5]
 apodt_lean:  # A-PODT's default, cheaper: attention MLPs 16 wide (features 8), minibatch 1024
-  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, doi.critic=centralized,
+  overrides: [doi=apodt, doi.kwargs.support=dense, doi.kwargs.tau=0.1, algo.model.critic=centralized,
               "doi.kwargs.hidden=[16]", doi.kwargs.feature_dim=8, algo.minibatch_size=1024]
