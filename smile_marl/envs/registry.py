@@ -20,6 +20,7 @@ ENV_MODULES: dict[str, str] = {
     "smile/AntJoints-v0": "ant_joints_v0",
     "smile/HumanoidJoints-v0": "humanoid_joints_v0",
     "smile/ManySegmentSwimmerJoints-v0": "many_segment_swimmer_joints_v0",
+    "smile/CustomJoints-v0": "custom_joints_v0",  # your own MJCF (xml_file=...)
 }
 MAX_CYCLES = 1000
 

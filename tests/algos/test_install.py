@@ -30,6 +30,7 @@ def test_the_wheel_holds_the_configs_and_trains_from_another_folder(tmp_path: Pa
                 "grid/paper.yml", "grid/study_methods.yml"):  # fmt: skip
         assert f"smile_marl/configs/{cfg}" in names, cfg
     assert "smile_marl/integrations/benchmarl_tasks/halfcheetah_joints.yaml" in names
+    assert "smile_marl/envs/assets/crawler.xml" in names  # smile/CustomJoints-v0's default
     site = tmp_path / "site"
     install = subprocess.run(
         [sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(site),

@@ -340,3 +340,18 @@ def test_resume_refuses_other_settings(tiny_cfg, tmp_path) -> None:
         train.run(tiny_cfg("resume=true", run_dir=run_dir))
     with pytest.raises(ValueError, match=r"other settings \(config.yaml\): seed: 0 -> 1"):
         train.run(tiny_cfg("resume=true", "seed=1", run_dir=run_dir))
+
+
+def test_smile_train_on_your_own_robot(tiny_cfg, tmp_path) -> None:
+    """``env=custom env.xml_file=PATH``: any MJCF with a free or planar root trains."""
+    from tests.envs.test_custom import TRIPOD
+
+    xml = tmp_path / "tripod.xml"
+    xml.write_text(TRIPOD)
+    summary = train.run(tiny_cfg("env=custom", f"env.xml_file={xml}", "doi=podt",
+                                 run_dir=tmp_path / "run"))  # fmt: skip
+    assert summary["env"] == "smile/CustomJoints-v0" and summary["frames"] == 1536
+    saved = (tmp_path / "run" / "config.yaml").read_text()
+    assert f"xml_file: {xml}" in saved
+    rows = _rows(tmp_path / "run")
+    assert len(rows) == 3 and all(math.isfinite(float(r["losses/policy_loss"])) for r in rows)

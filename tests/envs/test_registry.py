@@ -16,6 +16,7 @@ EXPECTED = [
     "smile/AntJoints-v0",
     "smile/HumanoidJoints-v0",
     "smile/ManySegmentSwimmerJoints-v0",
+    "smile/CustomJoints-v0",
 ]
 N_AGENTS = {
     "Swimmer": 2,
@@ -25,6 +26,7 @@ N_AGENTS = {
     "Ant": 8,
     "Humanoid": 17,
     "ManySegmentSwimmer": 9,
+    "Custom": 4,  # the crawler, its default xml_file
 }
 
 
