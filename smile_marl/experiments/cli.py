@@ -1,6 +1,7 @@
 """``smile-grid``: run, inspect and report the method × robot × seed comparison.
 
     smile-grid run [--grid FILE] [--envs …] [--methods …] [--seeds …] [--frames N] [--jobs K]
+    smile-grid run … --launcher ray [--address ADDR] [--cpus-per-run K]    (each run a Ray task)
     smile-grid status [same selection options]
     smile-grid stop [--grid FILE | --root DIR] [--now]
     smile-grid report [--grid FILE] [--root DIR] [--out DIR]   (default: the grid file's)
@@ -91,6 +92,18 @@ def main(argv: list[str] | None = None) -> None:
     _selection(run)
     run.add_argument("--jobs", type=int, default=1, help="runs at a time (default 1)")
     run.add_argument("--threads", type=int, help="threads per run (default: cores / jobs)")
+    run.add_argument("--launcher", choices=("local", "ray"), default="local",
+                     help="local: a process pool here (default); ray: each run a Ray task "
+                     "(pip install 'smile-marl[ray]')")  # fmt: skip
+    run.add_argument(
+        "--address",
+        help="with --launcher ray: an existing Ray cluster ('auto', "
+        "'host:6379', 'ray://host:10001'); default: a local Ray for the call",
+    )
+    run.add_argument(
+        "--cpus-per-run", type=int, default=1,
+        help="with --launcher ray: CPUs (and threads) per run (default 1)",
+    )  # fmt: skip
     status = sub.add_parser("status", help="list the runs and their state")
     _selection(status)
     stop = sub.add_parser("stop", help="let the running grids finish their runs and start no more")
@@ -168,7 +181,12 @@ def _main(args: argparse.Namespace) -> None:
         print(f"smile-grid: {done}/{len(runs)} done in {grid.root}")
         return
     try:
-        outcome = run_grid(runs, jobs=args.jobs, threads=args.threads)
+        if args.launcher == "ray":
+            outcome = _run_on_ray(args, runs)
+        else:
+            if args.address is not None or args.cpus_per_run != 1:
+                raise ValueError("--address and --cpus-per-run go with --launcher ray")
+            outcome = run_grid(runs, jobs=args.jobs, threads=args.threads)
     except KeyboardInterrupt:
         raise SystemExit(130) from None
     skipped = ("done", "running elsewhere", "stopped", *LEFT_ALONE)
@@ -185,6 +203,24 @@ def _main(args: argparse.Namespace) -> None:
     left = Counter(v for v in outcome.values() if v != "done")
     why = ", ".join(f"{n} {v}" for v, n in sorted(left.items()))
     print(f"smile-grid: {done}/{len(outcome)} runs done in {grid.root}; not run: {why}")
+
+
+def _run_on_ray(args: argparse.Namespace, runs: list[RunSpec]) -> dict[str, str]:
+    import importlib.util
+
+    if importlib.util.find_spec("ray") is None:
+        raise ValueError(
+            "--launcher ray: Ray is not installed; pip install 'smile-marl[ray]' (or use the "
+            "local launcher, the default)"
+        )
+    if args.jobs != 1 or args.threads is not None:
+        raise ValueError(
+            "--jobs and --threads go with the local launcher; Ray runs as many runs at a time "
+            "as its CPUs hold, each with --cpus-per-run threads"
+        )
+    from smile_marl.experiments.ray_launcher import run_grid_ray
+
+    return run_grid_ray(runs, address=args.address, cpus_per_run=args.cpus_per_run)
 
 
 if __name__ == "__main__":

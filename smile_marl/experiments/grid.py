@@ -58,6 +58,7 @@ __all__ = [
     "plan",
     "request_stop",
     "run_grid",
+    "start_run",
 ]
 
 from smile_marl.algos import run_dir as rd
@@ -450,7 +451,7 @@ def _parent_death_signal() -> Any:
     return hook
 
 
-def _start(spec: RunSpec, *, threads: int, env: dict[str, str], log: Any) -> Any:
+def start_run(spec: RunSpec, *, threads: int, env: dict[str, str], log: Any) -> Any:
     """Claim ``spec``'s run dir (its lock) and start its trainer with the lock handed down;
     returns ``(process, log file)``, or the outcome of a run that is not started."""
     spec.run_dir.mkdir(parents=True, exist_ok=True)
@@ -565,7 +566,7 @@ def run_grid(
                 continue
             while todo and len(running) < jobs:
                 spec = todo.pop(0)
-                started = _start(spec, threads=threads, env=env, log=log)
+                started = start_run(spec, threads=threads, env=env, log=log)
                 if isinstance(started, str):
                     outcome[spec.name] = started
                     continue
