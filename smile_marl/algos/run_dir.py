@@ -291,6 +291,10 @@ def resume_changes(saved: dict[str, Any], new: dict[str, Any]) -> dict[str, tupl
 
     # a run saved before a key moved (doi.critic → algo.model.critic) is compared at its new place
     a, b = _flatten(with_moved_keys(saved)), _flatten(with_moved_keys(new))
+    if "algo.frames_per_batch" in a and "algo.frames_per_batch" not in b:
+        # CEM's and DDPG's groups carried ppo.yaml's keys, unread, until they held only their
+        # own: a run saved then is compared on the keys its rule reads
+        a = {k: v for k, v in a.items() if not k.startswith("algo.") or k in b}
     changes: dict[str, tuple[Any, Any]] = {}
     for key in sorted(a.keys() | b.keys()):
         if key.split(".")[0] in NEUTRAL_KEYS:

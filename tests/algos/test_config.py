@@ -3,6 +3,7 @@ place, from commands, methods files and run dirs written before they moved."""
 
 from __future__ import annotations
 
+import copy
 import subprocess
 import sys
 
@@ -104,3 +105,13 @@ def test_smile_train_reads_an_old_override_and_says_so(tmp_path) -> None:
     assert "doi.critic=centralized is now algo.model.critic=centralized" in out.stderr
     composed = OmegaConf.create(out.stdout)
     assert composed.algo.model.critic == "centralized" and "critic" not in composed.doi
+
+
+def test_a_cem_run_saved_with_ppos_unread_keys_resumes(tiny_cfg) -> None:
+    new = OmegaConf.to_container(tiny_cfg("algo=cem", "env.view=robot", "doi=none"), resolve=True)
+    old = OmegaConf.to_container(tiny_cfg("env.view=robot", "doi=none"), resolve=True)
+    old["algo"].update(copy.deepcopy(new["algo"]))  # cem.yaml: ppo.yaml's keys, then its own
+    assert "num_envs" in old["algo"] and "num_envs" not in new["algo"]
+    assert resume_changes(old, new) == {}
+    old["algo"]["cem"]["population"] = 99  # a key CEM reads still counts
+    assert resume_changes(old, new) == {"algo.cem.population": (99, 16)}
