@@ -455,7 +455,7 @@ def check_known_keys(cfg: Any, *, free: tuple[str, ...] = ()) -> None:
     """A ValueError for the first setting no config group defines (``+algo.learning_rate=1``),
     with the close matches; the subtrees in :data:`FREE_KEYS` and ``free`` are checked by their
     owners."""
-    plain = _plain(cfg)
+    plain = _plain(with_moved_keys(cfg))  # a config group of yours that says doi.critic
     if not isinstance(plain, dict):
         return
     rule = plain.get("algo", {}).get("loss") if isinstance(plain.get("algo"), dict) else None

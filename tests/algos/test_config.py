@@ -115,3 +115,11 @@ def test_a_cem_run_saved_with_ppos_unread_keys_resumes(tiny_cfg) -> None:
     assert resume_changes(old, new) == {}
     old["algo"]["cem"]["population"] = 99  # a key CEM reads still counts
     assert resume_changes(old, new) == {"algo.cem.population": (99, 16)}
+
+
+def test_a_doi_group_of_yours_that_names_the_critic_is_read_at_the_new_key(tiny_cfg) -> None:
+    cfg = tiny_cfg("doi=none")
+    OmegaConf.set_struct(cfg, False)
+    cfg.doi.critic = "centralized"  # a plugin's doi/<method>.yaml written before the move
+    check_known_keys(cfg)  # not an unknown setting
+    assert derive(cfg).critic == "centralized"

@@ -53,7 +53,7 @@ def tiny_cfg_cem(tmp_path_factory):
         cfg = compose(
             "config",
             overrides=[
-                *TINY,
+                *TINY[4:],  # CEM's group has no collector: not the on-policy keys
                 "env=hopper",
                 "env.view=robot",
                 "doi=none",
