@@ -17,11 +17,13 @@ from smile_marl.plugins import load_plugins
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "plugins"
 PLUGIN = EXAMPLE / "smile_plugin_example.py"
-TINY = [
+ON_POLICY = [  # the on-policy group's; the random_search group has its own keys only
     "algo.num_envs=4",
     "algo.frames_per_batch=512",
     "algo.minibatch_size=256",
     "algo.epochs=1",
+]
+TINY = [
     "algo.eval.episodes=2",
     "env.max_cycles=100",
     "logger=none",
@@ -35,6 +37,8 @@ def _train(*args: str, cwd: Path, plugin: bool = True) -> subprocess.CompletedPr
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "smile_marl.algos.train"]
     extra = [f"plugins=[{PLUGIN}]"] if plugin else []
     extra.append(f"hydra.searchpath=[file://{EXAMPLE / 'configs'}]")
+    if "algo=random_search" not in args:
+        extra += ON_POLICY
     return subprocess.run(
         [*cmd, *extra, *TINY, *args], capture_output=True, text=True, cwd=cwd, timeout=600
     )
