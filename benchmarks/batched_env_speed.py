@@ -19,6 +19,11 @@ then the median and interquartile range over rounds, so that the shared machine'
 rounds cancels (single rates move by ±10% from run to run here; the paired ratios much less).
 
     python benchmarks/batched_env_speed.py [--steps 200] [--rounds 15] [--sizes 1 16 64 256]
+    python benchmarks/batched_env_speed.py --env smile/CustomJoints-v0 [--xml-file robot.xml]
+
+With ``--env`` another robot (your own: ``smile/CustomJoints-v0``, its default crawler or
+``--xml-file``), only ``mujoco.rollout`` on that robot's model and smile_marl's envs run (the
+Gymnasium and MaMuJoCo contenders are HalfCheetah's).
 """
 
 from __future__ import annotations
@@ -37,10 +42,18 @@ warnings.filterwarnings("ignore")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 ENV_ID = "smile/HalfCheetahJoints-v0"
+ENV_KWARGS: dict = {}  # the robot's arguments (--xml-file)
 
 
-def _acts(steps: int, n: int, per: int = 6) -> np.ndarray:
+def _acts(steps: int, n: int, per: int | None = None) -> np.ndarray:
+    per = _n_agents() if per is None else per
     return np.random.default_rng(0).uniform(-1, 1, (steps, n, per)).astype(np.float32)
+
+
+def _n_agents() -> int:
+    import smile_marl
+
+    return len(smile_marl.make(ENV_ID, **ENV_KWARGS).possible_agents)
 
 
 def make_rollout(n: int = 64, nthread: int = 2) -> Callable[[int], float]:
@@ -49,7 +62,8 @@ def make_rollout(n: int = 64, nthread: int = 2) -> Callable[[int], float]:
 
     import smile_marl
 
-    model = smile_marl.make(ENV_ID).model
+    env = smile_marl.make(ENV_ID, **ENV_KWARGS)
+    model, skip = env.model, env.robot.frame_skip
     datas = [mujoco.MjData(model) for _ in range(nthread)]
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state = np.zeros(mujoco.mj_stateSize(model, spec))
@@ -58,7 +72,7 @@ def make_rollout(n: int = 64, nthread: int = 2) -> Callable[[int], float]:
 
     def run(steps: int) -> float:
         init = np.tile(state, (n, 1))
-        ctrl = np.repeat(_acts(steps, n).transpose(1, 0, 2), 5, axis=1)  # frame_skip 5
+        ctrl = np.repeat(_acts(steps, n).transpose(1, 0, 2), skip, axis=1)  # frame_skip
         t0 = time.perf_counter()
         runner.rollout(model, datas, init, ctrl)
         return n * steps / (time.perf_counter() - t0)
@@ -71,7 +85,7 @@ def make_smile_torchrl(n: int) -> Callable[[int], float]:
 
     import smile_marl
 
-    env = smile_marl.make_torchrl_env(ENV_ID, num_envs=n, seed=0, nthread=2)
+    env = smile_marl.make_torchrl_env(ENV_ID, num_envs=n, seed=0, nthread=2, **ENV_KWARGS)
     state = {"td": env.reset()}
 
     def run(steps: int) -> float:
@@ -90,7 +104,7 @@ def make_smile_torchrl(n: int) -> Callable[[int], float]:
 def make_smile_engine(n: int) -> Callable[[int], float]:
     from smile_marl.envs.batched import BatchedJointsEnv
 
-    env = BatchedJointsEnv(ENV_ID, n, seed=0, nthread=2)
+    env = BatchedJointsEnv(ENV_ID, n, seed=0, nthread=2, **ENV_KWARGS)
     env.reset()
 
     def run(steps: int) -> float:
@@ -186,7 +200,13 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--steps", type=int, default=200, help="steps per round (per env)")
     ap.add_argument("--rounds", type=int, default=15)
     ap.add_argument("--sizes", type=int, nargs="+", default=[1, 16, 64, 256])
+    ap.add_argument("--env", default=ENV_ID, help="the robot (default HalfCheetah)")
+    ap.add_argument("--xml-file", help="with --env smile/CustomJoints-v0: your MJCF file")
     args = ap.parse_args(argv)
+    globals()["ENV_ID"] = args.env
+    if args.xml_file:
+        ENV_KWARGS["xml_file"] = args.xml_file
+    cheetah = args.env == "smile/HalfCheetahJoints-v0"
 
     builders: dict[str, Callable[[], Callable[[int], float]]] = {
         "mujoco.rollout, 2 threads, N=64 (physical limit)": make_rollout,
@@ -194,12 +214,13 @@ def main(argv: list[str] | None = None) -> None:
     for n in args.sizes:
         builders[f"smile_marl TorchRL env, N={n}"] = lambda n=n: make_smile_torchrl(n)
     builders["smile_marl numpy engine, N=64"] = lambda: make_smile_engine(64)
-    builders["Gymnasium HalfCheetah-v5, one env"] = make_gym_single
-    builders["Gymnasium make_vec sync, N=64"] = lambda: make_gym_vec("sync")
-    builders["Gymnasium make_vec async, N=64"] = lambda: make_gym_vec("async")
-    builders["TorchRL SerialEnv(8 x GymEnv)"] = lambda: make_torchrl_batched("serial", 8)
-    builders["TorchRL ParallelEnv(2 x GymEnv)"] = lambda: make_torchrl_batched("parallel", 2)
-    builders["MaMuJoCo HalfCheetah 6x1, one env"] = make_mamujoco
+    if cheetah:
+        builders["Gymnasium HalfCheetah-v5, one env"] = make_gym_single
+        builders["Gymnasium make_vec sync, N=64"] = lambda: make_gym_vec("sync")
+        builders["Gymnasium make_vec async, N=64"] = lambda: make_gym_vec("async")
+        builders["TorchRL SerialEnv(8 x GymEnv)"] = lambda: make_torchrl_batched("serial", 8)
+        builders["TorchRL ParallelEnv(2 x GymEnv)"] = lambda: make_torchrl_batched("parallel", 2)
+        builders["MaMuJoCo HalfCheetah 6x1, one env"] = make_mamujoco
 
     runners: dict[str, Callable[[int], float]] = {}
     for name, build in builders.items():
@@ -221,8 +242,9 @@ def main(argv: list[str] | None = None) -> None:
     paired = {name: [v / r for v, r in zip(rs, ref_rates)] for name, rs in rates.items()}
     vec = [v for k, v in med.items() if k.startswith("Gymnasium make_vec")]
     best_vec = max(vec) if vec else float("nan")
+    what = args.env + (f" ({args.xml_file})" if args.xml_file else "")
     print(
-        f"HalfCheetah env-steps/s, random actions; median of {args.rounds} interleaved rounds "
+        f"{what} env-steps/s, random actions; median of {args.rounds} interleaved rounds "
         f"({os.cpu_count()} CPUs)"
     )
     print(
@@ -233,7 +255,8 @@ def main(argv: list[str] | None = None) -> None:
     for name, v in med.items():
         q1, q2, q3 = statistics.quantiles(paired[name], n=4) if args.rounds > 1 else [v] * 3
         q2 = statistics.median(paired[name])
-        print(f"| {name} | {v:,.0f} | {q2:.2f}× ({q1:.2f}–{q3:.2f}) | {v / best_vec:.2f}× |")
+        to_vec = f"{v / best_vec:.2f}×" if vec else "–"
+        print(f"| {name} | {v:,.0f} | {q2:.2f}× ({q1:.2f}–{q3:.2f}) | {to_vec} |")
 
 
 if __name__ == "__main__":
