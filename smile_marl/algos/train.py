@@ -13,6 +13,7 @@ that ``algo=`` names (:mod:`smile_marl.algos.rules`; PPO, A2C and REINFORCE are
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 from typing import Any
 
 from smile_marl.algos.config import CONFIG_DIR
@@ -121,7 +122,23 @@ def _hydra_run(cfg: Any) -> None:
     from smile_marl.errors import exit_on_user_error
 
     with exit_on_user_error("smile-train"):
-        run(cfg)
+        run(_with_job_run_dir(cfg))
+
+
+def _with_job_run_dir(cfg: Any) -> Any:
+    """In a multirun (``smile-train -m``, any Hydra launcher), a job without ``run_dir`` trains
+    in its own sweep subdir (``multirun/<date>/<time>/<job number>``, beside the sweep's
+    ``multirun.yaml``): one run dir per job, however many start in the same second."""
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    if cfg.get("run_dir") is not None or not HydraConfig.initialized():
+        return cfg
+    hc = HydraConfig.get()
+    if hc.mode != RunMode.MULTIRUN:
+        return cfg
+    cfg.run_dir = str(Path(hc.runtime.output_dir).resolve())
+    return cfg
 
 
 if __name__ == "__main__":

@@ -1,0 +1,66 @@
+"""``smile-train -m`` with Hydra's launchers: one run dir per job (the job's sweep subdir), no
+clobbering, the jobs' logs beside them."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.torchrl
+
+TINY = ["env=hopper", "doi=none", "algo.num_envs=2", "algo.frames_per_batch=256",
+        "algo.minibatch_size=128", "algo.epochs=1", "algo.eval.episodes=1",
+        "env.max_cycles=50", "total_frames=512", "threads=1", "progress=false",
+        "logger=none"]  # fmt: skip
+
+
+def _train(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    exe = Path(sys.executable).with_name("smile-train")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "smile_marl.algos.train"]
+    return subprocess.run([*cmd, *args, *TINY], capture_output=True, text=True, cwd=cwd,
+                          timeout=600)  # fmt: skip
+
+
+def _sweep(cwd: Path) -> Path:
+    (sweep,) = (cwd / "multirun").glob("*/*")
+    return sweep
+
+
+def test_parallel_jobs_of_one_seed_get_a_run_dir_each(tmp_path) -> None:
+    pytest.importorskip("hydra_plugins.hydra_joblib_launcher")
+    out = _train("-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2",
+                 "algo.lr=0.001,0.0003", cwd=tmp_path)  # fmt: skip
+    assert out.returncode == 0, out.stderr[-3000:]
+    sweep = _sweep(tmp_path)
+    assert (sweep / "multirun.yaml").is_file()
+    lrs = {}
+    for job in ("0", "1"):
+        assert json.loads((sweep / job / "eval.json").read_text())["frames"] == 512
+        lrs[job] = [ln for ln in (sweep / job / "config.yaml").read_text().splitlines()
+                    if ln.strip().startswith("lr:")]  # fmt: skip
+    assert lrs["0"] != lrs["1"]  # each job's own settings in its own dir
+    assert not (tmp_path / "runs").exists()
+
+
+def test_submitit_jobs_train_in_their_sweep_subdirs_with_their_logs(tmp_path) -> None:
+    pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
+    out = _train("-m", "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=10",
+                 "seed=3,4", cwd=tmp_path)  # fmt: skip
+    assert out.returncode == 0, out.stderr[-3000:]
+    sweep = _sweep(tmp_path)
+    for job, seed in (("0", 3), ("1", 4)):
+        assert json.loads((sweep / job / "eval.json").read_text())["seed"] == seed
+    logs = sorted((sweep / ".submitit").glob("*/*_log.out"))
+    assert len(logs) == 2 and all("final evaluation return" in p.read_text() for p in logs)
+
+
+def test_a_multirun_into_one_run_dir_clobbers_nothing(tmp_path) -> None:
+    out = _train("-m", "seed=0,1", f"run_dir={tmp_path / 'one'}", cwd=tmp_path)
+    assert out.returncode != 0
+    assert "already holds a run" in out.stderr
+    saved = json.loads((tmp_path / "one" / "eval.json").read_text())
+    assert saved["seed"] == 0  # the first job's run, untouched
