@@ -126,6 +126,7 @@ observation. Stepping after the episode ended raises a RuntimeError.
 | `camera_id`, `camera_name` | `None` | camera to render from (default: Gymnasium's camera for this robot) |
 | `per_agent_ctrl_cost` | `False` | if True, each agent pays only its own control cost (deviates from Gymnasium) |
 | `state_dtype` | `"float64"` | `state()`'s dtype: `"float64"` (Gymnasium's observation, bit for bit) or `"float32"` (what a centralised critic in TorchRL or BenchMARL takes without `DoubleToFloat`) |
+| `obs_k` | `0` | observation depth (MaMuJoCo's `agent_obsk`): `s_i` also holds the local states of the joints within `obs_k` hops of agent `i`'s in the kinematic adjacency, nearest first, zero-padded at the end to equal widths (`env.layout.neighbours`, `env.layout.pad_mask`) |
 
 Gymnasium v5 arguments of this robot, with Gymnasium's defaults:
 

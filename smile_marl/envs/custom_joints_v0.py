@@ -119,6 +119,7 @@ Every joint-agent env's arguments:
 | `camera_id`, `camera_name` | `None` | camera to render from (default: MuJoCo's free camera) |
 | `per_agent_ctrl_cost` | `False` | if True, each agent pays only its own control cost |
 | `state_dtype` | `"float64"` | `state()`'s dtype, `"float64"` or `"float32"` (for a centralised critic) |
+| `obs_k` | `0` | observation depth (MaMuJoCo's `agent_obsk`): `s_i` also holds the local states of the joints within `obs_k` hops, zero-padded to equal widths (`env.layout.neighbours`, `env.layout.pad_mask`) |
 
 ## Version history
 

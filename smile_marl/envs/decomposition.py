@@ -310,6 +310,17 @@ class BodySegment(Segment):
         return out
 
 
+def _within(adjacency: np.ndarray, i: int, k: int) -> tuple[int, ...]:
+    """The agents within ``k`` hops of ``i`` (not ``i``), nearest first, then by index."""
+    seen, frontier, out = {i}, [i], []
+    for _ in range(k):
+        nxt = sorted({int(j) for f in frontier for j in np.flatnonzero(adjacency[f])} - seen)
+        out += nxt
+        seen |= set(nxt)
+        frontier = nxt
+    return tuple(out)
+
+
 class ObservationLayout:
     """Where each agent's local state ``s_i`` and the global state ``s_g`` sit.
 
@@ -320,14 +331,29 @@ class ObservationLayout:
         global_dim: ``G``, the width of ``s_g``.
         local_index: ``[n, L]`` indices of each agent's ``s_i`` in the state vector.
         global_index: ``[G]`` indices of ``s_g`` in the state vector.
-        obs_index: ``[n, L + G]``; agent ``i``'s observation is ``state[obs_index[i]]``.
+        obs_index: ``[n, L + G]``; agent ``i``'s observation is ``state[obs_index[i]]`` (with
+            ``obs_k > 0``, of the state with a 0 appended: index ``S`` is padding).
         local_slice, global_slice: where ``s_i`` and ``s_g`` sit in an agent's observation.
         state_labels: a readable name per state element, e.g. ``"qvel:bthigh"``.
+        obs_k: the observation depth (MaMuJoCo's ``agent_obsk``): ``s_i`` also holds the local
+            states of the agents within ``obs_k`` hops of ``i`` in :attr:`Decomposition.adjacency`,
+            nearest first (then by agent index); ``0``: its own only.
+        neighbours: ``[n]`` tuples, the agents whose local states ``s_i`` holds after ``i``'s own.
+        pad_mask: ``[n, L]`` bool, True where ``s_i`` is padding (0): agents with fewer
+            neighbours are padded at the end to the widest ``s_i``, so all widths are equal.
     """
 
     def __init__(
-        self, model: mujoco.MjModel, dec: Decomposition, segments: Sequence[Segment]
+        self,
+        model: mujoco.MjModel,
+        dec: Decomposition,
+        segments: Sequence[Segment],
+        *,
+        obs_k: int = 0,
     ) -> None:
+        if isinstance(obs_k, bool) or not isinstance(obs_k, (int, np.integer)) or obs_k < 0:
+            raise ValueError(f"obs_k must be an int >= 0, got {obs_k!r}")
+        self.obs_k = int(obs_k)
         self.segments: tuple[Segment, ...] = tuple(segments)
         labels: list[str] = []
         owners: list[list[int]] = []
@@ -342,7 +368,13 @@ class ObservationLayout:
             raise ValueError(f"agents would observe local states of different widths: {widths}")
         self.state_labels: tuple[str, ...] = tuple(labels)
         self.state_dim = len(labels)
+        self.neighbours = tuple(_within(dec.adjacency, i, self.obs_k) for i in range(n))
+        if self.obs_k > 0:  # each agent's own elements, then its neighbours', nearest first
+            local = [local[i] + [k for j in self.neighbours[i] for k in local[j]] for i in range(n)]
+            width = max(len(idx) for idx in local)
+            local = [idx + [self.state_dim] * (width - len(idx)) for idx in local]
         self.local_index = np.asarray(local, dtype=np.int64).reshape(n, -1)
+        self.pad_mask = self.local_index == self.state_dim
         self.global_index = np.asarray([k for k, o in enumerate(owners) if not o], dtype=np.int64)
         self.local_dim = int(self.local_index.shape[1])
         self.global_dim = len(self.global_index)
@@ -370,15 +402,19 @@ class ObservationLayout:
 
     def agent_observations(self, state: np.ndarray) -> np.ndarray:
         """``[..., S]`` state → ``[..., n, L + G]`` float32 agent observations."""
+        if self.obs_k > 0:  # index S is the padding's 0
+            state = np.concatenate([state, np.zeros((*state.shape[:-1], 1))], axis=-1)
         return state[..., self.obs_index].astype(np.float32, copy=False)
 
     def observation_labels(self, agent_index: int) -> tuple[str, ...]:
         """A readable name per element of agent ``agent_index``'s observation."""
-        return tuple(self.state_labels[k] for k in self.obs_index[agent_index])
+        labels = (*self.state_labels, "pad")
+        return tuple(labels[k] for k in self.obs_index[agent_index])
 
     def as_dict(self) -> dict[str, Any]:
         """The layout as plain values (for env metadata and logging)."""
         return {
+            "obs_k": self.obs_k,
             "local_dim": self.local_dim,
             "global_dim": self.global_dim,
             "state_dim": self.state_dim,

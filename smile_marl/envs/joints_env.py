@@ -42,6 +42,10 @@ class JointsEnv(ParallelEnv, EzPickle):
         state_dtype: ``"float64"`` (default: :meth:`state` is Gymnasium's observation, bit for
             bit) or ``"float32"`` (the state a centralised critic in TorchRL or BenchMARL takes
             as it is; ``state_space`` follows).
+        obs_k: the observation depth (MaMuJoCo's ``agent_obsk``; default 0): agent ``i``'s
+            ``s_i`` also holds the local states of the agents within ``obs_k`` hops in
+            ``decomposition.adjacency``, zero-padded to equal widths
+            (:class:`~smile_marl.envs.decomposition.ObservationLayout`).
         per_agent_ctrl_cost: if True, agent ``i``'s reward is the team reward with the control
             cost replaced by its own, ``-ctrl_cost_weight * a_i**2`` (deviates from
             Gymnasium; off by default).
@@ -68,6 +72,7 @@ class JointsEnv(ParallelEnv, EzPickle):
         visual_options: dict[int, bool] | None = None,
         per_agent_ctrl_cost: bool = False,
         state_dtype: str = "float64",
+        obs_k: int = 0,
         **robot_kwargs: Any,
     ) -> None:
         EzPickle.__init__(
@@ -82,6 +87,7 @@ class JointsEnv(ParallelEnv, EzPickle):
             visual_options=visual_options,
             per_agent_ctrl_cost=per_agent_ctrl_cost,
             state_dtype=state_dtype,
+            obs_k=obs_k,
             **robot_kwargs,
         )
         if state_dtype not in ("float64", "float32"):
@@ -103,7 +109,7 @@ class JointsEnv(ParallelEnv, EzPickle):
 
         self.decomposition = Decomposition.from_model(self.model)
         self.layout = ObservationLayout(
-            self.model, self.decomposition, self.robot.segments(self.model)
+            self.model, self.decomposition, self.robot.segments(self.model), obs_k=obs_k
         )
         self.possible_agents: list[str] = list(self.decomposition.agents)
         self.agents: list[str] = []
@@ -290,7 +296,10 @@ class JointsEnv(ParallelEnv, EzPickle):
 
     # -- helpers ---------------------------------------------------------------------------------
     def _observations(self, state: np.ndarray) -> dict[str, np.ndarray]:
-        obs = state.astype(np.float32).take(self.layout.obs_index)
+        if self.layout.obs_k > 0:
+            obs = self.layout.agent_observations(state)
+        else:  # the common case, as it always was
+            obs = state.astype(np.float32).take(self.layout.obs_index)
         return dict(zip(self.possible_agents, obs))
 
     def _info(self, velocity: Any, terms: dict[str, Any], *, unstable: bool) -> dict:

@@ -355,3 +355,11 @@ def test_smile_train_on_your_own_robot(tiny_cfg, tmp_path) -> None:
     assert f"xml_file: {xml}" in saved
     rows = _rows(tmp_path / "run")
     assert len(rows) == 3 and all(math.isfinite(float(r["losses/policy_loss"])) for r in rows)
+
+
+def test_smile_train_with_an_observation_depth(tiny_cfg, tmp_path) -> None:
+    """``+env.kwargs.obs_k=1``: the coordination modules take the wider s_i from the layout."""
+    summary = train.run(tiny_cfg("+env.kwargs.obs_k=1", "doi=apodt", run_dir=tmp_path / "run"))
+    assert summary["frames"] == 1536
+    rows = _rows(tmp_path / "run")
+    assert all(math.isfinite(float(r["doi/alignment_loss"])) for r in rows)
