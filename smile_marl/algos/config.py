@@ -1,6 +1,7 @@
 """Validation of a ``smile-train`` config and the one place that derives dependent values.
 
-:func:`derive` turns the composed Hydra config into a :class:`TrainSettings`, raising one
+:func:`derive` turns the composed Hydra config into a :class:`RunSettings` (for the on-policy
+rules, :class:`OnPolicySettings`, alias ``TrainSettings``), raising one
 ValueError that names the key and the allowed values for anything wrong, before any work starts.
 
 The tree: ``env`` (the robot), ``doi`` (the DoI method: ``method`` and its ``kwargs``), ``algo``
@@ -50,9 +51,12 @@ SEED_MAX = 2**31 - 1
 FREE_KEYS = ("env.kwargs", "doi.kwargs")
 
 
-@dataclass(frozen=True)
-class TrainSettings:
-    """Everything the trainer needs, validated, with the derived values filled in."""
+@dataclass(frozen=True, kw_only=True)
+class RunSettings:
+    """What every learning rule's run needs, validated: the robot, the DoI method, the budget,
+    seed, device, threads, logger, evaluation and checkpoints. A rule's own settings are its own
+    dataclass from its own config group: :class:`OnPolicySettings` for PPO, A2C and REINFORCE,
+    :class:`~smile_marl.algos.cem.CEMSettings`, :class:`~smile_marl.algos.ddpg.DDPGSettings`."""
 
     env_name: str
     env_id: str
@@ -74,28 +78,39 @@ class TrainSettings:
     resume: bool = False
     overwrite: bool = False
     progress: bool = True
-    # The on-policy rules' group (algo=ppo, a2c, reinforce): None where the rule's group has
-    # no collector (CEM, DDPG: their settings are their own dataclasses, from algo.<rule>).
-    num_envs: int | None = None
-    frames_per_batch: int | None = None
-    epochs: int | None = None
-    minibatch_size: int | None = None
-    lr: float | None = None
-    anneal_lr: bool | None = None
-    max_grad_norm: float | None = None
-    clip_epsilon: float | None = None
-    entropy_coeff: float | None = None
-    critic_coeff: float | None = None
-    lmbda: float | None = None
-    normalize_advantage: bool | None = None
-    normalize_observations: bool | None = None
-    scale_rewards: bool | None = None
-    predictor_lr: float | None = None
-    hidden: tuple[int, ...] | None = None
-    activation: str | None = None
-    share_params: bool | None = None
-    init_log_std: float | None = None
-    critic: str | None = None
+
+    @property
+    def on_policy(self) -> bool:
+        """These are :class:`OnPolicySettings` (the config has the on-policy group)."""
+        return False
+
+
+@dataclass(frozen=True, kw_only=True)
+class OnPolicySettings(RunSettings):
+    """A run of PPO, A2C or REINFORCE: the run's settings and the on-policy group's
+    (``configs/algo/ppo.yaml``: collector, loss, optimiser, ``predictor_lr``, ``model`` with the
+    critic), with the values derived from them."""
+
+    num_envs: int
+    frames_per_batch: int
+    epochs: int
+    minibatch_size: int
+    lr: float
+    anneal_lr: bool
+    max_grad_norm: float
+    clip_epsilon: float
+    entropy_coeff: float
+    critic_coeff: float
+    lmbda: float
+    normalize_advantage: bool
+    normalize_observations: bool
+    scale_rewards: bool
+    predictor_lr: float
+    hidden: tuple[int, ...]
+    activation: str
+    share_params: bool
+    init_log_std: float
+    critic: str
     # derived
     steps_per_batch: int = field(default=0)
     iterations: int = field(default=0)
@@ -103,8 +118,11 @@ class TrainSettings:
 
     @property
     def on_policy(self) -> bool:
-        """The config has the on-policy group's collector and PPO settings."""
-        return self.frames_per_batch is not None
+        return True
+
+
+#: what :func:`derive` returns for the on-policy rules (the name the trainer's modules use)
+TrainSettings = OnPolicySettings
 
 
 def _fail(key: str, expected: str, got: Any) -> None:
@@ -308,8 +326,10 @@ def moved_overrides(overrides: list[str] | tuple[str, ...]) -> list[str]:
     return out
 
 
-def derive(cfg: Any) -> TrainSettings:
-    """Validate the composed config (a DictConfig or nested dict) and derive dependent values."""
+def derive(cfg: Any) -> RunSettings:
+    """Validate the composed config (a DictConfig or nested dict) and derive dependent values:
+    :class:`OnPolicySettings` where the rule's group is the on-policy one, else
+    :class:`RunSettings` (the rule reads its own group, ``algo.<rule>.*``)."""
     import torch
 
     import smile_marl
@@ -348,7 +368,8 @@ def derive(cfg: Any) -> TrainSettings:
         )
     loss = _loss(cfg)
     threads = _threads(cfg)
-    settings = TrainSettings(
+    on_policy = "frames_per_batch" in _get(cfg, "algo")
+    settings = (OnPolicySettings if on_policy else RunSettings)(
         env_name=str(_get(cfg, "env.name")),
         env_id=env_id,
         view=view,
@@ -369,7 +390,7 @@ def derive(cfg: Any) -> TrainSettings:
         resume=_bool(cfg, "resume", default=False),
         overwrite=_bool(cfg, "overwrite", default=False),
         progress=_bool(cfg, "progress", default=True),
-        **(_on_policy(cfg, total) if "frames_per_batch" in _get(cfg, "algo") else {}),
+        **(_on_policy(cfg, total) if on_policy else {}),
     )
     # The coordination config is validated by its own dataclass, early: a bad doi.kwargs fails
     # here, before any env is built.

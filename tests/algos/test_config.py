@@ -12,6 +12,8 @@ from omegaconf import OmegaConf
 
 from smile_marl.algos.config import (
     MOVED_KEYS,
+    OnPolicySettings,
+    RunSettings,
     check_known_keys,
     derive,
     moved_overrides,
@@ -44,7 +46,7 @@ def test_a_saved_config_with_the_old_keys_reads_them_at_their_new_place() -> Non
 
 def test_derive_reads_an_old_run_dirs_critic(tiny_cfg) -> None:
     cfg = OmegaConf.to_container(tiny_cfg("doi=none"), resolve=True)
-    assert derive(cfg).critic == "decentralized"
+    assert isinstance(derive(cfg), OnPolicySettings) and derive(cfg).critic == "decentralized"
     cfg["doi"]["critic"] = "centralized"  # as config.yaml said before the key moved
     cfg["doi"]["predictor_lr"] = 0.02
     s = derive(cfg)
@@ -77,7 +79,7 @@ def test_cem_and_ddpg_groups_hold_their_own_keys_only(tiny_cfg, rule: str, own: 
     cfg = tiny_cfg(f"algo={rule}", "env.view=robot", "doi=none")
     assert set(cfg.algo) == {"loss", "eval", "checkpoint_every", own}
     s = derive(cfg)
-    assert not s.on_policy and s.num_envs is None and s.critic is None
+    assert not s.on_policy and type(s) is RunSettings and not hasattr(s, "lr")
     OmegaConf.set_struct(cfg, False)
     cfg.algo.lr = 1.0  # what `+algo.lr=1` adds
     with pytest.raises(ValueError, match=r"config algo\.lr: unknown setting"):
