@@ -5,15 +5,15 @@ minibatch indexing), each on a minibatch from a short rollout of its own env and
     python benchmarks/update_breakdown.py [--minibatch 512] [--rounds 15] [--threads 2]
         [--variant 'doi=attention' …]
 
-Each update is the trainer's own path (``smile-train``'s loop body): the loss under the shared
-coordination forward and eq. 5 in one backward pass for A-PODT; forward and backward, no
-optimiser step. Medians over ``--rounds`` rounds of 10, the variants interleaved in each round.
+Each update is the trainer's own function, :func:`smile_marl.algos.on_policy.minibatch_update`
+(one minibatch, one epoch: forward, backward with the DoI method's hooks, eq. 5 for A-PODT,
+gradient clipping and the optimiser step; until session 11 a copy of it without the optimiser
+step). Medians over ``--rounds`` rounds of 10, the variants interleaved in each round.
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import statistics
 import time
 import warnings
@@ -53,20 +53,26 @@ def setup(overrides: list[str], minibatch: int, threads: int) -> tuple:
 
 
 def _update(s, mods, mb) -> Callable[[], None]:
+    """One minibatch update exactly as the trainer makes it: the trainer's own
+    :func:`~smile_marl.algos.on_policy.minibatch_update` (forward, backward with the DoI
+    method's hooks, eq. 5 for A-PODT, clipping, the optimiser step) over ``mb`` as one
+    minibatch of one epoch."""
+    import dataclasses
+
+    import torch
+
+    from smile_marl.algos.on_policy import minibatch_update
+
+    one = dataclasses.replace(s, epochs=1, minibatch_size=mb.shape[0])
     coord, loss = mods.coordination, mods.loss
-    single = s.method == "apodt" and coord.tau < 1.0 and coord.config.scale == "raw"
+    predictors = {id(p) for p in coord.predictor_parameters()}
+    params = [p for p in loss.parameters() if id(p) not in predictors]
+    optim = torch.optim.Adam(params, lr=s.lr, eps=1e-5, fused=True)
+    gen = torch.Generator().manual_seed(0)
 
     def run() -> None:
-        loss.zero_grad()
-        capture = coord.capture_attention() if single else contextlib.nullcontext()
-        with coord.shared_forward(), capture as cap:
-            out = loss(mb)
-        total = sum(v for k, v in out.items() if k.startswith("loss_"))
-        if single and cap:
-            total = total + coord.single_pass_coefficient * coord.single_pass_alignment(cap[0], mb)
-        total.backward()
-        if single and cap:
-            coord.finish_single_pass()
+        minibatch_update(mb, loss=loss, optim=optim, params=params, coord=coord, s=one,
+                         generator=gen)  # fmt: skip
 
     return run
 
