@@ -13,6 +13,10 @@ signal is retried the same way; a trainer that exits with an error (a config err
 crash) is not retried and is reported as failed. Without ``--address`` a Ray is started for the
 call with the CPUs this process may use, and shut down at the end.
 
+``smile-grid stop`` (with or without ``--now``) cancels the tasks left and waits for them to
+end: a task that had not started is ``stopped``; one that was running either stops (Ray
+interrupts it; its trainer gets SIGTERM) or finishes; every run not done resumes next time.
+
 Ray is an extra (``pip install "smile-marl[ray]"``), imported only here.
 """
 
@@ -97,9 +101,29 @@ def run_grid_ray(
                       retry_exceptions=[TrainerKilled])(_run_one)  # fmt: skip
     refs = {task.remote(spec, cpus_per_run, lock_wait): (spec, time.time()) for spec in todo}
     pending = list(refs)
+    roots = sorted({r.run_dir.parent for r in todo})
+    pid = os.getpid()
+    for root in roots:  # smile-grid stop finds this grid as it finds a local one
+        root.mkdir(parents=True, exist_ok=True)
+        (root / f".stop.{pid}").unlink(missing_ok=True)
+        (root / f".runner.{pid}").write_text(f"{len(todo)} runs to run (Ray)\n")
     try:
         while pending:
-            ready, pending = ray.wait(pending, num_returns=1)
+            if any((root / f".stop.{pid}").exists() for root in roots):
+                log(f"smile-grid: stop requested; cancelling the {len(pending)} Ray task(s) "
+                    "left (running ones stop; every run resumes next time)")  # fmt: skip
+                for ref in pending:
+                    ray.cancel(ref)
+                ray.wait(pending, num_returns=len(pending), timeout=120)  # they end
+                for ref in pending:
+                    try:
+                        result = ray.get(ref, timeout=0)
+                    except ray.exceptions.RayError:  # cancelled before it ran, or while
+                        result = "stopped"
+                    outcome[refs[ref][0].name] = result
+                pending = []
+                break
+            ready, pending = ray.wait(pending, num_returns=1, timeout=1.0)
             for ref in ready:
                 spec, t0 = refs[ref]
                 try:
@@ -121,6 +145,9 @@ def run_grid_ray(
             outcome[refs[ref][0].name] = "interrupted"
         raise
     finally:
+        for root in roots:
+            (root / f".runner.{pid}").unlink(missing_ok=True)
+            (root / f".stop.{pid}").unlink(missing_ok=True)
         if started_here:
             ray.shutdown()
     return outcome

@@ -108,3 +108,35 @@ def test_cli_refuses_launcher_options_that_do_not_go_together(tmp_path) -> None:
         assert out.returncode == 2 and needle in out.stderr, out.stderr
     with pytest.raises(ValueError, match=r"--cpus-per-run: expected an int >= 1, got 0"):
         run_grid_ray([], cpus_per_run=0)
+
+
+def test_smile_grid_stop_reaches_a_ray_grid_and_its_rerun_resumes(tmp_path, local_ray) -> None:
+    runs = _grid(tmp_path, "ray", frames=4096)
+    root = runs[0].run_dir.parent
+
+    def stop_when_running() -> None:
+        deadline = time.time() + 300
+        while time.time() < deadline:
+            metrics = runs[0].run_dir / "metrics.csv"
+            if metrics.exists() and metrics.read_text().count("\n") >= 3:
+                assert G.request_stop(root), "the Ray grid did not announce itself"
+                return
+            time.sleep(0.05)
+
+    stopper = threading.Thread(target=stop_when_running, daemon=True)
+    stopper.start()
+    said: list[str] = []
+    outcome = run_grid_ray(runs, log=said.append)
+    stopper.join(timeout=5)
+    # both runs were running (2 CPUs): Ray interrupted them; a queued one would be "stopped"
+    assert set(outcome.values()) <= {"stopped", "done", "interrupted"}, outcome
+    assert set(outcome.values()) - {"done"}, (outcome, said)
+    assert any("stop requested" in s for s in said)
+    assert not list(root.glob(".runner.*")) and not list(root.glob(".stop.*"))
+    time.sleep(2)  # the cancelled tasks' trainers end
+    again = run_grid_ray(runs, log=said.append)
+    assert again == {r.name: "done" for r in runs}, (again, said)
+    for run in runs:  # whether interrupted or not, each run is whole: one row per iteration
+        with open(run.run_dir / "metrics.csv", newline="") as f:
+            its = [int(r["iteration"]) for r in csv.DictReader(f)]
+        assert its == list(range(1, 4096 // 128 + 1)), run.name
