@@ -8,6 +8,10 @@ A run dir belongs to one run of ``smile-train``. This module owns its rules:
   takes the same lock before it starts a run (:func:`try_lock`) and hands it to the trainer
   (the open file is inherited; :data:`LOCK_FD_ENV` says which descriptor), so that two grids never
   start one run twice and no status probe races a starting run.
+* **Across hosts**, under the flock, the writer holds the run dir's lease
+  (:mod:`smile_marl.algos.lease`: host, pid and a heartbeat in ``.smile-train.lease``): a live
+  lease of another host refuses every other writer; an expired one (its host died) is taken
+  over; a writer whose lease was taken over writes nothing more (:meth:`RunLock.check`).
 * **Nothing is overwritten.** :func:`run_files` lists the files a run writes; a fresh run into a
   run dir that holds any of them is refused, unless ``overwrite=true`` moves them aside with
   :func:`move_aside` into ``replaced/<date-time>/``, never deleting them.
@@ -26,10 +30,13 @@ import json
 import math
 import os
 import socket
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from smile_marl.algos.lease import LEASE_TOKEN_ENV, Lease, read_lease
 
 __all__ = [
     "LOCK_FD_ENV",
@@ -69,10 +76,18 @@ NEUTRAL_KEYS = ("logger", "device", "threads", "progress", "run_dir", "resume", 
 
 @dataclass
 class RunLock:
-    """An exclusive lock on a run dir, held while ``fd`` stays open."""
+    """An exclusive lock on a run dir, held while ``fd`` stays open, and its
+    :class:`~smile_marl.algos.lease.Lease` (the guard across hosts)."""
 
     path: Path
     fd: int
+    lease: Lease | None = None
+
+    def check(self) -> None:
+        """Before a write: raise :class:`~smile_marl.algos.lease.LeaseLost` if another host
+        took the run dir over (this process was paused past its lease's timeout)."""
+        if self.lease is not None:
+            self.lease.check()
 
     def record(self, role: str) -> None:
         """Write who holds the lock (pid, host, since, role) into the lock file."""
@@ -86,10 +101,26 @@ class RunLock:
         os.ftruncate(self.fd, 0)
         os.pwrite(self.fd, data, 0)
 
-    def release(self) -> None:
+    def release(self, *, handed_down: bool = False) -> None:
+        """Drop the lock and the lease; ``handed_down``: a child process took both up (its
+        inherited descriptor holds the flock, :data:`~smile_marl.algos.lease.LEASE_TOKEN_ENV`
+        named the lease), so the lease file stays."""
+        if self.lease is not None:
+            if handed_down:
+                self.lease.handoff()
+            else:
+                self.lease.release()
+            self.lease = None
         if self.fd >= 0:
             os.close(self.fd)  # closing the last descriptor drops the flock
             self.fd = -1
+
+    def handoff_env(self) -> dict[str, str]:
+        """The environment a child needs to take this lock and lease up (smile-grid)."""
+        env = {LOCK_FD_ENV: str(self.fd)}
+        if self.lease is not None:
+            env[LEASE_TOKEN_ENV] = self.lease.token
+        return env
 
 
 def _open_lock(run_dir: Path, *, create: bool) -> int | None:
@@ -126,6 +157,7 @@ def _describe(fd_or_path: int | Path) -> str:
 def _inherited(run_dir: Path) -> RunLock | None:
     """The lock smile-grid took for this run dir and passed down (see :data:`LOCK_FD_ENV`)."""
     value = os.environ.pop(LOCK_FD_ENV, None)
+    token = os.environ.pop(LEASE_TOKEN_ENV, None)
     if value is None:
         return None
     path = run_dir / LOCK_FILE
@@ -137,7 +169,18 @@ def _inherited(run_dir: Path) -> RunLock | None:
     if (st.st_dev, st.st_ino) != (mine.st_dev, mine.st_ino) or not _flock(fd):
         return None  # not this run dir's lock: take it the ordinary way
     os.set_inheritable(fd, False)
-    return RunLock(path, fd)
+    held = RunLock(path, fd)
+    _take_lease(held, run_dir, role="smile-train", adopt=token)
+    return held
+
+
+def _take_lease(held: RunLock, run_dir: Path, *, role: str, adopt: str | None = None) -> None:
+    """Take the lease under the flock ``held`` (released again if the lease is refused)."""
+    try:
+        held.lease = Lease.acquire(run_dir, role=role, adopt=adopt)
+    except BaseException:
+        held.release()
+        raise
 
 
 def lock(run_dir: str | Path, *, wait: float = 2.0) -> RunLock:
@@ -147,6 +190,8 @@ def lock(run_dir: str | Path, *, wait: float = 2.0) -> RunLock:
     inherited = _inherited(run_dir)
     if inherited is not None:
         inherited.record("smile-train")
+        assert inherited.lease is not None
+        inherited.lease.start_heartbeat()
         return inherited
     fd = _open_lock(run_dir, create=True)
     assert fd is not None
@@ -161,7 +206,16 @@ def lock(run_dir: str | Path, *, wait: float = 2.0) -> RunLock:
             )
         time.sleep(0.05)
     held = RunLock(run_dir / LOCK_FILE, fd)
+    _take_lease(held, run_dir, role="smile-train")
     held.record("smile-train")
+    assert held.lease is not None
+    gone = held.lease.took_over
+    if gone is not None and not gone.on_this_host():
+        sys.stderr.write(
+            f"smile-train: run dir {run_dir}: took over the expired lease of {gone.describe()} "
+            f"(its timeout: {gone.timeout:.0f} s)\n"
+        )
+    held.lease.start_heartbeat()
     return held
 
 
@@ -174,6 +228,10 @@ def try_lock(run_dir: str | Path, *, role: str) -> RunLock | None:
         os.close(fd)
         return None
     held = RunLock(run_dir / LOCK_FILE, fd)
+    try:
+        _take_lease(held, run_dir, role=role)
+    except ValueError:
+        return None  # leased by a live process of another host
     held.record(role)
     return held
 
@@ -181,12 +239,18 @@ def try_lock(run_dir: str | Path, *, role: str) -> RunLock | None:
 def holder(run_dir: str | Path) -> str | None:
     """Who holds the run dir's lock now (``"pid N on host H (since T)"``), or None."""
     run_dir = Path(run_dir)
+    lease = read_lease(run_dir)
     fd = _open_lock(run_dir, create=False)
-    if fd is None:
-        return None
+    if fd is None:  # never locked here: a writer on another host may hold its lease
+        live_elsewhere = lease is not None and lease.live() and not lease.on_this_host()
+        return lease.describe() if live_elsewhere else None
     try:
-        if _flock(fd):
-            return None  # nobody: our probe held it for an instant and drops it on close
+        if _flock(fd):  # our probe held it for an instant and drops it on close
+            if lease is not None and lease.live() and not lease.on_this_host():
+                return lease.describe()  # a writer on another host (flock not shared)
+            return None
+        if lease is not None and (lease.live() or lease.on_this_host()):
+            return lease.describe()
         return _describe(fd)
     finally:
         os.close(fd)

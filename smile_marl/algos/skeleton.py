@@ -209,6 +209,7 @@ class RunSkeleton:
         """Save every component's state and the counters, atomically."""
         from smile_marl.algos.checkpoint import save_checkpoint
 
+        self.opened.lock.check()  # a run taken over by another host writes nothing more
         state: dict[str, Any] = {
             "iteration": self.iteration,
             "frames": self.frames,
@@ -247,6 +248,7 @@ class RunSkeleton:
         from smile_marl.algos import logging as metric_log
 
         s = self.s
+        self.opened.lock.check()  # before this iteration's rows (see checkpoint)
         before = self.frames
         self.iteration += 1
         self.frames = frames
@@ -272,6 +274,7 @@ class RunSkeleton:
         if self.s.progress:
             sys.stderr.write("\n")
         result = self.evals.final(self.frames, self.evaluate)
+        self.opened.lock.check()
         return finish_run(
             self.opened.run_dir, result, self.logger, self.evals, iteration=self.iteration
         )

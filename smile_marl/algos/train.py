@@ -119,10 +119,16 @@ def _compose_or_say_why(overrides: list[str]) -> None:
 
 
 def _hydra_run(cfg: Any) -> None:
-    from smile_marl.errors import exit_on_user_error
+    from smile_marl.algos.lease import LEASE_LOST_EXIT, LeaseLost
+    from smile_marl.errors import exit_on_user_error, one_line
 
-    with exit_on_user_error("smile-train"):
-        run(_with_job_run_dir(cfg))
+    try:
+        with exit_on_user_error("smile-train"):
+            run(_with_job_run_dir(cfg))
+    except LeaseLost as err:  # another host took the run over: its writer now, not us
+        # mid-run: end the progress line first
+        print(f"\nsmile-train: {one_line(err)}", file=sys.stderr)
+        raise SystemExit(LEASE_LOST_EXIT) from None
 
 
 def _with_job_run_dir(cfg: Any) -> Any:

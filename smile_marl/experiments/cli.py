@@ -158,12 +158,13 @@ def _main(args: argparse.Namespace) -> None:
         return
     if args.command == "stop":
         root = Path(args.root) if args.root else load_grid(args.grid).root
-        pids = request_stop(root, now=args.now)
-        if not pids:
+        runners = request_stop(root, now=args.now)
+        if not runners:
             print(f"smile-grid: no grid is running in {root}")
             return
         what = "stopping now" if args.now else "to stop when their running runs end"
-        print(f"smile-grid: {len(pids)} grid(s) in {root} {what}: pid {', '.join(map(str, pids))}")
+        where = ", ".join(r.describe() for r in runners)
+        print(f"smile-grid: {len(runners)} grid(s) in {root} {what}: {where}")
         return
     grid, runs = _plan(args)
     if args.command == "status":

@@ -29,10 +29,11 @@ the trainer, so a run another live process holds is skipped (``running elsewhere
 on one root never run one run twice. Each trainer dies with its grid (a parent-death signal), so
 a grid killed by SIGKILL leaves no orphan writing its run dir.
 
-A running grid announces itself in ``<root>/.runner.<pid>``; :func:`request_stop` (``smile-grid
-stop``) asks the grids running there to start no new run and to exit when their running runs
-end, or (``now=True``) to stop those too at once (SIGTERM; they resume from their last checkpoint
-next time). A grid stops the same way on SIGTERM as on Ctrl-C.
+A running grid announces itself in ``<root>/.runner.<host>.<pid>`` with a heartbeat
+(:mod:`smile_marl.experiments.runners`); :func:`request_stop` (``smile-grid stop``) asks the
+grids running there, on every host, to start no new run and to exit when their running runs end,
+or (``now=True``) to stop those too at once (as SIGTERM does; they resume from their last
+checkpoint next time). A grid stops the same way on SIGTERM as on Ctrl-C.
 """
 
 from __future__ import annotations
@@ -63,8 +64,10 @@ __all__ = [
 
 from smile_marl.algos import run_dir as rd
 from smile_marl.algos.config import CONFIG_DIR, moved_overrides, with_moved_keys
+from smile_marl.algos.lease import LEASE_LOST_EXIT
 from smile_marl.cpus import available_cpus
 from smile_marl.experiments.names import check_name
+from smile_marl.experiments.runners import Announcement, live_runners, request_stop
 
 DEFAULT_METHODS = CONFIG_DIR / "grid" / "methods.yml"
 DEFAULT_GRID = CONFIG_DIR / "grid" / "paper.yml"
@@ -459,6 +462,7 @@ def start_run(spec: RunSpec, *, threads: int, env: dict[str, str], log: Any) -> 
     if claim is None:
         log(f"  skip   {spec.name} (running elsewhere: {spec.holder()})")
         return "running elsewhere"
+    handed_down = False
     try:
         state = spec.state()  # now that it is ours: another grid may have finished it meanwhile
         if state in ("done", "published"):
@@ -469,54 +473,22 @@ def start_run(spec: RunSpec, *, threads: int, env: dict[str, str], log: Any) -> 
             return state
         resume = state == "partial"
         out = open(spec.run_dir.parent / f"{spec.name}.log", "a")
+        if claim.lease is not None and claim.lease.took_over is not None:
+            gone = claim.lease.took_over
+            log(f"  lease  {spec.name}: taken over from {gone.describe()} (expired)")
         proc = subprocess.Popen(
             spec.command(resume=resume, threads=threads),
             stdout=out,
             stderr=subprocess.STDOUT,
-            env={**env, rd.LOCK_FD_ENV: str(claim.fd)},
+            env={**env, **claim.handoff_env()},
             pass_fds=(claim.fd,),
             preexec_fn=_parent_death_signal(),  # only prctl, before exec
         )
+        handed_down = True  # its inherited descriptor holds the lock; it takes the lease up
     finally:
-        claim.release()  # the trainer's inherited descriptor holds the lock from here on
+        claim.release(handed_down=handed_down)
     log(f"  start  {spec.name} ({'resume' if resume else 'new'})")
     return proc, out
-
-
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True  # alive, someone else's
-    return True
-
-
-def live_runners(root: str | Path) -> list[int]:
-    """The pids of the live ``smile-grid run`` processes running runs under ``root``."""
-    root = Path(root)
-    pids = []
-    for f in sorted(root.glob(".runner.*")) if root.is_dir() else []:
-        suffix = f.name.rsplit(".", 1)[-1]
-        if suffix.isdigit() and _pid_alive(int(suffix)):
-            pids.append(int(suffix))
-    return pids
-
-
-def request_stop(root: str | Path, *, now: bool = False) -> list[int]:
-    """Ask the grids running under ``root`` to stop; returns their pids (empty: none runs).
-
-    By default each starts no new run and exits when its running runs end; ``now``: each stops
-    its running runs at once (they resume from their last checkpoint next time)."""
-    root = Path(root)
-    pids = live_runners(root)
-    for pid in pids:
-        if now:
-            os.kill(pid, signal.SIGTERM)
-        else:
-            (root / f".stop.{pid}").write_text("stop after the running runs\n")
-    return pids
 
 
 def run_grid(
@@ -540,14 +512,7 @@ def run_grid(
     env = {**os.environ, "OMP_NUM_THREADS": str(threads), "MKL_NUM_THREADS": str(threads)}
     running: dict[subprocess.Popen, tuple[RunSpec, Any, float]] = {}
     roots = sorted({r.run_dir.parent for r in todo})
-    pid = os.getpid()
-    for root in roots:
-        root.mkdir(parents=True, exist_ok=True)
-        (root / f".stop.{pid}").unlink(missing_ok=True)  # an old request to a reused pid
-        (root / f".runner.{pid}").write_text(f"{len(todo)} runs to run\n")
-
-    def stop_requested() -> bool:
-        return any((root / f".stop.{pid}").exists() for root in roots)
+    announced = Announcement(roots, todo=len(todo), launcher="local")
 
     def on_sigterm(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt  # SIGTERM stops a grid as Ctrl-C does
@@ -556,7 +521,10 @@ def run_grid(
     previous = signal.signal(signal.SIGTERM, on_sigterm) if main_thread else None
     try:
         while todo or running:
-            if todo and stop_requested():
+            asked = announced.stop_requested()
+            if asked == "now":  # from another host (on this one, SIGTERM came too)
+                raise KeyboardInterrupt
+            if todo and asked:
                 log(
                     f"smile-grid: stop requested; {len(todo)} run(s) not started, waiting for "
                     f"the {len(running)} running"
@@ -576,8 +544,12 @@ def run_grid(
                 spec, out, t0 = running.pop(proc)
                 out.close()
                 ok = proc.returncode == 0 and spec.state() == "done"
-                outcome[spec.name] = "done" if ok else f"failed (exit {proc.returncode})"
                 minutes = (time.time() - t0) / 60
+                if proc.returncode == LEASE_LOST_EXIT:  # another host took it over
+                    outcome[spec.name] = "running elsewhere"
+                    log(f"  lost   {spec.name} (taken over elsewhere; see its .log)")
+                    continue
+                outcome[spec.name] = "done" if ok else f"failed (exit {proc.returncode})"
                 log(f"  {'done ' if ok else 'FAIL '}  {spec.name} ({minutes:.1f} min)")
     except KeyboardInterrupt:
         if main_thread:  # a second SIGTERM must not cut the clean-up short
@@ -596,7 +568,5 @@ def run_grid(
     finally:
         if main_thread:
             signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
-        for root in roots:
-            (root / f".runner.{pid}").unlink(missing_ok=True)
-            (root / f".stop.{pid}").unlink(missing_ok=True)
+        announced.close()
     return outcome

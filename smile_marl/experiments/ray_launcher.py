@@ -27,7 +27,9 @@ import signal
 import time
 from typing import Any
 
+from smile_marl.algos.lease import LEASE_LOST_EXIT, lease_timeout
 from smile_marl.experiments.grid import RunSpec, start_run
+from smile_marl.experiments.runners import Announcement
 
 __all__ = ["TrainerKilled", "run_grid_ray"]
 
@@ -59,6 +61,8 @@ def _run_one(spec: RunSpec, cpus: int, lock_wait: float) -> str:
     out.close()
     if code < 0:
         raise TrainerKilled(f"{spec.name}: the trainer was killed by signal {-code}")
+    if code == LEASE_LOST_EXIT:
+        return "running elsewhere"  # another host took the run over (its lease had expired)
     return "done" if code == 0 and spec.state() == "done" else f"failed (exit {code})"
 
 
@@ -68,7 +72,7 @@ def run_grid_ray(
     address: str | None = None,
     cpus_per_run: int = 1,
     max_retries: int = 3,
-    lock_wait: float = 60.0,
+    lock_wait: float | None = None,
     log: Any = print,
 ) -> dict[str, str]:
     """Run every run that is not done as a Ray task of ``cpus_per_run`` CPUs; returns
@@ -76,7 +80,10 @@ def run_grid_ray(
 
     ``address``: an existing cluster (``"auto"``, ``"ray://host:10001"``, ``"host:6379"``), or
     None for a local Ray started for the call. ``max_retries``: retries of a task whose worker
-    died or whose trainer was killed. Ctrl-C cancels the tasks (their runs resume next time).
+    died or whose trainer was killed. ``lock_wait``: how long a task waits for a run dir held
+    elsewhere (a retry after a node died waits for the dead node's lease to expire; default: the
+    lease timeout + 30 s, see :mod:`smile_marl.algos.lease`). Ctrl-C cancels the tasks (their runs
+    resume next time).
     """
     import ray
 
@@ -84,6 +91,8 @@ def run_grid_ray(
 
     if isinstance(cpus_per_run, bool) or not isinstance(cpus_per_run, int) or cpus_per_run < 1:
         raise ValueError(f"--cpus-per-run: expected an int >= 1, got {cpus_per_run!r}")
+    if lock_wait is None:
+        lock_wait = lease_timeout() + 30.0
     todo = [r for r in runs if not r.finished]
     outcome = {r.name: "done" for r in runs if r.finished}
     started_here = not ray.is_initialized()
@@ -102,14 +111,11 @@ def run_grid_ray(
     refs = {task.remote(spec, cpus_per_run, lock_wait): (spec, time.time()) for spec in todo}
     pending = list(refs)
     roots = sorted({r.run_dir.parent for r in todo})
-    pid = os.getpid()
-    for root in roots:  # smile-grid stop finds this grid as it finds a local one
-        root.mkdir(parents=True, exist_ok=True)
-        (root / f".stop.{pid}").unlink(missing_ok=True)
-        (root / f".runner.{pid}").write_text(f"{len(todo)} runs to run (Ray)\n")
+    # smile-grid stop finds this grid as it finds a local one
+    announced = Announcement(roots, todo=len(todo), launcher="ray")
     try:
         while pending:
-            if any((root / f".stop.{pid}").exists() for root in roots):
+            if announced.stop_requested():
                 log(f"smile-grid: stop requested; cancelling the {len(pending)} Ray task(s) "
                     "left (running ones stop; every run resumes next time)")  # fmt: skip
                 for ref in pending:
@@ -145,9 +151,7 @@ def run_grid_ray(
             outcome[refs[ref][0].name] = "interrupted"
         raise
     finally:
-        for root in roots:
-            (root / f".runner.{pid}").unlink(missing_ok=True)
-            (root / f".stop.{pid}").unlink(missing_ok=True)
+        announced.close()
         if started_here:
             ray.shutdown()
     return outcome

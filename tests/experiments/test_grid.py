@@ -6,6 +6,7 @@ import contextlib
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -230,7 +231,7 @@ def test_run_kill_and_resume_in_parallel(tmp_path: Path) -> None:
 
     said: list[str] = []
     outcome = G.run_grid(runs, jobs=2, threads=1, log=said.append)
-    assert set(outcome.values()) == {"done"}
+    assert set(outcome.values()) == {"done"}, (outcome, said)
     assert any("(resume)" in s for s in said)
     for r in runs:
         ev = json.loads((r.run_dir / "eval.json").read_text())
@@ -247,9 +248,11 @@ def test_stop_lets_the_running_run_finish_and_starts_no_more(tmp_path: Path) -> 
     assert G.request_stop(root) == []  # nothing runs there: nothing asked
     with _grid_cli(gfile, mfile) as proc:
         _wait_for(f"*/{rd.LOCK_FILE}", root)  # the first run has started
-        pids = G.live_runners(root)
-        assert pids == [proc.pid]
-        assert G.request_stop(root) == pids
+        runners = G.live_runners(root)
+        assert [(r.pid, r.host, r.launcher) for r in runners] == [
+            (proc.pid, socket.gethostname(), "local")
+        ]
+        assert G.request_stop(root) == runners
         out, _ = proc.communicate(timeout=300)
     assert proc.returncode == 0, out
     assert "stop requested; 2 run(s) not started" in out
@@ -265,7 +268,8 @@ def test_stop_now_and_sigterm_stop_the_running_runs_for_a_resume(tmp_path: Path)
     root = tmp_path / "runs"
     with _grid_cli(gfile, mfile, "--jobs", "2") as proc:
         _wait_for("*/checkpoint.pt", root)
-        assert G.request_stop(root, now=True) == [proc.pid]  # SIGTERM to the grid
+        asked = G.request_stop(root, now=True)  # SIGTERM to the grid (it is on this host)
+        assert [r.pid for r in asked] == [proc.pid]
         out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 130, out
     assert "interrupted; stopping the running runs" in out

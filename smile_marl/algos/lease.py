@@ -1,0 +1,277 @@
+"""A run dir's lease: who writes it, on which host, and whether that writer is still alive.
+
+The run dir's ``flock`` (:mod:`smile_marl.algos.run_dir`) is exact on one host: the kernel drops
+it when its process dies. Across hosts sharing a run dir over network storage it is not enough
+(some file systems do not share ``flock`` between clients; a host that dies holds nothing the
+others can see die). The lease covers that case:
+
+* ``<run_dir>/.smile-train.lease`` holds its owner's ``host``, ``pid``, ``role``, ``since``, a
+  random ``token``, the owner's ``timeout`` and ``beat``: the wall-clock time of its latest
+  heartbeat. The owner renews ``beat`` every ``timeout / 8`` seconds from a daemon thread.
+* A lease is **live** while its last heartbeat is younger than its ``timeout`` (the owner's:
+  ``SMILE_LEASE_TIMEOUT`` seconds, default :data:`DEFAULT_TIMEOUT` = 120). A live lease of
+  another host refuses every other writer, whatever ``flock`` says.
+* A lease whose heartbeat stopped (its host died, or its process was paused longer than the
+  timeout) is **taken over** by the next writer, which moves it to
+  ``.smile-train.lease.expired-<token>`` (kept, as a record) and writes its own. A lease of this
+  host whose process is gone (its ``flock`` is free) is taken over at once.
+* **Fencing.** The owner checks before each write that the lease still carries its token
+  (:meth:`Lease.check`); a writer that finds itself taken over (it was paused past its timeout)
+  raises :class:`LeaseLost` and writes nothing more.
+
+Hosts compare heartbeats by wall clock: their clocks must agree (NTP) to well within the timeout.
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import os
+import secrets
+import socket
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "DEFAULT_TIMEOUT",
+    "LEASE_FILE",
+    "LEASE_LOST_EXIT",
+    "LEASE_TOKEN_ENV",
+    "TIMEOUT_ENV",
+    "Lease",
+    "LeaseInfo",
+    "LeaseLost",
+    "lease_timeout",
+    "read_lease",
+]
+
+LEASE_FILE = ".smile-train.lease"
+TIMEOUT_ENV = "SMILE_LEASE_TIMEOUT"  # seconds a lease lives after its last heartbeat
+LEASE_TOKEN_ENV = "SMILE_RUN_LEASE_TOKEN"  # set by smile-grid: the lease its trainer takes up
+DEFAULT_TIMEOUT = 120.0
+LEASE_LOST_EXIT = 75  # smile-train's exit status when its lease was taken over (EX_TEMPFAIL)
+
+
+class LeaseLost(RuntimeError):
+    """This process's lease on its run dir was taken over: it must not write the run dir."""
+
+
+def lease_timeout() -> float:
+    """The lease timeout this process declares: ``SMILE_LEASE_TIMEOUT`` or the default."""
+    value = os.environ.get(TIMEOUT_ENV)
+    if value is None:
+        return DEFAULT_TIMEOUT
+    try:
+        timeout = float(value)
+    except ValueError:
+        timeout = float("nan")
+    if not timeout > 0 or timeout == float("inf"):
+        raise ValueError(f"{TIMEOUT_ENV}: expected a positive number of seconds, got {value!r}")
+    return timeout
+
+
+@dataclass(frozen=True)
+class LeaseInfo:
+    """A lease as its file holds it."""
+
+    host: str
+    pid: int
+    role: str
+    since: str
+    token: str
+    timeout: float
+    beat: float  # time.time() of the latest heartbeat
+
+    def age(self, now: float | None = None) -> float:
+        """Seconds since the latest heartbeat."""
+        return (time.time() if now is None else now) - self.beat
+
+    def live(self, now: float | None = None) -> bool:
+        return self.age(now) < self.timeout
+
+    def on_this_host(self) -> bool:
+        return self.host == socket.gethostname()
+
+    def describe(self) -> str:
+        return (
+            f"pid {self.pid} on host {self.host} (since {self.since}; last heartbeat "
+            f"{max(0.0, self.age()):.0f} s ago)"
+        )
+
+
+def _path(run_dir: Path) -> Path:
+    return Path(run_dir) / LEASE_FILE
+
+
+def read_lease(run_dir: str | Path, *, path: Path | None = None) -> LeaseInfo | None:
+    """The run dir's lease, or None (no lease, or one that does not read as a lease)."""
+    try:
+        data = json.loads((path or _path(Path(run_dir))).read_text())
+        return LeaseInfo(
+            host=str(data["host"]), pid=int(data["pid"]), role=str(data["role"]),
+            since=str(data["since"]), token=str(data["token"]),
+            timeout=float(data["timeout"]), beat=float(data["beat"]),
+        )  # fmt: skip
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+class Lease:
+    """This process's lease on a run dir (see the module). Take it with :meth:`acquire`."""
+
+    def __init__(self, run_dir: Path, token: str, role: str, timeout: float) -> None:
+        self.run_dir = Path(run_dir)
+        self.token = token
+        self.role = role
+        self.timeout = timeout
+        self.since = datetime.datetime.now().isoformat(timespec="seconds")
+        self.took_over: LeaseInfo | None = None  # the expired lease this one replaced
+        self._lost: str | None = None
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    # -- taking it ---------------------------------------------------------------------------
+    @classmethod
+    def acquire(
+        cls,
+        run_dir: str | Path,
+        *,
+        role: str,
+        timeout: float | None = None,
+        adopt: str | None = None,
+    ) -> Lease:
+        """Take the run dir's lease; the caller holds the run dir's ``flock`` (so a lease of
+        this host is a dead process's). ``adopt``: the token of a lease handed down (smile-grid
+        to its trainer), taken up as it is. A ValueError names the live holder of another host;
+        nothing is changed then."""
+        run_dir = Path(run_dir)
+        lease = cls(run_dir, adopt or secrets.token_hex(8), role,
+                    lease_timeout() if timeout is None else timeout)  # fmt: skip
+        for _ in range(10):  # each pass either ends or sees another writer's move
+            current = read_lease(run_dir)
+            if current is not None and current.token == lease.token:
+                lease.beat()  # taken up: now ours, with our pid and role
+                return lease
+            if current is not None:
+                if current.live() and not current.on_this_host():
+                    raise ValueError(
+                        f"config run_dir: {run_dir} is leased by {current.describe()}; its "
+                        f"lease is taken over {current.timeout:.0f} s after its last heartbeat "
+                        "(one process writes a run dir at a time)"
+                    )
+                if not lease._retire(current):
+                    continue
+                lease.took_over = current
+            if lease._create():
+                return lease
+        raise ValueError(f"config run_dir: {run_dir}: its lease keeps changing; try again")
+
+    def _retire(self, expired: LeaseInfo) -> bool:
+        """Move the expired lease aside; False if it changed meanwhile (someone else's move)."""
+        path = _path(self.run_dir)
+        aside = path.with_name(f"{LEASE_FILE}.expired-{expired.token}")
+        try:
+            os.rename(path, aside)
+        except FileNotFoundError:
+            return False
+        moved = read_lease(self.run_dir, path=aside)
+        if moved is None or moved.token != expired.token:  # a fresh lease: put it back
+            try:
+                os.link(aside, path)
+            except FileExistsError:
+                pass
+            os.unlink(aside)
+            return False
+        return True
+
+    def _record(self) -> bytes:
+        info = {
+            "host": socket.gethostname(), "pid": os.getpid(), "role": self.role,
+            "since": self.since, "token": self.token, "timeout": self.timeout,
+            "beat": time.time(),
+        }  # fmt: skip
+        return (json.dumps(info) + "\n").encode()
+
+    def _write_tmp(self) -> Path:
+        tmp = _path(self.run_dir).with_name(f"{LEASE_FILE}.{self.token}.tmp")
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_CLOEXEC, 0o644)
+        try:
+            os.write(fd, self._record())
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        return tmp
+
+    def _create(self) -> bool:
+        tmp = self._write_tmp()
+        try:
+            os.link(tmp, _path(self.run_dir))  # atomic: fails if a lease appeared meanwhile
+            return True
+        except FileExistsError:
+            return False
+        finally:
+            os.unlink(tmp)
+
+    # -- holding it --------------------------------------------------------------------------
+    def beat(self) -> None:
+        """Renew the heartbeat, if the lease is still ours (else :meth:`check` raises)."""
+        current = read_lease(self.run_dir)
+        if current is None or current.token != self.token:
+            if self._lost is None:
+                who = current.describe() if current is not None else "nobody (its file is gone)"
+                self._lost = f"taken over by {who}"
+            return
+        os.replace(self._write_tmp(), _path(self.run_dir))
+
+    def start_heartbeat(self, interval: float | None = None) -> None:
+        """Renew the lease every ``interval`` seconds (default ``timeout / 8``) in a daemon
+        thread, until :meth:`release`."""
+        if self._thread is not None:
+            return
+        every = self.timeout / 8 if interval is None else interval
+
+        def loop() -> None:
+            while not self._stop.wait(every):
+                try:
+                    self.beat()
+                except OSError:  # storage away for a moment: the next beat tries again
+                    continue
+                if self._lost is not None:
+                    return
+
+        self._thread = threading.Thread(target=loop, name="smile-lease-heartbeat", daemon=True)
+        self._thread.start()
+
+    def check(self) -> None:
+        """Raise :class:`LeaseLost` if the lease is no longer this process's."""
+        if self._lost is None:
+            current = read_lease(self.run_dir)
+            if current is None or current.token != self.token:
+                who = current.describe() if current is not None else "nobody (its file is gone)"
+                self._lost = f"taken over by {who}"
+        if self._lost is not None:
+            raise LeaseLost(
+                f"run dir {self.run_dir}: this process's lease was {self._lost} (no heartbeat "
+                f"for over {self.timeout:.0f} s: paused, or its storage was away); it writes "
+                "nothing more"
+            )
+
+    def release(self) -> None:
+        """Stop the heartbeat and remove the lease file if it is still ours."""
+        self._stop.set()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout=5)
+        current = read_lease(self.run_dir)
+        if current is not None and current.token == self.token:
+            try:
+                os.unlink(_path(self.run_dir))
+            except FileNotFoundError:
+                pass
+
+    def handoff(self) -> dict[str, Any]:
+        """The environment a child process needs to take this lease up (see ``adopt``)."""
+        self._stop.set()
+        return {LEASE_TOKEN_ENV: self.token}
