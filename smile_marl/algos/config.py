@@ -22,10 +22,12 @@ from pathlib import Path
 from typing import Any
 
 __all__ = [
+    "COLLECTORS",
     "CONFIG_DIR",
     "LOGGERS",
     "MOVED_KEYS",
     "SEED_MAX",
+    "CollectorSettings",
     "TrainSettings",
     "check_known_keys",
     "derive",
@@ -41,6 +43,7 @@ __all__ = [
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "configs"
 
 LOGGERS = ("wandb", "tensorboard", "csv", "none")
+COLLECTORS = ("local", "ray")
 CRITICS = ("decentralized", "centralized")
 ACTIVATIONS = ("tanh", "relu", "elu")
 DEVICES = ("auto", "cpu", "cuda")
@@ -49,6 +52,18 @@ SEED_MAX = 2**31 - 1
 # Subtrees whose keys are checked elsewhere: the robot's arguments (by the env), the DoI
 # method's (by its config dataclass).
 FREE_KEYS = ("env.kwargs", "doi.kwargs")
+
+
+@dataclass(frozen=True)
+class CollectorSettings:
+    """Where an on-policy run collects (``collector=``): ``local`` (the trainer's process) or
+    ``ray`` (``workers`` Ray actors of ``cpus_per_worker`` CPUs on the Ray at ``address``, None:
+    a local Ray started for the run)."""
+
+    name: str = "local"
+    workers: int = 1
+    cpus_per_worker: int = 1
+    address: str | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -78,6 +93,7 @@ class RunSettings:
     resume: bool = False
     overwrite: bool = False
     progress: bool = True
+    collector: CollectorSettings = CollectorSettings()
 
     @property
     def on_policy(self) -> bool:
@@ -326,6 +342,34 @@ def moved_overrides(overrides: list[str] | tuple[str, ...]) -> list[str]:
     return out
 
 
+def _collector(cfg: Any, *, on_policy: bool, loss: str) -> CollectorSettings:
+    """``collector``: where collection runs (configs from before it: ``local``)."""
+    try:
+        node = _get(cfg, "collector")
+    except ValueError:
+        return CollectorSettings()
+    name = _choice(cfg, "collector.name", COLLECTORS)
+    if name == "local":
+        return CollectorSettings()
+    if not on_policy:
+        _fail("collector", f"local with algo.loss={loss} (it collects in its own loop; "
+              "collector=ray goes with ppo, a2c and reinforce)", name)  # fmt: skip
+    if importlib.util.find_spec("ray") is None:
+        raise ValueError(
+            "config collector: collector=ray needs Ray, which is not installed (pip install "
+            "'smile-marl[train,ray]'); or use collector=local"
+        )
+    address = node.get("address") if hasattr(node, "get") else None
+    if address is not None and (not isinstance(address, str) or not address):
+        _fail("collector.address", "null (a local Ray) or an address (auto, host:6379)", address)
+    return CollectorSettings(
+        name=name,
+        workers=_int(cfg, "collector.workers"),
+        cpus_per_worker=_int(cfg, "collector.cpus_per_worker"),
+        address=address,
+    )
+
+
 def derive(cfg: Any) -> RunSettings:
     """Validate the composed config (a DictConfig or nested dict) and derive dependent values:
     :class:`OnPolicySettings` where the rule's group is the on-policy one, else
@@ -390,8 +434,14 @@ def derive(cfg: Any) -> RunSettings:
         resume=_bool(cfg, "resume", default=False),
         overwrite=_bool(cfg, "overwrite", default=False),
         progress=_bool(cfg, "progress", default=True),
+        collector=_collector(cfg, on_policy=on_policy, loss=loss),
         **(_on_policy(cfg, total) if on_policy else {}),
     )
+    if on_policy and settings.collector.workers > 1:
+        workers = settings.collector.workers
+        if settings.num_envs % workers:  # type: ignore[attr-defined]
+            _fail("algo.num_envs", f"a multiple of collector.workers={workers}",
+                  settings.num_envs)  # type: ignore[attr-defined]  # fmt: skip
     # The coordination config is validated by its own dataclass, early: a bad doi.kwargs fails
     # here, before any env is built.
     env = smile_marl.make(env_id, **settings.env_kwargs)
@@ -429,15 +479,16 @@ def _leaves(d: Any, prefix: str = "") -> list[str]:
 
 def known_keys(loss: str | None = None) -> set[str]:
     """Every setting the config tree defines: config.yaml's top-level keys and the keys of every
-    option of the ``env``, ``doi``, ``algo`` and ``logger`` groups; with ``loss``, the ``algo``
-    keys of the options that train that rule only (``algo=cem`` has no ``algo.lr``), where the
-    tree has one (a plugin's rule brings its own group: then every option's)."""
+    option of the ``env``, ``doi``, ``algo``, ``logger`` and ``collector`` groups; with
+    ``loss``, the ``algo`` keys of the options that train that rule only (``algo=cem`` has no
+    ``algo.lr``), where the tree has one (a plugin's rule brings its own group: then every
+    option's)."""
     import yaml
 
     top = yaml.safe_load((CONFIG_DIR / "config.yaml").read_text())
     keys = {k for k in top if k not in ("defaults", "hydra")}
     algo: dict[str, tuple[set[str], list[str], Any]] = {}  # option: (keys, defaults, its loss)
-    for group in ("env", "doi", "algo", "logger"):
+    for group in ("env", "doi", "algo", "logger", "collector"):
         for path in sorted((CONFIG_DIR / group).glob("*.yaml")):
             text = path.read_text()
             data = yaml.safe_load(text) or {}

@@ -168,15 +168,35 @@ def run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
         torch.optim.Adam(predictor_params, lr=s.predictor_lr, fused=True) if has_predictor else None
     )
     collect_policy = mods.policy if device.type == "cpu" else copy.deepcopy(mods.policy).cpu()
-    collector = Collector(
-        env,
-        collect_policy,
-        frames_per_batch=s.frames_per_batch,
-        total_frames=-1,
-        device="cpu",
-        storing_device="cpu",
-        auto_register_policy_transforms=False,
-    )
+    on_ray = s.collector.name == "ray"
+    if on_ray:  # workers collect (smile_marl.algos.collectors); the trainer learns
+        from smile_marl.algos.collectors import RayCollection
+
+        start = opened.checkpoint["frames"] if opened.checkpoint is not None else 0
+        remote = RayCollection(s, env, collect_policy, start_frames=start)
+        collector_state: dict[str, Any] = {}
+    else:
+        collector = Collector(
+            env,
+            collect_policy,
+            frames_per_batch=s.frames_per_batch,
+            total_frames=-1,
+            device="cpu",
+            storing_device="cpu",
+            auto_register_policy_transforms=False,
+        )
+        collector_state = {
+            "collector": collector,
+            # after the collector, whose own reset touched the observation statistics
+            "transform": env.transform if env is not base else None,
+            "engine": StateHooks(base.engine.get_state, base.engine.set_state),
+            "carrier": StateHooks(
+                lambda: collector_carrier(collector).clone(),
+                lambda state: collector_carrier(collector).update(state),
+            ),
+        }
+    if on_ray:  # the observation statistics live in the trainer
+        collector_state = {"transform": env.transform if env is not base else None}
     scaler = RewardScaler(s.num_envs, s.gamma)
     perm_gen = torch.Generator().manual_seed(s.seed + 1)
     run = RunSkeleton(
@@ -188,14 +208,7 @@ def run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
             "loss": loss,
             "optim": optim,
             "pred_optim": pred_optim,
-            "collector": collector,
-            # after the collector, whose own reset touched the observation statistics
-            "transform": env.transform if env is not base else None,
-            "engine": StateHooks(base.engine.get_state, base.engine.set_state),
-            "carrier": StateHooks(
-                lambda: collector_carrier(collector).clone(),
-                lambda state: collector_carrier(collector).update(state),
-            ),
+            **collector_state,
             "scaler": scaler,
             "torch_rng": TorchRNG(),
             "perm_rng": TorchGenerator(perm_gen),
@@ -207,11 +220,11 @@ def run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
     if run.resumed and collect_policy is not mods.policy:
         collect_policy.load_state_dict(mods.policy.state_dict())
 
-    batches = iter(collector)
+    batches = None if on_ray else iter(collector)
     last_return: float | None = None
     for it in range(run.iteration, s.iterations):
         t0 = time.perf_counter()
-        batch = next(batches)  # [N, T]
+        batch = remote.next_batch() if on_ray else next(batches)  # [N, T]
         t_collect = time.perf_counter() - t0
         done = batch["next", "done"][..., 0]
         ended = batch["next", "episode_return"][..., 0][done]
@@ -291,7 +304,10 @@ def run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
             last_return=last_return,
             iterations=s.iterations,
         )
-    collector.shutdown()
+    if on_ray:
+        remote.close()
+    else:
+        collector.shutdown()
     return run.finish()
 
 

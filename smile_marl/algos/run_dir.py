@@ -71,7 +71,10 @@ RUN_FILES = (
 )
 REPLACED = "replaced"  # overwrite=true moves old files to <run_dir>/replaced/<date-time>/
 # Top-level settings a resume may change: they do not change what the run computes.
-NEUTRAL_KEYS = ("logger", "device", "threads", "progress", "run_dir", "resume", "overwrite")
+NEUTRAL_KEYS = (
+    "logger", "device", "threads", "progress", "run_dir", "resume", "overwrite",
+    "collector.address", "collector.cpus_per_worker",  # where the workers run, not what
+)  # fmt: skip
 
 
 @dataclass
@@ -342,7 +345,7 @@ _ABSENT = "(absent)"
 
 
 #: Keys added to the config after runs were made without them: absent means this value.
-ABSENT_MEANS: dict[str, Any] = {"plugins": []}
+ABSENT_MEANS: dict[str, Any] = {"plugins": [], "collector.name": "local"}
 
 
 def resume_changes(saved: dict[str, Any], new: dict[str, Any]) -> dict[str, tuple[Any, Any]]:
@@ -361,7 +364,7 @@ def resume_changes(saved: dict[str, Any], new: dict[str, Any]) -> dict[str, tupl
         a = {k: v for k, v in a.items() if not k.startswith("algo.") or k in b}
     changes: dict[str, tuple[Any, Any]] = {}
     for key in sorted(a.keys() | b.keys()):
-        if key.split(".")[0] in NEUTRAL_KEYS:
+        if key in NEUTRAL_KEYS or key.split(".")[0] in NEUTRAL_KEYS:
             continue
         old, now = a.get(key, _ABSENT), b.get(key, _ABSENT)
         if key in ABSENT_MEANS:  # a key added since: a saved run without it had its default

@@ -5,6 +5,7 @@ defaults:
   - algo: ppo             # collector, loss, optimiser, model (critic included), evaluation
   - doi: apodt            # none full physical attention podt apodt (after algo: apodt sets its critic)
   - logger: csv           # wandb tensorboard csv none (metrics.csv is always written)
+  - collector: local      # local | ray (collection on Ray workers: PPO, A2C, REINFORCE)
   - override hydra/job_logging: disabled    # no train.log in the working folder
   - override hydra/hydra_logging: disabled
   - _self_

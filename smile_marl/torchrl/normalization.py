@@ -70,6 +70,10 @@ class RunningNorm(Transform):
         v.copy_(m2 / total)
         c.copy_(total)
 
+    def update(self, i: int, x: torch.Tensor) -> None:
+        """Take the samples ``x`` of ``in_keys[i]`` into its statistics (also when frozen)."""
+        self._update(i, x)
+
     def normalize(self, i: int, x: torch.Tensor) -> torch.Tensor:
         """``x`` normalised by the statistics of ``in_keys[i]`` (no update), clipped."""
         m, v = getattr(self, f"mean_{i}"), getattr(self, f"var_{i}")
