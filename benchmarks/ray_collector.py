@@ -11,7 +11,12 @@ median seconds per batch, frames/s, the ratio to local, and the Ray overhead per
 minus local: the weight push, the batch's transfer, the reshape), all with 1 simulation thread
 per process.
 
-    python benchmarks/ray_collector.py [--rounds 3] [--batches 4] [key=value ...]
+``--per-worker``: each worker steps as many robots as the local side (``algo.num_envs`` and
+``algo.frames_per_batch`` times the workers), instead of the local side's robots split between
+the workers: with the batch split, each worker still takes ``frames_per_batch / num_envs`` steps
+per batch, and a step's cost is mostly per call, not per robot.
+
+    python benchmarks/ray_collector.py [--rounds 3] [--batches 4] [--per-worker] [key=value ...]
 """
 
 from __future__ import annotations
@@ -63,22 +68,31 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--batches", type=int, default=4)
+    ap.add_argument("--per-worker", action="store_true")
     ap.add_argument("overrides", nargs="*")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
+    base = _settings(args.overrides)
+
+    def ray_side(workers: int) -> list[str]:
+        scale = workers if args.per_worker else 1
+        return ["collector=ray", f"collector.workers={workers}",
+                f"algo.num_envs={base.num_envs * scale}",
+                f"algo.frames_per_batch={base.frames_per_batch * scale}"]  # fmt: skip
+
     sides = {
         "local": (_local, []),
-        "ray, 2 workers": (_ray, ["collector=ray", "collector.workers=2"]),
-        "ray, 1 worker": (_ray, ["collector=ray", "collector.workers=1"]),
+        "ray, 2 workers": (_ray, ray_side(2)),
+        "ray, 1 worker": (_ray, ray_side(1)),
     }
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     times: dict[str, list[float]] = {name: [] for name in sides}
-    frames = 0
+    frames: dict[str, int] = {}
     try:
         for _ in range(args.rounds):
             for name, (build, extra) in sides.items():
                 s = _settings([*args.overrides, *extra])
-                frames = s.frames_per_batch
+                frames[name] = s.frames_per_batch
                 collect, close = build(s)
                 try:
                     collect()  # warm-up: the workers start, the first batch
@@ -91,10 +105,11 @@ def main(argv: list[str] | None = None) -> None:
     finally:
         ray.shutdown()
     med = {name: statistics.median(t) for name, t in times.items()}
-    print(f"frames per batch {frames}; {args.rounds} rounds x {args.batches} batches per side")
+    fps = {name: frames[name] / t for name, t in med.items()}
+    print(f"{args.rounds} rounds x {args.batches} batches per side")
     for name, t in med.items():
-        print(f"  {name:15s} {t * 1000:8.1f} ms/batch  {frames / t:9,.0f} frames/s  "
-              f"{med['local'] / t:5.2f}x local")  # fmt: skip
+        print(f"  {name:15s} {frames[name]:6d} frames {t * 1000:8.1f} ms/batch  "
+              f"{fps[name]:9,.0f} frames/s  {fps[name] / fps['local']:5.2f}x local")  # fmt: skip
     overhead = (med["ray, 1 worker"] - med["local"]) * 1000
     print(f"  Ray overhead per batch (1 worker - local): {overhead:.1f} ms")
 
