@@ -4,6 +4,7 @@ clobbering, the jobs' logs beside them."""
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -64,3 +65,31 @@ def test_a_multirun_into_one_run_dir_clobbers_nothing(tmp_path) -> None:
     assert "already holds a run" in out.stderr
     saved = json.loads((tmp_path / "one" / "eval.json").read_text())
     assert saved["seed"] == 0  # the first job's run, untouched
+
+
+@pytest.mark.slow
+def test_hydras_ray_launcher_runs_each_job_in_its_sweep_subdir(tmp_path) -> None:
+    """hydra-ray-launcher 1.2.2 pins cloudpickle<3 (a downgrade of what torchrl and Ray
+    install) but runs with today's: installed without its dependencies, on PYTHONPATH only."""
+    pytest.importorskip("ray")
+    plugin = tmp_path / "plugin"
+    pip = subprocess.run(
+        [sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(plugin),
+         "hydra-ray-launcher==1.2.2"], capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert pip.returncode == 0, f"pip could not install hydra-ray-launcher: {pip.stderr[-2000:]}"
+    exe = Path(sys.executable).with_name("smile-train")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "smile_marl.algos.train"]
+    out = subprocess.run(
+        [*cmd, "-m", "hydra/launcher=ray", "+hydra.launcher.ray.init.num_cpus=2",
+         "+hydra.launcher.ray.init.include_dashboard=false", "seed=3,4", *TINY],
+        capture_output=True, text=True, cwd=tmp_path, timeout=600,
+        env={**os.environ, "PYTHONPATH": str(plugin)},
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr[-3000:]
+    sweep = _sweep(tmp_path)
+    for job, seed in (("0", 3), ("1", 4)):
+        assert json.loads((sweep / job / "eval.json").read_text())["seed"] == seed
+    # each job's output reaches the sweep's own stdout, prefixed by its Ray worker
+    said = out.stdout + out.stderr
+    assert said.count("final evaluation return") == 2 and "_run_job pid=" in said
