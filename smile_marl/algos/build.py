@@ -81,7 +81,7 @@ def build_modules(s: TrainSettings, env: Any) -> Any:
         global_dim=base.layout.global_dim if joints else 0,
         state_dim=base.layout.state_dim,
         action_dim=base.agent_action_dim,
-        adjacency=torch.as_tensor(base.decomposition.adjacency),
+        adjacency=torch.as_tensor(base.agent_adjacency),
         s=s,
         group=base.group,
     )

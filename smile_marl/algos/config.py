@@ -342,6 +342,20 @@ def moved_overrides(overrides: list[str] | tuple[str, ...]) -> list[str]:
     return out
 
 
+def _partition(cfg: Any, view: str) -> Any:
+    """``env.partition``: ``joints`` (also for configs from before it), a MaMuJoCo name, or a
+    list of groups of joint names (checked by the env)."""
+    try:
+        value = _plain(_get(cfg, "env.partition"))
+    except ValueError:
+        return "joints"
+    if value is None:
+        return "joints"
+    if view == "robot" and value != "joints":
+        _fail("env.partition", "joints with env.view=robot (one agent for the whole robot)", value)
+    return value
+
+
 def _collector(cfg: Any, *, on_policy: bool, loss: str) -> CollectorSettings:
     """``collector``: where collection runs (configs from before it: ``local``)."""
     try:
@@ -413,11 +427,15 @@ def derive(cfg: Any) -> RunSettings:
     loss = _loss(cfg)
     threads = _threads(cfg)
     on_policy = "frames_per_batch" in _get(cfg, "algo")
+    env_kwargs = dict(_plain(_get(cfg, "env.kwargs")) or {})
+    partition = _partition(cfg, view)
+    if partition != "joints":  # the robot's argument (absent for "joints": as before it was)
+        env_kwargs["partition"] = partition
     settings = (OnPolicySettings if on_policy else RunSettings)(
         env_name=str(_get(cfg, "env.name")),
         env_id=env_id,
         view=view,
-        env_kwargs=dict(_plain(_get(cfg, "env.kwargs")) or {}),
+        env_kwargs=env_kwargs,
         loss=loss,
         threads=threads,
         max_cycles=_int(cfg, "env.max_cycles"),
@@ -444,15 +462,20 @@ def derive(cfg: Any) -> RunSettings:
                   settings.num_envs)  # type: ignore[attr-defined]  # fmt: skip
     # The coordination config is validated by its own dataclass, early: a bad doi.kwargs fails
     # here, before any env is built.
-    env = smile_marl.make(env_id, **settings.env_kwargs)
+    try:
+        env = smile_marl.make(env_id, **settings.env_kwargs)
+    except ValueError as err:  # a partition that names no joint of this robot, ...
+        text = str(err)
+        where = "env." if text.startswith("partition") else "env: "
+        raise ValueError(f"config {where}{text}") from None
     n_agents = len(env.possible_agents)
     try:
         kwargs = coordination.env_kwargs(
             method,
             settings.doi_kwargs,
             n_agents=n_agents,
-            action_dim=1 if view == "joints" else n_agents,
-            adjacency=env.decomposition.adjacency,
+            action_dim=env.action_width if view == "joints" else n_agents,
+            adjacency=env.agent_adjacency,
         )
         coordination.make(
             method,

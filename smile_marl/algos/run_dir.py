@@ -345,7 +345,9 @@ _ABSENT = "(absent)"
 
 
 #: Keys added to the config after runs were made without them: absent means this value.
-ABSENT_MEANS: dict[str, Any] = {"plugins": [], "collector.name": "local"}
+ABSENT_MEANS: dict[str, Any] = {
+    "plugins": [], "collector.name": "local", "env.partition": "joints",
+}  # fmt: skip
 
 
 def resume_changes(saved: dict[str, Any], new: dict[str, Any]) -> dict[str, tuple[Any, Any]]:

@@ -139,6 +139,10 @@ class BatchedJointsEnv:
         self.layout, self.decomposition = t.layout, t.decomposition
         self.agents: list[str] = list(t.possible_agents)
         self.num_envs, self.n_agents = int(num_envs), len(self.agents)
+        self.partition = t.partition  # None: one agent per joint
+        self.agent_adjacency = t.agent_adjacency
+        #: every agent's action width (1, or a partition's largest group)
+        self.action_width = t.action_width
         self.max_cycles = max_cycles
         self.reward_terms = reward_terms
         planar = self.robot.position_dims == 1
@@ -242,17 +246,18 @@ class BatchedJointsEnv:
 
     # -- step ------------------------------------------------------------------------------------
     def check_action(self, action: Any) -> np.ndarray:
-        """``[N, n]`` or ``[N, n, 1]`` finite numbers → ``[N, n]`` float array, or a ValueError
-        naming the expected shape or the first offending sub-env and agent."""
+        """``[N, n, A]`` or ``[N, n * A]`` finite numbers (``A``: :attr:`action_width`, 1 but
+        for a partition) → the ``[N, nu]`` float controls, or a ValueError naming the expected
+        shape or the first offending sub-env and agent."""
         arr = np.asarray(action)
-        n, N = self.n_agents, self.num_envs
-        if arr.shape == (N, n, 1):
-            arr = arr[..., 0]
-        if arr.shape != (N, n):
-            raise ValueError(
-                f"action must have shape ({N}, {n}, 1) or ({N}, {n}) "
-                f"(num_envs, agents[, 1]), got {arr.shape}"
-            )
+        n, N, A = self.n_agents, self.num_envs, self.action_width
+        if arr.shape == (N, n, A):
+            arr = arr.reshape(N, n * A)
+        if arr.shape != (N, n * A):
+            expected = f"({N}, {n}, 1) or ({N}, {n}) (num_envs, agents[, 1])" if A == 1 else (
+                f"({N}, {n}, {A}) or ({N}, {n * A}) (num_envs, agents, action width)"
+            )  # fmt: skip
+            raise ValueError(f"action must have shape {expected}, got {arr.shape}")
         if arr.dtype.kind not in "fiu":
             raise ValueError(f"action must be a float array, got dtype {arr.dtype}")
         if arr.dtype.kind != "f":
@@ -262,9 +267,11 @@ class BatchedJointsEnv:
             if bad.any():  # (a sum of huge finite values can overflow: that is no error)
                 k, i = (int(v) for v in np.argwhere(bad)[0])
                 raise ValueError(
-                    f"non-finite action in sub-env {k}, agent {self.agents[i]!r} "
+                    f"non-finite action in sub-env {k}, agent {self.agents[i // A]!r} "
                     f"({int(bad.sum())} non-finite value(s) in all); nothing was stepped"
                 )
+        if self.partition is not None:  # the agents' entries → the actuators' controls
+            arr = arr.take(self.partition.action_index, axis=1)  # C order, as the PZ env sums
         return arr
 
     def step(self, action: Any) -> BatchStep:

@@ -331,8 +331,8 @@ class ObservationLayout:
         global_dim: ``G``, the width of ``s_g``.
         local_index: ``[n, L]`` indices of each agent's ``s_i`` in the state vector.
         global_index: ``[G]`` indices of ``s_g`` in the state vector.
-        obs_index: ``[n, L + G]``; agent ``i``'s observation is ``state[obs_index[i]]`` (with
-            ``obs_k > 0``, of the state with a 0 appended: index ``S`` is padding).
+        obs_index: ``[n, L + G]``; agent ``i``'s observation is ``state[obs_index[i]]`` (where
+            :attr:`pad_mask` has padding, of the state with a 0 appended: index ``S``).
         local_slice, global_slice: where ``s_i`` and ``s_g`` sit in an agent's observation.
         state_labels: a readable name per state element, e.g. ``"qvel:bthigh"``.
         obs_k: the observation depth (MaMuJoCo's ``agent_obsk``): ``s_i`` also holds the local
@@ -340,7 +340,11 @@ class ObservationLayout:
             nearest first (then by agent index); ``0``: its own only.
         neighbours: ``[n]`` tuples, the agents whose local states ``s_i`` holds after ``i``'s own.
         pad_mask: ``[n, L]`` bool, True where ``s_i`` is padding (0): agents with fewer
-            neighbours are padded at the end to the widest ``s_i``, so all widths are equal.
+            neighbours (or, with a ``partition``, fewer joints) are padded at the end to the
+            widest ``s_i``, so all widths are equal.
+        partition: an :class:`~smile_marl.envs.partitions.AgentPartition`: one agent per group
+            of joints, ``s_i`` its joints' local states in the group's order (``n`` = groups);
+            None: one agent per joint.
     """
 
     def __init__(
@@ -350,6 +354,7 @@ class ObservationLayout:
         segments: Sequence[Segment],
         *,
         obs_k: int = 0,
+        partition: Any = None,
     ) -> None:
         if isinstance(obs_k, bool) or not isinstance(obs_k, (int, np.integer)) or obs_k < 0:
             raise ValueError(f"obs_k must be an int >= 0, got {obs_k!r}")
@@ -368,13 +373,18 @@ class ObservationLayout:
             raise ValueError(f"agents would observe local states of different widths: {widths}")
         self.state_labels: tuple[str, ...] = tuple(labels)
         self.state_dim = len(labels)
-        self.neighbours = tuple(_within(dec.adjacency, i, self.obs_k) for i in range(n))
+        adjacency = dec.adjacency
+        if partition is not None:  # an agent per group: its joints' local states, in order
+            local = [[k for j in group for k in local[j]] for group in partition.groups]
+            adjacency, n = partition.adjacency, partition.n_agents
+        self.neighbours = tuple(_within(adjacency, i, self.obs_k) for i in range(n))
         if self.obs_k > 0:  # each agent's own elements, then its neighbours', nearest first
             local = [local[i] + [k for j in self.neighbours[i] for k in local[j]] for i in range(n)]
-            width = max(len(idx) for idx in local)
-            local = [idx + [self.state_dim] * (width - len(idx)) for idx in local]
+        width = max(len(idx) for idx in local)
+        local = [idx + [self.state_dim] * (width - len(idx)) for idx in local]
         self.local_index = np.asarray(local, dtype=np.int64).reshape(n, -1)
         self.pad_mask = self.local_index == self.state_dim
+        self.padded = bool(self.pad_mask.any())
         self.global_index = np.asarray([k for k, o in enumerate(owners) if not o], dtype=np.int64)
         self.local_dim = int(self.local_index.shape[1])
         self.global_dim = len(self.global_index)
@@ -402,7 +412,7 @@ class ObservationLayout:
 
     def agent_observations(self, state: np.ndarray) -> np.ndarray:
         """``[..., S]`` state → ``[..., n, L + G]`` float32 agent observations."""
-        if self.obs_k > 0:  # index S is the padding's 0
+        if self.padded:  # index S is the padding's 0
             state = np.concatenate([state, np.zeros((*state.shape[:-1], 1))], axis=-1)
         return state[..., self.obs_index].astype(np.float32, copy=False)
 

@@ -19,6 +19,7 @@ from gymnasium.utils import EzPickle, seeding
 from pettingzoo import ParallelEnv
 
 from smile_marl.envs.decomposition import Decomposition, ObservationLayout
+from smile_marl.envs.partitions import AgentPartition, resolve_partition
 from smile_marl.envs.robots import Robot
 
 __all__ = ["JointsEnv"]
@@ -46,6 +47,12 @@ class JointsEnv(ParallelEnv, EzPickle):
             ``s_i`` also holds the local states of the agents within ``obs_k`` hops in
             ``decomposition.adjacency``, zero-padded to equal widths
             (:class:`~smile_marl.envs.decomposition.ObservationLayout`).
+        partition: ``"joints"`` (default: one agent per actuated joint, ``joint_<i>``), a name of
+            MaMuJoCo's factorizations for this robot (``"2x3"``, ...), or a list of groups of
+            actuator or joint names: one agent per group (``agent_<g>``), acting on its
+            group's actuators in order with an action of the largest group's width (the
+            entries past a smaller group are padding, ignored: ``partition.pad_mask``), and
+            observing its joints' local states (:mod:`smile_marl.envs.partitions`).
         per_agent_ctrl_cost: if True, agent ``i``'s reward is the team reward with the control
             cost replaced by its own, ``-ctrl_cost_weight * a_i**2`` (deviates from
             Gymnasium; off by default).
@@ -73,6 +80,7 @@ class JointsEnv(ParallelEnv, EzPickle):
         per_agent_ctrl_cost: bool = False,
         state_dtype: str = "float64",
         obs_k: int = 0,
+        partition: Any = "joints",
         **robot_kwargs: Any,
     ) -> None:
         EzPickle.__init__(
@@ -88,6 +96,7 @@ class JointsEnv(ParallelEnv, EzPickle):
             per_agent_ctrl_cost=per_agent_ctrl_cost,
             state_dtype=state_dtype,
             obs_k=obs_k,
+            partition=partition,
             **robot_kwargs,
         )
         if state_dtype not in ("float64", "float32"):
@@ -108,14 +117,31 @@ class JointsEnv(ParallelEnv, EzPickle):
         self.init_qvel = self.data.qvel.ravel().copy()
 
         self.decomposition = Decomposition.from_model(self.model)
+        env_id = getattr(type(self), "env_id", "")
+        groups = resolve_partition(self.decomposition, partition, env_id=env_id)
+        #: the agents' groups of actuators (None: ``partition="joints"``, one agent per joint)
+        self.partition: AgentPartition | None = (
+            None if isinstance(partition, str) and partition == "joints"
+            else AgentPartition.build(self.decomposition, groups)
+        )  # fmt: skip
         self.layout = ObservationLayout(
-            self.model, self.decomposition, self.robot.segments(self.model), obs_k=obs_k
-        )
-        self.possible_agents: list[str] = list(self.decomposition.agents)
+            self.model, self.decomposition, self.robot.segments(self.model), obs_k=obs_k,
+            partition=self.partition,
+        )  # fmt: skip
+        p = self.partition
+        self.possible_agents: list[str] = (
+            list(self.decomposition.agents) if p is None
+            else [f"agent_{g}" for g in range(p.n_agents)]
+        )  # fmt: skip
+        #: ``[n, n]`` bool: which agents' joints are kinematically adjacent
+        self.agent_adjacency = self.decomposition.adjacency if p is None else p.adjacency
         self.agents: list[str] = []
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
         self._n_agents = len(self.possible_agents)
-        self._action_batch_shape = (self._n_agents, 1)
+        #: every agent's action width (1, or a partition's largest group)
+        self.action_width = 1 if p is None else p.width
+        self._action_batch_shape = (self._n_agents, self.action_width)
+        self._action_index = None if p is None else p.action_index
         self._all_true = dict.fromkeys(self.possible_agents, True)
         self._all_false = dict.fromkeys(self.possible_agents, False)
         self.max_cycles = max_cycles
@@ -126,10 +152,19 @@ class JointsEnv(ParallelEnv, EzPickle):
         lo, hi = self.decomposition.ctrl_range.T
         self._ctrl_lo, self._ctrl_hi = lo, hi
         self._ctrl_lo32, self._ctrl_hi32 = lo.astype(np.float32), hi.astype(np.float32)
-        self._action_spaces = {
-            a: gymnasium.spaces.Box(np.float32(lo[i]), np.float32(hi[i]), (1,), np.float32)
-            for i, a in enumerate(self.possible_agents)
-        }
+        if p is None:
+            self._action_spaces = {
+                a: gymnasium.spaces.Box(np.float32(lo[i]), np.float32(hi[i]), (1,), np.float32)
+                for i, a in enumerate(self.possible_agents)
+            }
+        else:  # entries past an agent's group are padding, ignored (p.pad_mask)
+            self._action_spaces = {
+                a: gymnasium.spaces.Box(
+                    p.ctrl_low[g].astype(np.float32), p.ctrl_high[g].astype(np.float32),
+                    (p.width,), np.float32,
+                )
+                for g, a in enumerate(self.possible_agents)
+            }  # fmt: skip
         # Spaces of different agents must be distinct objects so each can be seeded on its own.
         self._observation_spaces = {
             a: gymnasium.spaces.Box(-np.inf, np.inf, (self.layout.obs_dim,), np.float32)
@@ -144,8 +179,13 @@ class JointsEnv(ParallelEnv, EzPickle):
             "name": getattr(type(self), "env_id", type(self).__name__),
             "render_fps": int(np.round(1.0 / self.dt)),
             "observation_layout": self.layout.as_dict(),
-            "adjacency": self.decomposition.adjacency.copy(),
-            "joint_names": dict(zip(self.possible_agents, self.decomposition.joint_names)),
+            "adjacency": self.agent_adjacency.copy(),
+            "joint_names": dict(zip(self.possible_agents, self.decomposition.joint_names))
+            if p is None
+            else {
+                a: tuple(self.decomposition.joint_names[j] for j in p.groups[g])
+                for g, a in enumerate(self.possible_agents)
+            },
         }
         self._rng, self._seed = seeding.np_random()
         self._steps = 0
@@ -233,6 +273,8 @@ class JointsEnv(ParallelEnv, EzPickle):
                 "(every agent terminated or truncated); call reset() first"
             )
         action = self._validated_action(actions)
+        if self._action_index is not None:  # the agents' entries → the actuators' controls
+            action = action[self._action_index]
         if self.max_cycles is not self._checked_max_cycles:  # parallel_api_test assigns it
             self._check_max_cycles(self.max_cycles)
             self._checked_max_cycles = self.max_cycles
@@ -296,7 +338,7 @@ class JointsEnv(ParallelEnv, EzPickle):
 
     # -- helpers ---------------------------------------------------------------------------------
     def _observations(self, state: np.ndarray) -> dict[str, np.ndarray]:
-        if self.layout.obs_k > 0:
+        if self.layout.padded:
             obs = self.layout.agent_observations(state)
         else:  # the common case, as it always was
             obs = state.astype(np.float32).take(self.layout.obs_index)
@@ -314,6 +356,8 @@ class JointsEnv(ParallelEnv, EzPickle):
             return {a: copy() for a in self.possible_agents}
         w = self.robot.params["ctrl_cost_weight"]
         own = np.zeros(len(self.possible_agents)) if action is None else -w * np.square(action)
+        if action is not None and self.partition is not None:  # an agent's: its group's
+            own = np.array([own[list(g)].sum() for g in self.partition.groups])
         return {
             a: {**info, "reward_ctrl_agent": float(own[i])}
             for i, a in enumerate(self.possible_agents)
@@ -325,7 +369,7 @@ class JointsEnv(ParallelEnv, EzPickle):
             if len(actions) == self._n_agents:
                 arr = np.array([actions[a] for a in self.possible_agents])
                 if arr.shape == self._action_batch_shape and arr.dtype.kind == "f":
-                    flat = arr.reshape(self._n_agents)
+                    flat = arr.reshape(-1)
                     # NaN and Inf propagate through the sum; an overflow of huge finite values
                     # only sends a valid action to the slow path, which accepts it.
                     if math.isfinite(sum(flat.tolist())):
@@ -341,7 +385,7 @@ class JointsEnv(ParallelEnv, EzPickle):
         # Valid but not float arrays (lists, ints, float scalars in (1,)-lists): convert.
         return np.array(
             [np.asarray(actions[a], dtype=np.float64) for a in self.possible_agents]
-        ).reshape(self._n_agents)
+        ).reshape(-1)
 
     def _diagnose(self, actions: Any) -> str | None:
         if not isinstance(actions, Mapping):
@@ -363,9 +407,9 @@ class JointsEnv(ParallelEnv, EzPickle):
                 return f"action for agent {a!r} is not an array: {err}"
             if v.dtype.kind not in "biuf":  # bools convert to 0/1, as numpy converts them
                 return f"action for agent {a!r} must be numeric like {space}, got dtype {v.dtype}"
-            if v.shape != (1,):
+            if v.shape != space.shape:
                 return (
-                    f"action for agent {a!r} must have shape (1,) as in {space}, "
+                    f"action for agent {a!r} must have shape {space.shape} as in {space}, "
                     f"got shape {v.shape}"
                 )
             if not np.isfinite(v).all():

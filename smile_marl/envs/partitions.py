@@ -34,9 +34,12 @@ Humanoid        ``9|8``     abdomen and arms (9), legs (8)
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["NAMED_PARTITIONS", "resolve_partition"]
+import numpy as np
+
+__all__ = ["NAMED_PARTITIONS", "AgentPartition", "resolve_partition"]
 
 _W = ("thigh_joint", "leg_joint", "foot_joint")
 _WL = ("thigh_left_joint", "leg_left_joint", "foot_left_joint")
@@ -129,3 +132,48 @@ def resolve_partition(
             "one agent's"
         )
     return tuple(agents)
+
+
+@dataclass(frozen=True)
+class AgentPartition:
+    """The agents of a partition and how their actions reach the actuators.
+
+    Attributes:
+        groups: ``[m]`` tuples of actuator indices, one per agent, in its action order.
+        width: ``A``, every agent's action width (the largest group's size).
+        action_index: ``[nu]``: actuator ``j``'s control is ``action.reshape(m * A)[index[j]]``.
+        pad_mask: ``[m, A]`` bool, True at the action entries no actuator reads (agents of
+            smaller groups, padded at the end; the env ignores them).
+        ctrl_low, ctrl_high: ``[m, A]`` each entry's actuator control range (padding: -1, 1).
+        adjacency: ``[m, m]`` bool: agents whose groups hold kinematically adjacent joints.
+    """
+
+    groups: tuple[tuple[int, ...], ...]
+    width: int
+    action_index: np.ndarray
+    pad_mask: np.ndarray
+    ctrl_low: np.ndarray
+    ctrl_high: np.ndarray
+    adjacency: np.ndarray
+
+    @property
+    def n_agents(self) -> int:
+        return len(self.groups)
+
+    @classmethod
+    def build(cls, decomposition: Any, groups: tuple[tuple[int, ...], ...]) -> AgentPartition:
+        m, width = len(groups), max(len(g) for g in groups)
+        index = np.zeros(decomposition.n_agents, dtype=np.int64)
+        pad = np.ones((m, width), dtype=bool)
+        lo, hi = -np.ones((m, width)), np.ones((m, width))
+        for g, group in enumerate(groups):
+            for k, j in enumerate(group):
+                index[j] = g * width + k
+                pad[g, k] = False
+                lo[g, k], hi[g, k] = decomposition.ctrl_range[j]
+        adj = decomposition.adjacency
+        adjacency = np.array(
+            [[a != b and bool(adj[np.ix_(ga, gb)].any()) for b, gb in enumerate(groups)]
+             for a, ga in enumerate(groups)], dtype=bool,
+        )  # fmt: skip
+        return cls(groups, width, index, pad, lo, hi, adjacency)

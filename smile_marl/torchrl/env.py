@@ -101,6 +101,10 @@ class JointsTorchRLEnv(EnvBase):
     ) -> None:
         if view not in VIEWS:
             raise ValueError(f"view must be one of {list(VIEWS)}, got {view!r}")
+        if view == "robot" and robot_kwargs.get("partition", "joints") != "joints":
+            raise ValueError(
+                "partition goes with view='joints' (view='robot' is one agent for the whole robot)"
+            )
         # what rebuilds this env in another process (__reduce__): the constructor's arguments
         self._init_kwargs = dict(
             num_envs=num_envs, seed=seed, device=device, nthread=nthread,
@@ -122,12 +126,13 @@ class JointsTorchRLEnv(EnvBase):
         self.view = view
         self._seed_value = seed
         e = self.engine
-        nu = len(e.agents)
-        self.group = VIEWS[view]
+        nu = len(e.decomposition.agents)
+        # a partition's agents are agent_<g>: TorchRL's PettingZooWrapper names their group so
+        self.group = "agent" if e.partition is not None else VIEWS[view]
         self.agent_names = list(e.agents) if view == "joints" else ["robot_0"]
         self.group_map = {self.group: list(self.agent_names)}
         self._n = len(self.agent_names)
-        self._act_dim = 1 if view == "joints" else nu
+        self._act_dim = e.action_width if view == "joints" else nu
         self._obs_dim = e.layout.obs_dim if view == "joints" else e.layout.state_dim
         #: agents in the group, each agent's observation and action widths
         self.n_group_agents, self.agent_obs_dim, self.agent_action_dim = (
@@ -140,6 +145,8 @@ class JointsTorchRLEnv(EnvBase):
         self._group_batch = torch.Size([num_envs, self._n])
         self.layout = e.layout
         self.decomposition = e.decomposition
+        #: ``[n, n]`` bool: which agents' joints are adjacent (the joints' own, but for a partition)
+        self.agent_adjacency = e.agent_adjacency
 
     # -- pickling ------------------------------------------------------------------------------
     def __reduce__(self) -> tuple[Any, ...]:
@@ -154,8 +161,11 @@ class JointsTorchRLEnv(EnvBase):
     def _make_specs(self) -> None:
         e, dev, G = self.engine, self.device, self.group
         N, n, d, S, a = e.num_envs, self._n, self._obs_dim, e.layout.state_dim, self._act_dim
-        lo = torch.as_tensor(e.ctrl_low, dtype=torch.float32).reshape(n, a).expand(N, n, a)
-        hi = torch.as_tensor(e.ctrl_high, dtype=torch.float32).reshape(n, a).expand(N, n, a)
+        low, high = (e.ctrl_low, e.ctrl_high) if e.partition is None else (
+            e.partition.ctrl_low, e.partition.ctrl_high
+        )  # fmt: skip
+        lo = torch.as_tensor(low, dtype=torch.float32).reshape(n, a).expand(N, n, a)
+        hi = torch.as_tensor(high, dtype=torch.float32).reshape(n, a).expand(N, n, a)
 
         def flag(*shape: int) -> Categorical:
             return Categorical(n=2, shape=torch.Size(shape), dtype=torch.bool, device=dev)

@@ -363,3 +363,24 @@ def test_smile_train_with_an_observation_depth(tiny_cfg, tmp_path) -> None:
     assert summary["frames"] == 1536
     rows = _rows(tmp_path / "run")
     assert all(math.isfinite(float(r["doi/alignment_loss"])) for r in rows)
+
+
+@pytest.mark.parametrize(
+    ("env", "partition", "doi", "width"),
+    [("halfcheetah", "2x3", "apodt", 3),
+     ("hopper", "[[thigh_joint,foot_joint],[leg_joint]]", "podt", 2)],
+)  # fmt: skip
+def test_a_partitioned_robot_trains_with_its_groups_as_agents(
+    env, partition, doi, width, tiny_cfg, tmp_path
+) -> None:
+    out = train.run(tiny_cfg(f"env={env}", f"env.partition={partition}", f"doi={doi}",
+                             "total_frames=1024"))  # fmt: skip
+    assert out["frames"] == 1024 and math.isfinite(out["mean"])
+    run_dir = tmp_path / "run"
+    ck = load_checkpoint(run_dir / "checkpoint.pt")
+    shapes = [tuple(v.shape) for k, v in ck["policy"].items() if k.endswith("log_std")]
+    assert shapes == [(2, width)]  # two agents, each acting on its group's actuators
+    saved = (run_dir / "config.yaml").read_text()
+    assert "partition:" in saved
+    rows = list(csv.DictReader(open(run_dir / "metrics.csv")))
+    assert rows and all(r["doi/row_entropy"] for r in rows)  # a 2-agent graph, learned

@@ -14,6 +14,7 @@ import sys
 import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import smile_marl
@@ -106,3 +107,110 @@ def test_bad_partitions_are_one_clear_error(partition, needle) -> None:
     with pytest.raises(ValueError) as err:
         resolve_partition(_dec("HalfCheetah"), partition, env_id=IDS["HalfCheetah"])
     assert needle in str(err.value)
+
+
+# -- the envs with a partition --------------------------------------------------------------------
+CHEETAH = "smile/HalfCheetahJoints-v0"
+
+
+@pytest.mark.parametrize(
+    ("env_id", "partition"),
+    [(CHEETAH, "2x3"), ("smile/Walker2dJoints-v0", "2x3"), ("smile/AntJoints-v0", "4x2"),
+     ("smile/HumanoidJoints-v0", "9|8"), ("smile/HopperJoints-v0", [["thigh_joint", "foot_joint"],
+                                                                   ["leg_joint"]])],
+)  # fmt: skip
+def test_a_partitioned_env_passes_pettingzoos_tests(env_id, partition) -> None:
+    from pettingzoo.test import parallel_api_test, parallel_seed_test
+
+    env = smile_marl.make(env_id, partition=partition)
+    groups = env.partition.groups
+    assert env.possible_agents == [f"agent_{g}" for g in range(len(groups))]
+    width = max(len(g) for g in groups)
+    assert {env.action_space(a).shape for a in env.possible_agents} == {(width,)}
+    assert len({env.observation_space(a).shape for a in env.possible_agents}) == 1
+    parallel_api_test(env, num_cycles=50)
+    parallel_seed_test(lambda: smile_marl.make(env_id, partition=partition))
+
+
+def test_an_agent_drives_its_groups_actuators_in_order_and_observes_their_joints() -> None:
+    env = smile_marl.make(CHEETAH, partition=[["ffoot", "fshin", "fthigh"],
+                                              ["bthigh", "bshin", "bfoot"]])  # fmt: skip
+    env.reset(seed=0)
+    env.step({"agent_0": np.array([0.1, 0.2, 0.3], np.float32),
+              "agent_1": np.array([-0.1, -0.2, -0.3], np.float32)})  # fmt: skip
+    np.testing.assert_allclose(env.data.ctrl, [-0.1, -0.2, -0.3, 0.3, 0.2, 0.1], rtol=1e-6)
+    labels = env.layout.observation_labels(0)[: env.layout.local_dim]
+    assert labels == ("qpos:ffoot", "qvel:ffoot", "qpos:fshin", "qvel:fshin", "qpos:fthigh",
+                      "qvel:fthigh")  # fmt: skip
+    assert env.metadata["joint_names"]["agent_1"] == ("bthigh", "bshin", "bfoot")
+    assert env.agent_adjacency.tolist() == [[False, True], [True, False]]  # thighs via the torso
+
+
+def test_smaller_groups_are_padded_and_say_where() -> None:
+    env = smile_marl.make("smile/HopperJoints-v0", partition=[["thigh_joint", "foot_joint"],
+                                                            ["leg_joint"]])  # fmt: skip
+    p, lay = env.partition, env.layout
+    assert p.width == 2 and p.pad_mask.tolist() == [[False, False], [False, True]]
+    assert lay.pad_mask.sum(1).tolist() == [0, 2]  # leg: one joint's qpos, qvel; then padding
+    obs, _ = env.reset(seed=0)
+    assert (obs["agent_1"][: lay.local_dim][lay.pad_mask[1]] == 0).all()
+    env.step(
+        {"agent_0": np.array([0.5, -0.5], np.float32), "agent_1": np.array([0.25, 0.9], np.float32)}
+    )  # the padding entry is ignored
+    np.testing.assert_allclose(env.data.ctrl, [0.5, 0.25, -0.5])
+    with pytest.raises(ValueError, match=r"action for agent 'agent_1' must have shape \(2,\)"):
+        env.step({"agent_0": np.zeros(2, np.float32), "agent_1": np.zeros(1, np.float32)})
+
+
+def test_6x1_is_the_joints_env_under_other_names() -> None:
+    a, b = smile_marl.make(CHEETAH), smile_marl.make(CHEETAH, partition="6x1")
+    oa, _ = a.reset(seed=3)
+    ob, _ = b.reset(seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(40):
+        act = rng.uniform(-1, 1, 6).astype(np.float32)
+        oa, ra, *_ = a.step({f"joint_{i}": act[i : i + 1] for i in range(6)})
+        ob, rb, *_ = b.step({f"agent_{i}": act[i : i + 1] for i in range(6)})
+        assert all(np.array_equal(oa[f"joint_{i}"], ob[f"agent_{i}"]) for i in range(6))
+        assert ra["joint_0"] == rb["agent_0"]
+
+
+def test_the_batched_env_follows_the_pettingzoo_env_per_sub_env() -> None:
+    from smile_marl.envs.batched import BatchedJointsEnv
+
+    b = BatchedJointsEnv("smile/AntJoints-v0", num_envs=3, seed=5, partition="2x4")
+    envs = [smile_marl.make("smile/AntJoints-v0", partition="2x4") for _ in range(3)]
+    obs = b.reset()
+    first = [e.reset(seed=5 + k)[0] for k, e in enumerate(envs)]
+    for k in range(3):
+        np.testing.assert_array_equal(obs[k], np.stack([first[k][a] for a in envs[k].agents]))
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        act = rng.uniform(-1, 1, (3, 2, 4)).astype(np.float32)
+        out = b.step(act)
+        for k, e in enumerate(envs):
+            o, r, term, _, _ = e.step({a: act[k, g] for g, a in enumerate(e.possible_agents)})
+            np.testing.assert_array_equal(out.observation[k], np.stack([o[a] for a in o]))
+            assert out.reward[k] == r["agent_0"] and out.terminated[k] == term["agent_0"]
+        if out.terminated.any() or out.truncated.any():
+            break
+    with pytest.raises(ValueError, match=r"action must have shape \(3, 2, 4\) or \(3, 8\)"):
+        b.step(np.zeros((3, 8, 1), np.float32))
+
+
+@pytest.mark.torchrl
+def test_torchrl_groups_the_agents_with_no_configuration() -> None:
+    pytest.importorskip("torchrl")
+    from torchrl.envs import PettingZooWrapper
+    from torchrl.envs.utils import check_env_specs
+
+    env = smile_marl.make_torchrl_env("smile/Walker2dJoints-v0", num_envs=4, seed=0,
+                                      partition="2x3")  # fmt: skip
+    check_env_specs(env)
+    assert env.group == "agent" and env.full_action_spec["agent", "action"].shape == (4, 2, 3)
+    wrapped = PettingZooWrapper(env=smile_marl.make("smile/Walker2dJoints-v0", partition="2x3"),
+                                use_mask=False)  # fmt: skip
+    assert wrapped.group_map == {"agent": ["agent_0", "agent_1"]}
+    check_env_specs(wrapped)
+    with pytest.raises(ValueError, match="partition goes with view='joints'"):
+        smile_marl.make_torchrl_env(CHEETAH, view="robot", partition="2x3")

@@ -4,4 +4,5 @@ id: smile/HopperJoints-v0
 gamma: 0.99               # discount (Swimmer needs ~0.9999)
 max_cycles: 1000
 view: joints              # joints: one agent per joint; robot: one agent for the whole robot (with doi=none: single-agent PPO)
+partition: joints          # joints: one agent per joint; a MaMuJoCo name (2x3, ...) or [[joint, ...], ...]: one agent per group (view=joints)
 kwargs: {}                 # the robot's Gymnasium v5 arguments
