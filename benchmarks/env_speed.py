@@ -1,6 +1,7 @@
 """Steps/s of smile/HalfCheetahJoints-v0 through the PettingZoo dict API, side by side with
 Gymnasium HalfCheetah-v5 (``gym.make``, with its default wrappers) and MaMuJoCo HalfCheetah 6x1
-(Gymnasium-Robotics, ``pip install -e ".[bench]"``), in one process.
+(Gymnasium-Robotics, ``pip install -e ".[bench]"``), in one process; and the same with
+``partition="2x3"`` against MaMuJoCo's HalfCheetah 2x3.
 
 Random actions are drawn up front (the same numbers for every contender); building the per-agent
 action dict is part of the multi-agent API's cost and is timed. Episodes reset when they end.
@@ -14,6 +15,7 @@ drifts of a shared machine cancel) and reported as the median of the per-round r
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import statistics
 import sys
@@ -44,12 +46,13 @@ def bench_gymnasium(steps: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
-def bench_smile(steps: int) -> float:
+def bench_smile(steps: int, partition: str = "joints") -> float:
     import smile_marl
 
-    env = smile_marl.make("smile/HalfCheetahJoints-v0")
+    env = smile_marl.make("smile/HalfCheetahJoints-v0", partition=partition)
     agents = env.possible_agents
-    acts = _actions(steps)[:, :, None]  # [T, n, 1]: one (1,) array per agent and step
+    # [T, n, A]: one (A,) array per agent and step (A = 1 per joint, 3 per leg for 2x3)
+    acts = _actions(steps).reshape(steps, len(agents), -1)
     env.reset(seed=0)
     t0 = time.perf_counter()
     for t in range(steps):
@@ -60,12 +63,12 @@ def bench_smile(steps: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
-def bench_mamujoco(steps: int) -> float:
+def bench_mamujoco(steps: int, partition: str = "6x1") -> float:
     from gymnasium_robotics import mamujoco_v1
 
-    env = mamujoco_v1.parallel_env("HalfCheetah", "6x1")
+    env = mamujoco_v1.parallel_env("HalfCheetah", partition)
     agents = env.possible_agents
-    acts = _actions(steps)[:, :, None]
+    acts = _actions(steps).reshape(steps, len(agents), -1)
     env.reset(seed=0)
     t0 = time.perf_counter()
     for t in range(steps):
@@ -80,6 +83,12 @@ CONTENDERS: dict[str, Callable[[int], float]] = {
     "Gymnasium HalfCheetah-v5 (single agent, gym.make)": bench_gymnasium,
     "smile/HalfCheetahJoints-v0 (PettingZoo dict API, 6 agents)": bench_smile,
     "MaMuJoCo HalfCheetah 6x1 (PettingZoo dict API, 6 agents)": bench_mamujoco,
+    "smile/HalfCheetahJoints-v0 partition=2x3 (2 agents of 3 actions)": functools.partial(
+        bench_smile, partition="2x3"
+    ),
+    "MaMuJoCo HalfCheetah 2x3 (2 agents of 3 actions)": functools.partial(
+        bench_mamujoco, partition="2x3"
+    ),
 }
 
 
