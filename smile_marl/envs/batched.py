@@ -143,6 +143,8 @@ class BatchedJointsEnv:
         self.agent_adjacency = t.agent_adjacency
         #: every agent's action width (1, or a partition's largest group)
         self.action_width = t.action_width
+        ids = t._ctrl_ids
+        self._ctrl_ids: list[int] | None = None if ids is None else [int(i) for i in ids]
         self.max_cycles = max_cycles
         self.reward_terms = reward_terms
         planar = self.robot.position_dims == 1
@@ -306,7 +308,10 @@ class BatchedJointsEnv:
             a = np.minimum(np.maximum(a, self.ctrl_low), self.ctrl_high)
         model, robot, f = self.model, self.robot, self.fields
         before = self._position
-        f.ctrl[:] = a
+        if self._ctrl_ids is None:
+            f.ctrl[:] = a
+        else:  # actuators left out (ignore_actuators) stay at 0
+            f.ctrl[:, self._ctrl_ids] = a
         self._batch.step(nstep=self._frame_skip)
         if self._rne:
             self._rne_post_constraint(self._all)

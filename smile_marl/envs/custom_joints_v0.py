@@ -1,7 +1,8 @@
 """# Your own robot, one agent per joint: `smile/CustomJoints-v0`
 
-Any MJCF file whose robot has a free or planar root, split into one agent per actuator (each
-driving one hinge or slide joint), with a Gymnasium-style reward. Without `xml_file` it loads
+Any MJCF file whose robot has a free or planar root, split into one agent per actuator that
+moves joints (a joint actuator: its hinge or slide joint; a tendon actuator: the joints its
+tendon couples, see `smile_marl.envs.decomposition`), with a Gymnasium-style reward. Without `xml_file` it loads
 the planar four-joint crawler that ships with smile_marl (`smile_marl/envs/assets/crawler.xml`).
 
 This module defines the ParallelEnv class `CustomJointsEnv` (also `parallel_env`) and the AEC form `env`.
@@ -16,8 +17,11 @@ This module defines the ParallelEnv class `CustomJointsEnv` (also `parallel_env`
 
 ## Agents
 
-One agent per actuator, in the XML's actuator order, each driving one hinge or slide joint
-(`env.decomposition` names them). The default crawler's:
+One agent per actuator, in the XML's actuator order, each driving one hinge or slide joint or a
+tendon (`env.decomposition` names them; `agent_joints` lists each one's joints; an agent of a
+tendon over several joints observes all of them, narrower local states zero-padded at the end:
+`env.layout.pad_mask`). Actuators that move no joint (site thrusters) are an error unless
+`ignore_actuators` names them. The default crawler's:
 
 | Agent | MJCF joint | Type | Actuator | Control range | Gear |
 | --- | --- | --- | --- | --- | --- |
@@ -91,6 +95,7 @@ The robot's arguments, with their defaults:
 | Argument | Default |
 | --- | --- |
 | `xml_file` | `None` |
+| `ignore_actuators` | `()` |
 | `frame_skip` | `5` |
 | `forward_reward_weight` | `1.0` |
 | `ctrl_cost_weight` | `0.1` |
@@ -102,6 +107,8 @@ The robot's arguments, with their defaults:
 
 * `xml_file`: the MJCF file (a path; `None`: the crawler); a relative path resolves against the
   working folder.
+* `ignore_actuators`: names of actuators left out (never driven: their control stays 0), e.g.
+  site thrusters, which move no joint and are otherwise refused.
 * `frame_skip`: MuJoCo steps per env step; `forward_reward_weight`, `ctrl_cost_weight`,
   `healthy_reward`: the reward's weights (above).
 * `healthy_z_range`: `(low, high)` for the root's height; `None`: no health check, no
@@ -120,6 +127,7 @@ Every joint-agent env's arguments:
 | `per_agent_ctrl_cost` | `False` | if True, each agent pays only its own control cost |
 | `state_dtype` | `"float64"` | `state()`'s dtype, `"float64"` or `"float32"` (for a centralised critic) |
 | `obs_k` | `0` | observation depth (MaMuJoCo's `agent_obsk`): `s_i` also holds the local states of the joints within `obs_k` hops, zero-padded to equal widths (`env.layout.neighbours`, `env.layout.pad_mask`) |
+| `partition` | `"joints"` | one agent per actuator; or a list of groups of actuator or joint names: one agent per group (`smile_marl.envs.partitions`) |
 
 ## Version history
 

@@ -118,6 +118,7 @@ class CustomRobot(Robot):
     gymnasium_id = None
     defaults: ClassVar[dict[str, Any]] = {
         "xml_file": None,
+        "ignore_actuators": (),
         "frame_skip": 5,
         "forward_reward_weight": 1.0,
         "ctrl_cost_weight": 0.1,

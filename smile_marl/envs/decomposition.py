@@ -2,12 +2,15 @@
 
 This is the one module that reads MJCF structure. It answers three questions:
 
-* **Who are the agents?** One per actuator that drives a hinge or slide joint, named
+* **Who are the agents?** One per actuator that moves hinge or slide joints (a joint
+  actuator: its joint; a tendon actuator: a fixed tendon's joints, or the joints a spatial
+  tendon spans between the bodies of its sites; :attr:`Decomposition.agent_joints`), named
   ``joint_0 … joint_{n-1}`` in actuator order (TorchRL's PettingZoo wrapper groups such names as
   ``"joint"`` with no configuration).
 * **Who is next to whom?** :attr:`Decomposition.adjacency`, the kinematic-tree adjacency between
-  the agents' joints: two joints are adjacent when they touch the same rigid link (a joint joins
-  its parent link to its child link; bodies welded to their parent belong to the parent's link).
+  the agents' joints: two agents are adjacent when joints of theirs touch the same rigid link
+  (a joint joins its parent link to its child link; bodies welded to their parent belong to the
+  parent's link).
 * **Where does each agent's state sit in the robot's observation?** :class:`ObservationLayout`
   maps every element of the single-robot observation (the *state*, equal to Gymnasium's v5
   observation) to the agents that own it. Elements owned by no agent (the root joint, bodies
@@ -25,6 +28,7 @@ Example:
 
 from __future__ import annotations
 
+import itertools
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -87,6 +91,58 @@ def _name(model: mujoco.MjModel, obj: mujoco.mjtObj, idx: int) -> str:
     return mujoco.mj_id2name(model, obj, idx) or f"#{idx}"
 
 
+def _ignored(names: Sequence[str], actuators: list[str]) -> set[str]:
+    if isinstance(names, str) or not all(isinstance(x, str) for x in names):
+        raise ValueError(f"ignore_actuators must be a list of actuator names, got {names!r}")
+    unknown = [x for x in names if x not in actuators]
+    if unknown:
+        raise ValueError(
+            f"ignore_actuators: {unknown} name no actuator of the model; its actuators: {actuators}"
+        )
+    return set(names)
+
+
+def _tendon_joints(model: mujoco.MjModel, t: int, act: str, a: int) -> tuple[int, ...]:
+    """The joints tendon ``t`` moves: a fixed tendon's listed joints; a spatial tendon's, the
+    joints on the kinematic path between the bodies of consecutive sites along it."""
+    start, count = int(model.tendon_adr[t]), int(model.tendon_num[t])
+    types = model.wrap_type[start : start + count]
+    objs = model.wrap_objid[start : start + count]
+    tname = _name(model, mujoco.mjtObj.mjOBJ_TENDON, t)
+    if all(int(w) == int(mujoco.mjtWrap.mjWRAP_JOINT) for w in types):  # a fixed tendon
+        joints = [int(j) for j in objs]
+    else:
+        sites = [int(o) for w, o in zip(types, objs) if int(w) == int(mujoco.mjtWrap.mjWRAP_SITE)]
+        bodies = [int(model.site_bodyid[x]) for x in sites]
+        joints = []
+        for b1, b2 in itertools.pairwise(bodies):
+            for b in _path_below_common_ancestor(model, b1, b2):
+                first, num = int(model.body_jntadr[b]), int(model.body_jntnum[b])
+                joints += [j for j in range(first, first + num) if j not in joints]
+    if not joints:
+        raise ValueError(
+            f"actuator {act!r} (index {a}) drives tendon {tname!r}, which moves no joint (its "
+            "sites are on one rigid body); name it in ignore_actuators=[...] to leave it out"
+        )
+    return tuple(dict.fromkeys(joints))
+
+
+def _path_below_common_ancestor(model: mujoco.MjModel, b1: int, b2: int) -> list[int]:
+    """The bodies on the tree path from ``b1`` to ``b2``, their common ancestor excluded (a
+    body's joints join it to its parent, so these bodies' joints are the ones crossed)."""
+
+    def up(b: int) -> list[int]:
+        out = [b]
+        while b != 0:
+            b = int(model.body_parentid[b])
+            out.append(b)
+        return out
+
+    p1, p2 = up(b1), up(b2)
+    common = next(b for b in p1 if b in p2)
+    return p1[: p1.index(common)] + p2[: p2.index(common)][::-1]
+
+
 @dataclass(frozen=True, eq=False)
 class Decomposition:
     """The agents of a robot, their joints and actuators, and the kinematic adjacency.
@@ -106,49 +162,66 @@ class Decomposition:
     parent_link_ids: np.ndarray  # [n] int, the link (body) each joint hangs from
     ctrl_range: np.ndarray  # [n, 2] float64, (-inf, inf) where the actuator is not ctrllimited
     adjacency: np.ndarray  # [n, n] bool, symmetric, False on the diagonal
+    # [n] tuples: the joints each agent's actuator moves (its one joint; a tendon's joints)
+    agent_joints: tuple[tuple[int, ...], ...] = ()
 
     @property
     def n_agents(self) -> int:
         return len(self.agents)
 
     @classmethod
-    def from_model(cls, source: Any) -> Decomposition:
+    def from_model(cls, source: Any, *, ignore_actuators: Sequence[str] = ()) -> Decomposition:
         """Decompose a model (MjModel, MJCF path, Gymnasium asset name or MuJoCo env).
 
+        One agent per actuator that moves joints: a joint actuator moves its joint; a tendon
+        actuator the joints its tendon couples (a fixed tendon: the joints it lists; a spatial
+        tendon: the joints between the bodies of the sites along its path). ``general``,
+        ``position`` and ``motor`` actuators alike. ``ignore_actuators``: actuators (by name)
+        left out; they are never driven (their control stays 0).
+
         Raises:
-            ValueError: the model has no actuator, an actuator drives something other than a
-                single hinge or slide joint, or two actuators drive the same joint.
+            ValueError: the model has no actuator; an actuator moves no joint (a site or body
+                transmission) and is not in ``ignore_actuators``; an actuator moves a joint
+                other than a hinge or slide; two joint actuators drive the same joint.
         """
         model = load_model(source)
-        if model.nu == 0:
+        act_names = [_name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in range(model.nu)]
+        ignored = _ignored(ignore_actuators, act_names)
+        actuators = [a for a in range(model.nu) if act_names[a] not in ignored]
+        if not actuators:
             raise ValueError("the model has no actuator: there is no joint to make an agent of")
-        joint_ids, seen = [], {}
-        for a in range(model.nu):
-            act = _name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a)
-            if model.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT:
-                trn = mujoco.mjtTrn(model.actuator_trntype[a]).name
+        moves: list[tuple[int, ...]] = []
+        seen: dict[int, str] = {}
+        for a in actuators:
+            act, trn = act_names[a], int(model.actuator_trntype[a])
+            if trn == int(mujoco.mjtTrn.mjTRN_JOINT):
+                joints: tuple[int, ...] = (int(model.actuator_trnid[a, 0]),)
+            elif trn == int(mujoco.mjtTrn.mjTRN_TENDON):
+                joints = _tendon_joints(model, int(model.actuator_trnid[a, 0]), act, a)
+            else:
                 raise ValueError(
-                    f"actuator {act!r} (index {a}) has transmission {trn}; one agent per joint "
-                    "needs every actuator to drive a joint (mjTRN_JOINT)"
+                    f"actuator {act!r} (index {a}) has transmission {mujoco.mjtTrn(trn).name}: "
+                    "it moves no joint; an agent's actuator drives a joint or a tendon (name it "
+                    "in ignore_actuators=[...] to leave it out)"
                 )
-            j = int(model.actuator_trnid[a, 0])
-            jtype = int(model.jnt_type[j])
-            jname = _name(model, mujoco.mjtObj.mjOBJ_JOINT, j)
-            if jtype not in _SUPPORTED_JOINTS:
-                raise ValueError(
-                    f"actuator {act!r} (index {a}) drives {_JOINT_TYPE_NAMES[jtype]} joint "
-                    f"{jname!r}; only hinge and slide joints can be agents"
-                )
-            if j in seen:
-                raise ValueError(
-                    f"actuators {seen[j]!r} and {act!r} both drive joint {jname!r}; "
-                    "one agent per joint needs one actuator per joint"
-                )
-            seen[j] = act
-            joint_ids.append(j)
-
-        jids = np.asarray(joint_ids, dtype=np.int64)
-        bodies = model.jnt_bodyid[jids].astype(np.int64)
+            for j in joints:
+                jtype = int(model.jnt_type[j])
+                if jtype not in _SUPPORTED_JOINTS:
+                    jname = _name(model, mujoco.mjtObj.mjOBJ_JOINT, j)
+                    raise ValueError(
+                        f"actuator {act!r} (index {a}) drives {_JOINT_TYPE_NAMES[jtype]} joint "
+                        f"{jname!r}; only hinge and slide joints can be agents"
+                    )
+            if trn == int(mujoco.mjtTrn.mjTRN_JOINT):
+                j = joints[0]
+                if j in seen:
+                    jname = _name(model, mujoco.mjtObj.mjOBJ_JOINT, j)
+                    raise ValueError(
+                        f"actuators {seen[j]!r} and {act!r} both drive joint {jname!r}; "
+                        "one agent per joint needs one actuator per joint"
+                    )
+                seen[j] = act
+            moves.append(joints)
 
         def link(body: int) -> int:
             # Bodies welded to their parent (no joint) belong to the parent's rigid link.
@@ -156,23 +229,41 @@ class Decomposition:
                 body = int(model.body_parentid[body])
             return body
 
+        jids = np.asarray([m[0] for m in moves], dtype=np.int64)  # each agent's first joint
+        bodies = model.jnt_bodyid[jids].astype(np.int64)
         parents = np.array([link(int(model.body_parentid[b])) for b in bodies], dtype=np.int64)
-        ends = np.stack([parents, bodies], axis=1)  # the two links each joint touches
-        touch = (ends[:, None, :, None] == ends[None, :, None, :]).any(axis=(2, 3))
+        # the links each agent's joints touch: two agents are adjacent when they share one
+        links = [
+            {int(model.jnt_bodyid[j]) for j in m}
+            | {link(int(model.body_parentid[model.jnt_bodyid[j]])) for j in m}
+            for m in moves
+        ]
+        n = len(actuators)
+        touch = np.array([[bool(links[i] & links[k]) for k in range(n)] for i in range(n)])
         np.fill_diagonal(touch, False)
 
-        limited = model.actuator_ctrllimited.astype(bool)
+        ids = np.asarray(actuators, dtype=np.int64)
+        limited = model.actuator_ctrllimited[ids].astype(bool)
         ctrl = np.where(
-            limited[:, None], model.actuator_ctrlrange, np.array([-np.inf, np.inf])
+            limited[:, None], model.actuator_ctrlrange[ids], np.array([-np.inf, np.inf])
         ).astype(np.float64)
 
-        n = model.nu
+        def target(a: int, m: tuple[int, ...]) -> str:
+            if int(model.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_JOINT):
+                return _name(model, mujoco.mjtObj.mjOBJ_JOINT, m[0])
+            return _name(model, mujoco.mjtObj.mjOBJ_TENDON, int(model.actuator_trnid[a, 0]))
+
         return cls(
             agents=tuple(f"joint_{i}" for i in range(n)),
-            joint_names=tuple(_name(model, mujoco.mjtObj.mjOBJ_JOINT, int(j)) for j in jids),
-            actuator_names=tuple(_name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a) for a in range(n)),
-            joint_types=tuple(_JOINT_TYPE_NAMES[int(model.jnt_type[j])] for j in jids),
-            actuator_ids=np.arange(n, dtype=np.int64),
+            joint_names=tuple(target(a, m) for a, m in zip(actuators, moves)),
+            actuator_names=tuple(act_names[a] for a in actuators),
+            joint_types=tuple(
+                _JOINT_TYPE_NAMES[int(model.jnt_type[m[0]])]
+                if int(model.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_JOINT)
+                else "tendon"
+                for a, m in zip(actuators, moves)
+            ),
+            actuator_ids=ids,
             joint_ids=jids,
             qpos_adr=model.jnt_qposadr[jids].astype(np.int64),
             dof_adr=model.jnt_dofadr[jids].astype(np.int64),
@@ -180,6 +271,7 @@ class Decomposition:
             parent_link_ids=parents,
             ctrl_range=ctrl,
             adjacency=touch,
+            agent_joints=tuple(moves),
         )
 
     def agent_of_joint(self, joint_name: str) -> str:
@@ -214,8 +306,18 @@ class Segment:
         raise NotImplementedError  # pragma: no cover
 
 
-def _dof_owner(dec: Decomposition) -> dict[int, int]:
-    return {int(d): i for i, d in enumerate(dec.dof_adr)}
+def _dof_owners(model: mujoco.MjModel, dec: Decomposition) -> dict[int, list[int]]:
+    """dof → the agents whose actuators move its joint."""
+    out: dict[int, list[int]] = {}
+    for i, joints in enumerate(_moves(dec)):
+        for j in joints:
+            out.setdefault(int(model.jnt_dofadr[j]), []).append(i)
+    return out
+
+
+def _moves(dec: Decomposition) -> tuple[tuple[int, ...], ...]:
+    """Each agent's joints (a Decomposition built by hand may lack ``agent_joints``)."""
+    return dec.agent_joints or tuple((int(j),) for j in dec.joint_ids)
 
 
 def _joint_of_dof(model: mujoco.MjModel, dof: int) -> str:
@@ -233,14 +335,17 @@ class QposSegment(Segment):
         return source.qpos[..., self.skip :]
 
     def owners(self, model: mujoco.MjModel, dec: Decomposition) -> list[tuple[str, list[int]]]:
-        by_adr = {int(q): i for i, q in enumerate(dec.qpos_adr)}
+        by_adr: dict[int, list[int]] = {}
+        for i, joints in enumerate(_moves(dec)):
+            for j in joints:
+                by_adr.setdefault(int(model.jnt_qposadr[j]), []).append(i)
         out = []
         for q in range(self.skip, model.nq):
             j = int(np.searchsorted(model.jnt_qposadr, q, side="right") - 1)
             name = _name(model, mujoco.mjtObj.mjOBJ_JOINT, j)
             offset = q - int(model.jnt_qposadr[j])
             label = f"qpos:{name}" + (f"[{offset}]" if model.jnt_type[j] < 2 else "")
-            out.append((label, [by_adr[q]] if q in by_adr else []))
+            out.append((label, list(by_adr.get(q, []))))
         return out
 
 
@@ -256,10 +361,9 @@ class QvelSegment(Segment):
         return v if self.clip is None else np.clip(v, -self.clip, self.clip)
 
     def owners(self, model: mujoco.MjModel, dec: Decomposition) -> list[tuple[str, list[int]]]:
-        by_dof = _dof_owner(dec)
+        by_dof = _dof_owners(model, dec)
         return [
-            (f"qvel:{_joint_of_dof(model, d)}", [by_dof[d]] if d in by_dof else [])
-            for d in range(model.nv)
+            (f"qvel:{_joint_of_dof(model, d)}", list(by_dof.get(d, []))) for d in range(model.nv)
         ]
 
 
@@ -274,9 +378,9 @@ class DofSegment(Segment):
         return getattr(source, self.field)[..., self.start :]
 
     def owners(self, model: mujoco.MjModel, dec: Decomposition) -> list[tuple[str, list[int]]]:
-        by_dof = _dof_owner(dec)
+        by_dof = _dof_owners(model, dec)
         return [
-            (f"{self.field}:{_joint_of_dof(model, d)}", [by_dof[d]] if d in by_dof else [])
+            (f"{self.field}:{_joint_of_dof(model, d)}", list(by_dof.get(d, [])))
             for d in range(self.start, model.nv)
         ]
 
@@ -304,7 +408,10 @@ class BodySegment(Segment):
         width = getattr(mujoco.MjData(model), self.field).shape[-1]
         out = []
         for b in range(self.start, model.nbody):
-            agents = [i for i, body in enumerate(dec.body_ids) if body == b]
+            agents = [
+                i for i, joints in enumerate(_moves(dec))
+                if any(int(model.jnt_bodyid[j]) == b for j in joints)
+            ]  # fmt: skip
             bname = _name(model, mujoco.mjtObj.mjOBJ_BODY, b)
             out += [(f"{self.field}:{bname}[{k}]", agents) for k in range(width)]
         return out
@@ -367,10 +474,8 @@ class ObservationLayout:
                 labels.append(label)
                 owners.append(agents)
         n = dec.n_agents
+        # agents whose actuators move more joints (tendons) hold more: padded below
         local = [[k for k, o in enumerate(owners) if i in o] for i in range(n)]
-        widths = {dec.agents[i]: len(idx) for i, idx in enumerate(local)}
-        if len(set(widths.values())) != 1:
-            raise ValueError(f"agents would observe local states of different widths: {widths}")
         self.state_labels: tuple[str, ...] = tuple(labels)
         self.state_dim = len(labels)
         adjacency = dec.adjacency

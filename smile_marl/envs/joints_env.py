@@ -116,7 +116,11 @@ class JointsEnv(ParallelEnv, EzPickle):
         self.init_qpos = self.data.qpos.ravel().copy()
         self.init_qvel = self.data.qvel.ravel().copy()
 
-        self.decomposition = Decomposition.from_model(self.model)
+        ignore = self.robot.params.get("ignore_actuators", ())  # a custom robot's argument
+        self.decomposition = Decomposition.from_model(self.model, ignore_actuators=ignore)
+        ids = self.decomposition.actuator_ids
+        #: the actuators the agents drive, where not all (None: every one, in order)
+        self._ctrl_ids = None if np.array_equal(ids, np.arange(self.model.nu)) else ids
         env_id = getattr(type(self), "env_id", "")
         groups = resolve_partition(self.decomposition, partition, env_id=env_id)
         #: the agents' groups of actuators (None: ``partition="joints"``, one agent per joint)
@@ -287,7 +291,10 @@ class JointsEnv(ParallelEnv, EzPickle):
         before = robot.position(model, data)
         warn = self._warning_counts
         bad_before = warn[_BADQPOS] + warn[_BADQVEL] + warn[_BADQACC]
-        data.ctrl[:] = action
+        if self._ctrl_ids is None:
+            data.ctrl[:] = action
+        else:  # actuators left out (ignore_actuators) stay at 0
+            data.ctrl[self._ctrl_ids] = action
         mujoco.mj_step(model, data, nstep=self._frame_skip)
         if robot.needs_rne_post_constraint:
             mujoco.mj_rnePostConstraint(model, data)

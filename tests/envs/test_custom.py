@@ -183,9 +183,15 @@ NOT_X = FIXED.replace('<body name="base">',
 DRIVEN = NOT_X.replace('axis="0 0 1"/>', 'axis="1 0 0"/>', 1).replace(
     '<motor joint="shoulder"/>', '<motor joint="shoulder"/><motor joint="sz"/>'
 )
-TENDON = FIXED.replace('<body name="base">', '<body name="base"><freejoint/>').replace(
-    "<actuator>", '<tendon><fixed name="t"><joint joint="shoulder" coef="1"/></fixed></tendon>'
-    "<actuator>").replace('<motor joint="shoulder"/>', '<motor tendon="t"/>')  # fmt: skip
+SITE = (
+    FIXED.replace('<body name="base">', '<body name="base"><freejoint/>')
+    .replace(
+        '<geom type="box" size=".1 .1 .1"/>', '<geom type="box" size=".1 .1 .1"/><site name="jet"/>'
+    )
+    .replace(
+        '<motor joint="shoulder"/>', '<motor joint="shoulder"/><motor name="thrust" site="jet"/>'
+    )
+)
 
 
 @pytest.mark.parametrize(
@@ -195,7 +201,11 @@ TENDON = FIXED.replace('<body name="base">', '<body name="base"><freejoint/>').r
         (BALL, r"the root body 'base' has joints \['ball'\] \(\['mjJNT_BALL'\]\); expected a free"),
         (NOT_X, r"the root body 'base'\'s first joint 'sz' slides along .*must slide along x"),
         (DRIVEN, r"the root body 'base'\'s joints \['sz'\] are driven by actuators"),
-        (TENDON, r"actuator .* has transmission mjTRN_TENDON"),
+        (
+            SITE,
+            r"actuator 'thrust' \(index 1\) has transmission mjTRN_SITE: it moves no joint; "
+            r".*ignore_actuators",
+        ),
         ("<mujoco><worldbody>", r"xml_file .*robot\.xml': MuJoCo could not load it"),
     ],
 )
