@@ -101,9 +101,9 @@ class TrainedRun:
 
     def _outputs(self, action: Any, doi: Any) -> tuple[dict[str, np.ndarray], np.ndarray]:
         a = action[0].reshape(-1).numpy().astype(np.float32)
-        return {k: a[i : i + 1] for i, k in enumerate(self.agents)}, doi[0].numpy().astype(
-            np.float64
-        )
+        w = len(a) // len(self.agents)  # 1 per joint; a partition's groups are wider
+        actions = {k: a[i * w : (i + 1) * w] for i, k in enumerate(self.agents)}
+        return actions, doi[0].numpy().astype(np.float64)
 
 
 def load_trained(

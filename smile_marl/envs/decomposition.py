@@ -490,6 +490,11 @@ class ObservationLayout:
         self.local_index = np.asarray(local, dtype=np.int64).reshape(n, -1)
         self.pad_mask = self.local_index == self.state_dim
         self.padded = bool(self.pad_mask.any())
+        #: ``[n, A]`` bool, True at the action entries no actuator reads (a partition's smaller
+        #: groups, padded at the end); all False with one actuator per agent
+        self.action_pad_mask = (
+            np.zeros((n, 1), dtype=bool) if partition is None else partition.pad_mask.copy()
+        )
         self.global_index = np.asarray([k for k, o in enumerate(owners) if not o], dtype=np.int64)
         self.local_dim = int(self.local_index.shape[1])
         self.global_dim = len(self.global_index)

@@ -384,3 +384,19 @@ def test_a_partitioned_robot_trains_with_its_groups_as_agents(
     assert "partition:" in saved
     rows = list(csv.DictReader(open(run_dir / "metrics.csv")))
     assert rows and all(r["doi/row_entropy"] for r in rows)  # a 2-agent graph, learned
+    # the trained policy acts in the PettingZoo env of the same partition
+    import smile_marl
+    from smile_marl.algos.trained import load_trained
+
+    run = load_trained(run_dir)
+    pz = smile_marl.make(run.env_id, **run.settings.env_kwargs)
+    obs, _ = pz.reset(seed=0)
+    actions, doi = run.act(obs, pz.state())
+    assert {a: v.shape for a, v in actions.items()} == {"agent_0": (width,), "agent_1": (width,)}
+    assert doi.shape == (2, 2)
+    pz.step(actions)
+    from smile_marl.explain.cli import explain
+
+    with pytest.raises(ValueError, match="does not draw partitions yet"):
+        explain(run_dir, out=tmp_path / "explain")
+    assert not (tmp_path / "explain").exists()  # refused before anything was written

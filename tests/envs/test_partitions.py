@@ -151,6 +151,7 @@ def test_smaller_groups_are_padded_and_say_where() -> None:
                                                             ["leg_joint"]])  # fmt: skip
     p, lay = env.partition, env.layout
     assert p.width == 2 and p.pad_mask.tolist() == [[False, False], [False, True]]
+    assert lay.action_pad_mask.tolist() == p.pad_mask.tolist()  # the layout says where too
     assert lay.pad_mask.sum(1).tolist() == [0, 2]  # leg: one joint's qpos, qvel; then padding
     obs, _ = env.reset(seed=0)
     assert (obs["agent_1"][: lay.local_dim][lay.pad_mask[1]] == 0).all()
@@ -214,3 +215,11 @@ def test_torchrl_groups_the_agents_with_no_configuration() -> None:
     check_env_specs(wrapped)
     with pytest.raises(ValueError, match="partition goes with view='joints'"):
         smile_marl.make_torchrl_env(CHEETAH, view="robot", partition="2x3")
+
+
+def test_obs_k_follows_the_groups() -> None:
+    env = smile_marl.make(CHEETAH, partition="2x3", obs_k=1)
+    lay = env.layout
+    assert lay.neighbours == ((1,), (0,))  # the legs meet at the torso
+    assert lay.local_dim == 12 and not lay.pad_mask.any()  # each leg sees both legs
+    assert lay.observation_labels(1)[:2] == ("qpos:fthigh", "qvel:fthigh")
