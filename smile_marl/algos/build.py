@@ -84,4 +84,5 @@ def build_modules(s: TrainSettings, env: Any) -> Any:
         adjacency=torch.as_tensor(base.agent_adjacency),
         s=s,
         group=base.group,
+        action_pad_mask=torch.as_tensor(base.layout.action_pad_mask) if joints else None,
     )

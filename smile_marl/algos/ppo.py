@@ -64,16 +64,36 @@ class AgentHead(nn.Module):
 
 
 class LocScale(nn.Module):
-    """Gaussian parameters: the head's mean and a learned, state-independent std per agent."""
+    """Gaussian parameters: the head's mean and a learned, state-independent std per agent.
 
-    def __init__(self, head: AgentHead, n_agents: int, action_dim: int, init_log_std: float):
+    ``pad_mask`` (``[n, A]`` bool, a partition's padding action entries, which the env ignores):
+    those entries get mean 0 and std 1, fixed, so that their log-probabilities are the same
+    under every policy (PPO's ratio and the entropy see only the real entries) and their
+    parameters get no gradient."""
+
+    def __init__(
+        self,
+        head: AgentHead,
+        n_agents: int,
+        action_dim: int,
+        init_log_std: float,
+        pad_mask: torch.Tensor | None = None,
+    ):
         super().__init__()
         self.head = head
         self.log_std = nn.Parameter(torch.full((n_agents, action_dim), float(init_log_std)))
+        self.real: torch.Tensor | None
+        if pad_mask is not None and bool(pad_mask.any()):
+            self.register_buffer("real", (~pad_mask.bool()).to(torch.float32))
+        else:
+            self.real = None
 
     def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         loc = self.head(x)
-        return loc, self.log_std.exp().expand_as(loc)
+        if self.real is None:
+            return loc, self.log_std.exp().expand_as(loc)
+        real = self.real.to(loc.dtype)
+        return loc * real, (self.log_std * real).exp().expand_as(loc)
 
 
 class CentralValue(nn.Module):
@@ -110,11 +130,14 @@ def build_ppo(
     adjacency: torch.Tensor | None,
     s: TrainSettings,
     group: str = "joint",
+    action_pad_mask: torch.Tensor | None = None,
 ) -> PPOModules:
     """Build the coordination module, the actor, the critic and the PPO loss for ``s``.
 
     ``group`` is the env's agent group: ``"joint"`` (one agent per joint) or ``"robot"`` (one
     agent for the whole robot, the single-agent baseline, with ``doi=none``).
+    ``action_pad_mask``: ``[n, A]``, a partition's padding action entries (see
+    :class:`LocScale`).
     """
     G = group
     kwargs = coordination.env_kwargs(
@@ -129,7 +152,13 @@ def build_ppo(
     )
     m = coord.enhanced_dim
     actor_net = TensorDictModule(
-        LocScale(AgentHead(m, action_dim, n_agents, s), n_agents, action_dim, s.init_log_std),
+        LocScale(
+            AgentHead(m, action_dim, n_agents, s),
+            n_agents,
+            action_dim,
+            s.init_log_std,
+            pad_mask=action_pad_mask,
+        ),
         in_keys=[(G, "enhanced_observation")],
         out_keys=[(G, "loc"), (G, "scale")],
     )

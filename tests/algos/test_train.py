@@ -378,8 +378,12 @@ def test_a_partitioned_robot_trains_with_its_groups_as_agents(
     assert out["frames"] == 1024 and math.isfinite(out["mean"])
     run_dir = tmp_path / "run"
     ck = load_checkpoint(run_dir / "checkpoint.pt")
-    shapes = [tuple(v.shape) for k, v in ck["policy"].items() if k.endswith("log_std")]
-    assert shapes == [(2, width)]  # two agents, each acting on its group's actuators
+    [log_std] = [v for k, v in ck["policy"].items() if k.endswith("log_std")]
+    assert tuple(log_std.shape) == (2, width)  # two agents, each acting on its group's actuators
+    if env == "hopper":  # leg_joint's agent has one actuator: its second entry is padding,
+        # mean 0 and std 1 whatever the policy, so its parameter never moves
+        init = float(tiny_cfg(f"env={env}").algo.model.init_log_std)
+        assert float(log_std[1, 1]) == init and float(log_std[0, 1]) != init
     saved = (run_dir / "config.yaml").read_text()
     assert "partition:" in saved
     rows = list(csv.DictReader(open(run_dir / "metrics.csv")))
