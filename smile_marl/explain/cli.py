@@ -77,7 +77,6 @@ def explain(
     style = GraphStyle(threshold=threshold, **(colours or {}))
 
     run = load_trained(run_dir, checkpoint=checkpoint, plugins=plugins)
-    _check_one_joint_per_agent(run)
     out = Path(out) if out is not None else Path(run_dir) / "explain"
     staging, created = _staging_folder(out)
     try:
@@ -250,26 +249,6 @@ def _parser() -> argparse.ArgumentParser:
         "A run dir's config names its plugins, but they are imported only when you say so",
     )
     return p
-
-
-def _check_one_joint_per_agent(run: Any) -> None:
-    """smile-explain draws one graph node per joint: a run whose agents are groups of joints (a
-    partition) or tendons is refused before anything is written."""
-    import smile_marl
-
-    s = run.settings
-    if s.env_kwargs.get("partition", "joints") != "joints":
-        raise ValueError(
-            f"run of {s.env_id} with env.partition={s.env_kwargs['partition']!r}: smile-explain "
-            "draws one node per joint and does not draw partitions yet"
-        )
-    dec = smile_marl.make(s.env_id, **s.env_kwargs).decomposition
-    several = [n for n, m in zip(dec.joint_names, dec.agent_joints) if len(m) > 1]
-    if several:
-        raise ValueError(
-            f"run of {s.env_id}: the actuators of {several} move several joints (tendons); "
-            "smile-explain draws one node per joint and does not draw them yet"
-        )
 
 
 def main(argv: list[str] | None = None) -> None:

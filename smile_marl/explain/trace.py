@@ -8,7 +8,8 @@ the agents acted on):
 field              shape               what
 =================  ==================  =====================================================
 ``doi``            ``[T, n, n]``       the DoI matrix the policy used (row ``i``: agent ``i``)
-``joint_pos``      ``[T, n, 3]``       each agent's joint anchor in the world (``xanchor``)
+``joint_pos``      ``[T, n, 3]``       each agent's joint anchor in the world (``xanchor``; the
+                                      mean of its joints' for a tendon or a partition's group)
 ``body_pos``       ``[T, nbody, 3]``   every body's position in the world (``xpos``)
 ``ground``         ``[T, nbody]``      body touches the floor (a contact with a world geom)
 ``root_vel``       ``[T, 3]``          the root body's linear velocity in the world
@@ -81,7 +82,17 @@ def record(run: Any, *, episodes: int = 1, seed: int = 0, max_steps: int | None 
     env = smile_marl.make(s.env_id, max_cycles=s.max_cycles, **s.env_kwargs)
     model, data = env.model, env.data
     dec = env.decomposition
-    jnt_ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in dec.joint_names]
+    # each agent's joints: its actuator's (one, or a tendon's), or its partition group's; its
+    # node sits at their anchors' mean
+    moves = dec.agent_joints or tuple((int(j),) for j in dec.joint_ids)
+    groups = [moves[i] for i in range(len(moves))] if env.partition is None else [
+        tuple(j for a in group for j in moves[a]) for group in env.partition.groups
+    ]  # fmt: skip
+    names = (
+        list(dec.joint_names) if env.partition is None
+        else ["+".join(dec.joint_names[a] for a in group) for group in env.partition.groups]
+    )  # fmt: skip
+    members = [list(g) for g in groups]
     size = mujoco.mj_stateSize(model, _PHYSICS)
     fields = ("doi", "joint_pos", "body_pos", "ground", "root_vel", "physics", "episode", "step")
     rows: dict[str, list[Any]] = {k: [] for k in (*fields, "reward")}
@@ -99,7 +110,7 @@ def record(run: Any, *, episodes: int = 1, seed: int = 0, max_steps: int | None 
             mujoco.mj_getState(model, data, state, _PHYSICS)
             mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, 1, vel, 0)
             rows["doi"].append(doi)
-            rows["joint_pos"].append(data.xanchor[jnt_ids].copy())
+            rows["joint_pos"].append(np.stack([data.xanchor[m].mean(0) for m in members]))
             rows["body_pos"].append(data.xpos.copy())
             rows["ground"].append(ground_contacts(model, data))
             rows["root_vel"].append(vel[3:].copy())  # world-frame linear velocity
@@ -121,7 +132,7 @@ def record(run: Any, *, episodes: int = 1, seed: int = 0, max_steps: int | None 
     return Trace(
         env_id=s.env_id,
         agents=list(run.agents),
-        joint_names=list(dec.joint_names),
+        joint_names=names,
         body_names=body_names,
         dt=dt,
         returns=returns,

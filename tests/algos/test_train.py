@@ -401,6 +401,9 @@ def test_a_partitioned_robot_trains_with_its_groups_as_agents(
     pz.step(actions)
     from smile_marl.explain.cli import explain
 
-    with pytest.raises(ValueError, match="does not draw partitions yet"):
-        explain(run_dir, out=tmp_path / "explain")
-    assert not (tmp_path / "explain").exists()  # refused before anything was written
+    summary = explain(run_dir, out=tmp_path / "explain", max_steps=20, gif_steps=4,
+                      renderer="schematic", log=lambda *a: None)  # fmt: skip
+    # one graph node per agent, named by its group's joints
+    groups = [tuple(g) for g in pz.metadata["joint_names"].values()]
+    want = [{"agent": a, "joint": "+".join(g)} for a, g in zip(pz.possible_agents, groups)]
+    assert summary["agents"] == want
