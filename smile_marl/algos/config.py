@@ -15,6 +15,7 @@ and overrides written before they did, are read at their new place (:data:`MOVED
 from __future__ import annotations
 
 import difflib
+import functools
 import importlib.util
 import math
 from dataclasses import dataclass, field
@@ -505,7 +506,12 @@ def known_keys(loss: str | None = None) -> set[str]:
     option of the ``env``, ``doi``, ``algo``, ``logger`` and ``collector`` groups; with
     ``loss``, the ``algo`` keys of the options that train that rule only (``algo=cem`` has no
     ``algo.lr``), where the tree has one (a plugin's rule brings its own group: then every
-    option's)."""
+    option's). The tree (package data) is read once per rule name; the set is the caller's."""
+    return set(_known_keys(loss))
+
+
+@functools.cache
+def _known_keys(loss: str | None) -> frozenset[str]:
     import yaml
 
     top = yaml.safe_load((CONFIG_DIR / "config.yaml").read_text())
@@ -539,7 +545,7 @@ def known_keys(loss: str | None = None) -> set[str]:
     mine = [found for found, rule in resolved.values() if rule == loss]
     for found in mine if loss is not None and mine else [f for f, _ in resolved.values()]:
         keys |= found
-    return keys
+    return frozenset(keys)
 
 
 def _initials(name: str) -> str:
