@@ -29,6 +29,7 @@ optimisers, statistics, RNGs.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from typing import Any
 
@@ -60,11 +61,11 @@ class FrozenNorm(TensorDictModuleBase):
             getattr(self, f"var_{i}").copy_(getattr(norm, f"var_{i}"))
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        from smile_marl.torchrl.normalization import normalized
+
         for i, key in enumerate(self.in_keys):
-            x = tensordict.get(key)
             m, v = getattr(self, f"mean_{i}"), getattr(self, f"var_{i}")
-            y = (x - m.to(x.dtype)) / torch.sqrt(v.to(x.dtype) + self.eps)
-            tensordict.set(key, y.clamp(-self.clip, self.clip))
+            tensordict.set(key, normalized(tensordict.get(key), m, v, eps=self.eps, clip=self.clip))
         return tensordict
 
 
@@ -74,14 +75,8 @@ def worker_env(s: Any, num_envs: int, seed: int) -> Any:
 
     torch.manual_seed(seed)
     torch.set_num_threads(s.collector.cpus_per_worker)
-    return make_batched_env(dataclass_replace(s, threads=s.collector.cpus_per_worker),
-                            num_envs=num_envs, seed=seed)  # fmt: skip
-
-
-def dataclass_replace(s: Any, **changes: Any) -> Any:
-    import dataclasses
-
-    return dataclasses.replace(s, **changes)
+    threads = s.collector.cpus_per_worker
+    return make_batched_env(dataclasses.replace(s, threads=threads), num_envs=num_envs, seed=seed)
 
 
 class RayCollection:
@@ -95,7 +90,6 @@ class RayCollection:
         from torchrl.envs import TransformedEnv
 
         c = s.collector
-        self.s, self.workers = s, c.workers
         self.norm = env.transform if isinstance(env, TransformedEnv) else None
         self.frozen = FrozenNorm(self.norm) if self.norm is not None else None
         self.policy = policy if self.frozen is None else TensorDictSequential(self.frozen, policy)
@@ -134,11 +128,9 @@ class RayCollection:
         batch = batch.reshape(-1, batch.shape[-1])
         if self.norm is not None:
             for i, key in enumerate(self.norm.in_keys):
-                raw = batch.get(("next", *((key,) if isinstance(key, str) else key)))
-                batch.set(
-                    ("next", *((key,) if isinstance(key, str) else key)),
-                    self.norm.normalize(i, raw),
-                )
+                nxt = ("next", *((key,) if isinstance(key, str) else key))
+                raw = batch.get(nxt)
+                batch.set(nxt, self.norm.normalize(i, raw))
                 self.norm.update(i, raw)
         return batch
 

@@ -33,7 +33,6 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 __all__ = [
     "DEFAULT_TIMEOUT",
@@ -216,15 +215,20 @@ class Lease:
             os.unlink(tmp)
 
     # -- holding it --------------------------------------------------------------------------
+    def _still_ours(self) -> bool:
+        """Whether the lease file still carries our token (if not, :attr:`_lost` says who)."""
+        current = read_lease(self.run_dir)
+        if current is not None and current.token == self.token:
+            return True
+        if self._lost is None:
+            who = current.describe() if current is not None else "nobody (its file is gone)"
+            self._lost = f"taken over by {who}"
+        return False
+
     def beat(self) -> None:
         """Renew the heartbeat, if the lease is still ours (else :meth:`check` raises)."""
-        current = read_lease(self.run_dir)
-        if current is None or current.token != self.token:
-            if self._lost is None:
-                who = current.describe() if current is not None else "nobody (its file is gone)"
-                self._lost = f"taken over by {who}"
-            return
-        os.replace(self._write_tmp(), _path(self.run_dir))
+        if self._still_ours():
+            os.replace(self._write_tmp(), _path(self.run_dir))
 
     def start_heartbeat(self, interval: float | None = None) -> None:
         """Renew the lease every ``interval`` seconds (default ``timeout / 8``) in a daemon
@@ -248,10 +252,7 @@ class Lease:
     def check(self) -> None:
         """Raise :class:`LeaseLost` if the lease is no longer this process's."""
         if self._lost is None:
-            current = read_lease(self.run_dir)
-            if current is None or current.token != self.token:
-                who = current.describe() if current is not None else "nobody (its file is gone)"
-                self._lost = f"taken over by {who}"
+            self._still_ours()
         if self._lost is not None:
             raise LeaseLost(
                 f"run dir {self.run_dir}: this process's lease was {self._lost} (no heartbeat "
@@ -271,7 +272,7 @@ class Lease:
             except FileNotFoundError:
                 pass
 
-    def handoff(self) -> dict[str, Any]:
-        """The environment a child process needs to take this lease up (see ``adopt``)."""
+    def handoff(self) -> None:
+        """Stop the heartbeat, leaving the lease file for the child process that takes it up
+        (its :data:`LEASE_TOKEN_ENV`: ``adopt``)."""
         self._stop.set()
-        return {LEASE_TOKEN_ENV: self.token}

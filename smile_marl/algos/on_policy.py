@@ -174,7 +174,8 @@ def run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
 
         start = opened.checkpoint["frames"] if opened.checkpoint is not None else 0
         remote = RayCollection(s, env, collect_policy, start_frames=start)
-        collector_state: dict[str, Any] = {}
+        # the observation statistics live in the trainer; the workers' state is not kept
+        collector_state: dict[str, Any] = {"transform": env.transform if env is not base else None}
     else:
         collector = Collector(
             env,
@@ -195,8 +196,6 @@ def run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
                 lambda state: collector_carrier(collector).update(state),
             ),
         }
-    if on_ray:  # the observation statistics live in the trainer
-        collector_state = {"transform": env.transform if env is not base else None}
     scaler = RewardScaler(s.num_envs, s.gamma)
     perm_gen = torch.Generator().manual_seed(s.seed + 1)
     run = RunSkeleton(

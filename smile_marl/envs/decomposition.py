@@ -274,6 +274,11 @@ class Decomposition:
             agent_joints=tuple(moves),
         )
 
+    @property
+    def joints_of_agents(self) -> tuple[tuple[int, ...], ...]:
+        """:attr:`agent_joints`, or one joint each for a Decomposition built without it."""
+        return self.agent_joints or tuple((int(j),) for j in self.joint_ids)
+
     def agent_of_joint(self, joint_name: str) -> str:
         """The agent that drives MJCF joint ``joint_name``."""
         if joint_name not in self.joint_names:
@@ -309,15 +314,10 @@ class Segment:
 def _dof_owners(model: mujoco.MjModel, dec: Decomposition) -> dict[int, list[int]]:
     """dof → the agents whose actuators move its joint."""
     out: dict[int, list[int]] = {}
-    for i, joints in enumerate(_moves(dec)):
+    for i, joints in enumerate(dec.joints_of_agents):
         for j in joints:
             out.setdefault(int(model.jnt_dofadr[j]), []).append(i)
     return out
-
-
-def _moves(dec: Decomposition) -> tuple[tuple[int, ...], ...]:
-    """Each agent's joints (a Decomposition built by hand may lack ``agent_joints``)."""
-    return dec.agent_joints or tuple((int(j),) for j in dec.joint_ids)
 
 
 def _joint_of_dof(model: mujoco.MjModel, dof: int) -> str:
@@ -336,7 +336,7 @@ class QposSegment(Segment):
 
     def owners(self, model: mujoco.MjModel, dec: Decomposition) -> list[tuple[str, list[int]]]:
         by_adr: dict[int, list[int]] = {}
-        for i, joints in enumerate(_moves(dec)):
+        for i, joints in enumerate(dec.joints_of_agents):
             for j in joints:
                 by_adr.setdefault(int(model.jnt_qposadr[j]), []).append(i)
         out = []
@@ -409,7 +409,7 @@ class BodySegment(Segment):
         out = []
         for b in range(self.start, model.nbody):
             agents = [
-                i for i, joints in enumerate(_moves(dec))
+                i for i, joints in enumerate(dec.joints_of_agents)
                 if any(int(model.jnt_bodyid[j]) == b for j in joints)
             ]  # fmt: skip
             bname = _name(model, mujoco.mjtObj.mjOBJ_BODY, b)

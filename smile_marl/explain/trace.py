@@ -84,8 +84,8 @@ def record(run: Any, *, episodes: int = 1, seed: int = 0, max_steps: int | None 
     dec = env.decomposition
     # each agent's joints: its actuator's (one, or a tendon's), or its partition group's; its
     # node sits at their anchors' mean
-    moves = dec.agent_joints or tuple((int(j),) for j in dec.joint_ids)
-    groups = [moves[i] for i in range(len(moves))] if env.partition is None else [
+    moves = dec.joints_of_agents
+    groups = list(moves) if env.partition is None else [
         tuple(j for a in group for j in moves[a]) for group in env.partition.groups
     ]  # fmt: skip
     names = (

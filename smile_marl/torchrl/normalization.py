@@ -25,7 +25,15 @@ from torchrl.envs.transforms import Compose, Transform
 
 from smile_marl.torchrl.env import JointsTorchRLEnv
 
-__all__ = ["NormalizedEnv", "RunningNorm"]
+__all__ = ["NormalizedEnv", "RunningNorm", "normalized"]
+
+
+def normalized(
+    x: torch.Tensor, mean: torch.Tensor, var: torch.Tensor, *, eps: float, clip: float
+) -> torch.Tensor:
+    """``(x - mean) / sqrt(var + eps)`` in ``x``'s dtype, clipped to ``[-clip, clip]``."""
+    y = (x - mean.to(x.dtype)) / torch.sqrt(var.to(x.dtype) + eps)
+    return y.clamp(-clip, clip)
 
 
 class RunningNorm(Transform):
@@ -77,8 +85,7 @@ class RunningNorm(Transform):
     def normalize(self, i: int, x: torch.Tensor) -> torch.Tensor:
         """``x`` normalised by the statistics of ``in_keys[i]`` (no update), clipped."""
         m, v = getattr(self, f"mean_{i}"), getattr(self, f"var_{i}")
-        y = (x - m.to(x.dtype)) / torch.sqrt(v.to(x.dtype) + self.eps)
-        return y.clamp(-self.clip, self.clip)
+        return normalized(x, m, v, eps=self.eps, clip=self.clip)
 
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
         for i, key in enumerate(self.in_keys):

@@ -19,11 +19,11 @@ TINY = ["env=hopper", "doi=none", "algo.num_envs=2", "algo.frames_per_batch=256"
         "logger=none"]  # fmt: skip
 
 
-def _train(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+def _train(*args: str, cwd: Path, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
     exe = Path(sys.executable).with_name("smile-train")
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "smile_marl.algos.train"]
     return subprocess.run([*cmd, *args, *TINY], capture_output=True, text=True, cwd=cwd,
-                          timeout=600)  # fmt: skip
+                          timeout=600, env=env)  # fmt: skip
 
 
 def _sweep(cwd: Path) -> Path:
@@ -78,14 +78,9 @@ def test_hydras_ray_launcher_runs_each_job_in_its_sweep_subdir(tmp_path) -> None
          "hydra-ray-launcher==1.2.2"], capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert pip.returncode == 0, f"pip could not install hydra-ray-launcher: {pip.stderr[-2000:]}"
-    exe = Path(sys.executable).with_name("smile-train")
-    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "smile_marl.algos.train"]
-    out = subprocess.run(
-        [*cmd, "-m", "hydra/launcher=ray", "+hydra.launcher.ray.init.num_cpus=2",
-         "+hydra.launcher.ray.init.include_dashboard=false", "seed=3,4", *TINY],
-        capture_output=True, text=True, cwd=tmp_path, timeout=600,
-        env={**os.environ, "PYTHONPATH": str(plugin)},
-    )  # fmt: skip
+    out = _train("-m", "hydra/launcher=ray", "+hydra.launcher.ray.init.num_cpus=2",
+                 "+hydra.launcher.ray.init.include_dashboard=false", "seed=3,4", cwd=tmp_path,
+                 env={**os.environ, "PYTHONPATH": str(plugin)})  # fmt: skip
     assert out.returncode == 0, out.stderr[-3000:]
     sweep = _sweep(tmp_path)
     for job, seed in (("0", 3), ("1", 4)):
