@@ -29,6 +29,7 @@ __all__ = [
     "R_RANDOM",
     "Run",
     "Study",
+    "holm",
     "verdict",
 ]
 
@@ -93,6 +94,18 @@ def prob_improvement(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     ``probability_of_improvement`` for one task: the Mann–Whitney U over ``n·m``)."""
     x, y = np.asarray(x)[..., :, None], np.asarray(y)[..., None, :]
     return ((x > y) + 0.5 * (x == y)).mean(axis=(-2, -1))
+
+
+def holm(p: Sequence[float]) -> list[float]:
+    """Holm's step-down adjustment of ``p`` (NaNs are left out of the family and stay NaN):
+    the k-th smallest of m p-values becomes max_{j≤k} min(1, (m − j + 1)·p_(j))."""
+    finite = sorted((v, i) for i, v in enumerate(p) if math.isfinite(v))
+    out = [math.nan] * len(p)
+    running = 0.0
+    for rank, (v, i) in enumerate(finite):
+        running = max(running, min(1.0, (len(finite) - rank) * v))
+        out[i] = running
+    return out
 
 
 def verdict(lo: float | None, hi: float | None, threshold: float) -> str:
@@ -215,12 +228,59 @@ class Study:
         return bootstrap(cells, stat)
 
     def welch(self, a: str, b: str, env: str) -> float:
+        """The two-sided p-value of Welch's t-test of ``a``'s raw final returns against ``b``'s
+        on ``env`` (NaN with fewer than 2 seeds in either, or no spread in both)."""
         from scipy import stats
 
         x, y = self.raw[(env, a)], self.raw[(env, b)]
         if len(x) < 2 or len(y) < 2:
             return math.nan
         return float(stats.ttest_ind(x, y, equal_var=False).pvalue)
+
+    def welch_tests(self, pairs: Sequence[tuple[str, str]]) -> list[dict[str, Any]]:
+        """The registered secondary test: Welch's t-test per robot and pair on raw final returns,
+        each p-value also Holm-corrected over the pairs tested on its robot. One row per robot
+        and pair where both ran: ``env``, ``a``, ``b``, ``seeds`` (a, b), ``difference`` (mean a
+        − mean b), ``p`` and ``p_holm``."""
+        rows: list[dict[str, Any]] = []
+        for env in ENVS:
+            here = [
+                {
+                    "env": env,
+                    "a": a,
+                    "b": b,
+                    "seeds": (len(self.raw[(env, a)]), len(self.raw[(env, b)])),
+                    "difference": float(self.raw[(env, a)].mean() - self.raw[(env, b)].mean()),
+                    "p": self.welch(a, b, env),
+                }
+                for a, b in pairs
+                if (env, a) in self.raw and (env, b) in self.raw
+            ]
+            for row, adjusted in zip(here, holm([r["p"] for r in here])):
+                row["p_holm"] = adjusted
+            rows += here
+        return rows
+
+    def spearman(self, a: str, b: str = "ppo") -> tuple[float, float]:
+        """H5's secondary: Spearman's correlation of the point estimates IQM_norm(a, r) −
+        IQM_norm(b, r) with the robots' joints, and its exact two-sided permutation p-value
+        (every ordering of the robots' joints, ties kept; with 5 robots the asymptotic p-value
+        is no guide). NaN for fewer than 3 robots."""
+        from itertools import permutations
+
+        from scipy import stats
+
+        envs = self.envs_with(a, b)
+        if len(envs) < 3:
+            return math.nan, math.nan
+        d = [float(iqm(self.norm[(e, a)]) - iqm(self.norm[(e, b)])) for e in envs]
+        joints = [JOINTS[e] for e in envs]
+        rho = float(stats.spearmanr(joints, d).statistic)
+        if not math.isfinite(rho):
+            return math.nan, math.nan
+        null = [float(stats.spearmanr(q, d).statistic) for q in permutations(joints)]
+        p = float(np.mean([abs(v) >= abs(rho) - 1e-12 for v in null]))
+        return rho, p
 
     def profile(self, method: str, taus: np.ndarray) -> np.ndarray:
         """The fraction of runs with a normalised score above each τ, robots weighted equally."""
@@ -300,6 +360,7 @@ class Study:
             "value": (pt, lo, hi),
             "envs": envs,
             "secondary": {"mappo": self.slope("mappo")},
+            "spearman": {m: self.spearman(m) for m in ("apodt", "mappo")},
             "verdict": verdict(lo, hi, 0.0),
         }
         return {k: out[k] for k in ("H1", "H2", "H3", "H4", "H5")}

@@ -46,6 +46,7 @@ STATEMENTS = {
     "H4": "the learned graph is not uniform and depends on the posture (HalfCheetah)",
     "H5": "the advantage over `ppo` grows with the number of joints",
 }
+GRAPH_METHODS = ("attention", "apodt", "apodt_paper")
 PAIRS = (("apodt", "mappo"), ("apodt", "full_central"), ("apodt", "ppo"), ("apodt_paper", "ppo"))
 _READING = "## Reading"
 _STATIC = "## Running it"
@@ -60,6 +61,10 @@ def _ci(v: tuple, fmt: str = ".2f") -> str:
     return f"{pt:{fmt}} [{lo:{fmt}}, {hi:{fmt}}]"
 
 
+def _num(v: float, fmt: str) -> str:
+    return f"{v:{fmt}}" if v is not None and math.isfinite(v) else "–"
+
+
 def _hypotheses_table(study: Study, h: dict[str, dict[str, Any]]) -> list[str]:
     lines = [
         "| | hypothesis | statistic | value [95% CI] | verdict | per robot |",
@@ -69,7 +74,11 @@ def _hypotheses_table(study: Study, h: dict[str, dict[str, Any]]) -> list[str]:
         r = h[k]
         per = "; ".join(f"{e} {_ci(v)} ({vd})" for e, (v, vd) in r.get("per_env", {}).items())
         if k == "H5" and r.get("envs"):
-            per = "mappo: " + _ci(r["secondary"]["mappo"], ".3f")
+            rho = "; ".join(
+                f"Spearman ρ({m}) {_num(c, '.2f')} (p {_num(pv, '.2f')})"
+                for m, (c, pv) in r["spearman"].items()
+            )
+            per = "slope(mappo − ppo) " + _ci(r["secondary"]["mappo"], ".3f") + "; " + rho
         value = _ci(r["value"], ".3f") if "value" in r else "–"
         stat = r.get("statistic", "–")
         lines.append(
@@ -108,6 +117,44 @@ def _returns_table(study: Study) -> list[str]:
             pts = ", ".join(f"{v:.0f}" for v in x)
             cells.append(f"{_ci(study.cell_iqm(e, m), '.0f')} ({len(x)}: {pts})")
         lines.append(f"| {e} ({JOINTS[e]}) | " + " | ".join(cells) + " |")
+    return lines
+
+
+def _welch_table(study: Study) -> list[str]:
+    lines = [
+        "| robot | pair | seeds | mean difference | p | p (Holm) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in study.welch_tests(PAIRS):
+        lines.append(
+            f"| {r['env']} | `{r['a']}` − `{r['b']}` | {r['seeds'][0]}, {r['seeds'][1]} | "
+            f"{r['difference']:+.0f} | {_num(r['p'], '.3f')} | {_num(r['p_holm'], '.3f')} |"
+        )
+    return lines
+
+
+def _graph_table(study: Study) -> list[str]:
+    """H4's diagnostics of every graph method on every robot it ran (H4's primary cell is
+    HalfCheetah's ``apodt``; the others are reported alike, by the same rule)."""
+    lines = [
+        "| robot | method | seeds (not analysable) | relative row entropy ρ | excess MI (bits) | "
+        "permutation p (median) | verdict |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for e in ("halfcheetah", "walker2d", "hopper", "ant"):
+        for m in GRAPH_METHODS:
+            if (e, m) not in study.raw:
+                continue
+            g = study.graph(e, m)
+            if not g["seeds"]:
+                lines.append(f"| {e} | `{m}` | 0 ({g['not_analysable']}) | – | – | – | "
+                             f"{g['verdict']} |")  # fmt: skip
+                continue
+            lines.append(
+                f"| {e} | `{m}` | {g['seeds']} ({g['not_analysable']}) | "
+                f"{_ci(g['entropy'], '.3f')} | {_ci(g['excess_mi'], '.3f')} | "
+                f"{np.median(g['p_values']):.3f} | {g['verdict']} |"
+            )
     return lines
 
 
@@ -307,6 +354,26 @@ def write_report(out: str | Path = "docs/study") -> str:
             f"least {MIN_SEEDS} seeds. Normalised scores use R_random → R_ppo per robot: {refs}.",
             "",
             *_returns_table(study),
+            "",
+            "## Secondary: Welch's t-test",
+            "",
+            "Two-sided Welch's t-test of the raw final returns per robot and pair, the p-values "
+            "also Holm-corrected over the pairs tested on that robot (registered as secondary: "
+            "the verdicts above do not use it).",
+            "",
+            *_welch_table(study),
+            "",
+            "## The learned graphs (H4's diagnostics)",
+            "",
+            "Per run, on its final policy's 20 held-out evaluation episodes: ρ, the mean over "
+            "steps and joints of a DoI row's entropy over log n (1: uniform); the excess MI, "
+            "I(posture; the joint each joint attends to most) minus its mean under 200 circular "
+            "shifts of the posture sequence, and the fraction of shifts at least as large (the "
+            "permutation p). Means over the analysable seeds with 95% bootstrap intervals; the "
+            "verdict by H4's rule (ρ < 0.95 and excess MI > 0). H4's test is HalfCheetah's "
+            "`apodt`; the others are reported alike.",
+            "",
+            *_graph_table(study),
             "",
             "## Plots",
             "",

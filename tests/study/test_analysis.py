@@ -10,7 +10,7 @@ import pytest
 
 pytest.importorskip("rliable")
 
-from smile_marl.study.analysis import ENVS, R_RANDOM, Run, Study, verdict
+from smile_marl.study.analysis import ENVS, R_RANDOM, Run, Study, holm, verdict
 
 
 def _runs(
@@ -84,6 +84,45 @@ def test_a_growing_advantage_gives_a_positive_slope() -> None:
     assert pt == pytest.approx(0.1, abs=0.03) and lo > 0 and verdict(lo, hi, 0.0) == "supported"
 
 
+def test_spearman_is_exact_over_the_robots_orderings() -> None:
+    """A monotone advantage over 4 robots of distinct joints: ρ = 1, and of the 24 orderings
+    of the joints only the identity and its reverse reach |ρ| = 1, so p = 2/24."""
+    runs = []
+    for env, n in (("swimmer", 2), ("hopper", 3), ("walker2d", 6), ("ant", 8)):
+        for k in range(5):
+            runs.append(Run(env, "ppo", k, R_RANDOM[env] + 1000.0 * (1 + 0.01 * k)))
+            runs.append(Run(env, "apodt", k, R_RANDOM[env] + 1000.0 * (1 + 0.1 * n + 0.01 * k)))
+    rho, p = Study(runs).spearman("apodt")
+    assert rho == pytest.approx(1.0) and p == pytest.approx(2 / 24)
+    rho, p = Study(runs[:20]).spearman("apodt")  # swimmer and hopper only: too few robots
+    assert math.isnan(rho) and math.isnan(p)
+
+
+def test_holms_adjustment() -> None:
+    # sorted: 0.005·4 = 0.02, 0.01·3 = 0.03, 0.03·2 = 0.06, max(0.06, 0.04·1) = 0.06
+    assert holm([0.01, 0.04, 0.03, 0.005]) == pytest.approx([0.03, 0.06, 0.06, 0.02])
+    assert holm([0.5, 0.9]) == pytest.approx([1.0, 1.0])  # capped at 1
+    out = holm([0.02, math.nan, 0.04])  # a NaN is left out of the family
+    assert out[0] == pytest.approx(0.04) and math.isnan(out[1]) and out[2] == pytest.approx(0.04)
+
+
+def test_welchs_test_detects_a_known_difference_and_is_holm_corrected() -> None:
+    study = Study(_runs({"ppo": 0.0, "mappo": 0.0, "apodt": 0.5}))
+    rows = study.welch_tests([("apodt", "mappo"), ("apodt", "ppo"), ("mappo", "ppo")])
+    assert len(rows) == 3 * len(ENVS)
+    for r in rows:
+        assert r["p_holm"] >= r["p"]
+        if r["a"] == "apodt":  # half PPO's gain over random, 10% noise: unmistakable
+            assert r["p_holm"] < 1e-3 and r["difference"] > 300
+    same = [r for r in rows if (r["a"], r["b"]) == ("mappo", "ppo")]
+    assert np.median([r["p"] for r in same]) > 0.05  # no difference: no small p-values
+    ref = __import__("scipy.stats").stats.ttest_ind(
+        study.raw[("hopper", "apodt")], study.raw[("hopper", "mappo")], equal_var=False
+    )
+    hopper = next(r for r in rows if r["env"] == "hopper" and r["b"] == "mappo")
+    assert hopper["p"] == pytest.approx(ref.pvalue) and hopper["seeds"] == (5, 5)
+
+
 def test_fewer_than_five_seeds_give_points_not_intervals() -> None:
     study = Study(_runs({"ppo": 0.0, "apodt": 0.2}, seeds=3))
     pt, lo, hi = study.cell_iqm("hopper", "apodt")
@@ -115,6 +154,9 @@ def test_h4_reads_the_graph_diagnostics() -> None:
     broken = [Run("halfcheetah", "apodt", 0, 0.0, doi={"analysable": False})]
     g = Study(broken).graph("halfcheetah")
     assert g["seeds"] == 0 and g["not_analysable"] == 1 and g["verdict"] == "inconclusive"
+    other = [Run("walker2d", "attention", k, 0.0, doi=doi(0.5, 0.3)) for k in range(5)]
+    g = Study(other).graph("walker2d", "attention")  # every graph method, every robot, alike
+    assert g["seeds"] == 5 and g["entropy"][0] == pytest.approx(0.5) and g["verdict"] == "supported"
 
 
 def test_the_vectorised_statistics_are_rliables() -> None:
@@ -156,6 +198,11 @@ def test_the_report_regenerates_from_the_jsons_alone(tmp_path) -> None:
     text = write_report(out)
     assert "**155 of 160 runs in.**" in text or "runs in.**" in text
     assert "| H1 |" in text and "**supported**" in text
+    assert "## Secondary: Welch's t-test" in text
+    assert "| hopper | `apodt` − `mappo` | 5, 5 |" in text
+    graph_row = "| halfcheetah | `apodt` | 10 (0) | 0.900 [0.900, 0.900] | 0.050 [0.050, 0.050] |"
+    assert graph_row in text
+    assert "Spearman ρ(apodt)" in text
     for f in ("iqm.png", "improvement.png", "profiles.png", "curves.png", "results.csv"):
         assert (out / f).exists(), f
     readme = out / "README.md"
