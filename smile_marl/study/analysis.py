@@ -203,8 +203,11 @@ class Study:
 
         return self._pair(a, b, envs, stat)
 
-    def aggregate_iqm(self, method: str) -> tuple:
-        envs = self.envs_with(method)
+    def aggregate_iqm(self, method: str, envs: Sequence[str] | None = None) -> tuple:
+        """IQM of ``method``'s normalised scores pooled over ``envs`` (default: every robot it
+        ran; every run weighs the same, so HalfCheetah's 10 seeds weigh twice another robot's
+        5, as in rliable's pooled IQM), with its stratified bootstrap interval."""
+        envs = [e for e in (envs if envs is not None else ENVS) if (e, method) in self.norm]
         if not envs:
             return math.nan, None, None
         cells = {e: self.norm[(e, method)] for e in envs}

@@ -117,6 +117,15 @@ def _returns_table(study: Study) -> list[str]:
             pts = ", ".join(f"{v:.0f}" for v in x)
             cells.append(f"{_ci(study.cell_iqm(e, m), '.0f')} ({len(x)}: {pts})")
         lines.append(f"| {e} ({JOINTS[e]}) | " + " | ".join(cells) + " |")
+    common = [e for e in ENVS if all((e, m) in study.norm for m in methods)]
+    for label, envs in (("all its robots", None), ("+".join(common), common)):
+        if envs is not None and (not common or len(common) == len(ENVS)):
+            continue
+        cells = []
+        for m in methods:
+            ran = [e for e in (envs or ENVS) if (e, m) in study.norm]
+            cells.append(f"{_ci(study.aggregate_iqm(m, ran), '.2f')} ({len(ran)} robots)")
+        lines.append(f"| **normalised, {label}** | " + " | ".join(cells) + " |")
     return lines
 
 
@@ -351,7 +360,11 @@ def write_report(out: str | Path = "docs/study") -> str:
             "## Final evaluation returns",
             "",
             "IQM [95% CI] (seeds: every seed's final return); intervals only for cells of at "
-            f"least {MIN_SEEDS} seeds. Normalised scores use R_random → R_ppo per robot: {refs}.",
+            f"least {MIN_SEEDS} seeds. Normalised scores use R_random → R_ppo per robot: {refs}. "
+            "The last rows pool the normalised scores over robots (stratified bootstrap, "
+            "strata: robots; each run weighs the same, so HalfCheetah's 10 seeds weigh twice "
+            "another robot's 5): over every robot the method ran, and over the robots where "
+            "every method ran, the only like-for-like aggregate.",
             "",
             *_returns_table(study),
             "",

@@ -98,6 +98,20 @@ def test_spearman_is_exact_over_the_robots_orderings() -> None:
     assert math.isnan(rho) and math.isnan(p)
 
 
+def test_the_aggregate_iqm_pools_normalised_scores_over_robots() -> None:
+    study = Study(_runs({"ppo": 0.0, "apodt": 0.5}, spread=0.05))
+    pt, lo, hi = study.aggregate_iqm("apodt")
+    assert pt == pytest.approx(1.5, abs=0.05) and lo < pt < hi and hi - lo < 0.2
+    runs = [r for r in study.runs if not (r.method == "apodt" and r.env == "ant")]
+    runs += [Run("ant", "apodt", 100 + k, R_RANDOM["ant"] + 9000.0) for k in range(5)]  # 9× ppo
+    skewed = Study(runs)
+    assert skewed.aggregate_iqm("apodt", ["hopper", "walker2d"])[0] == pytest.approx(1.5, abs=0.1)
+    # the 5 outlying ant runs of 30 lie in the top quartile the IQM trims: the IQM holds...
+    assert skewed.aggregate_iqm("apodt")[0] == pytest.approx(1.5, abs=0.1)
+    # ...while ant alone is ~9
+    assert skewed.aggregate_iqm("apodt", ["ant"])[0] == pytest.approx(9.0, abs=0.2)
+
+
 def test_holms_adjustment() -> None:
     # sorted: 0.005·4 = 0.02, 0.01·3 = 0.03, 0.03·2 = 0.06, max(0.06, 0.04·1) = 0.06
     assert holm([0.01, 0.04, 0.03, 0.005]) == pytest.approx([0.03, 0.06, 0.06, 0.02])
@@ -203,6 +217,8 @@ def test_the_report_regenerates_from_the_jsons_alone(tmp_path) -> None:
     graph_row = "| halfcheetah | `apodt` | 10 (0) | 0.900 [0.900, 0.900] | 0.050 [0.050, 0.050] |"
     assert graph_row in text
     assert "Spearman ρ(apodt)" in text
+    assert "| **normalised, all its robots** | 1.00 [" in text  # ppo's, normalised by itself
+    assert "halfcheetah+walker2d" not in text  # every method ran everywhere: one aggregate row
     for f in ("iqm.png", "improvement.png", "profiles.png", "curves.png", "results.csv"):
         assert (out / f).exists(), f
     readme = out / "README.md"
