@@ -24,6 +24,12 @@ def main(argv: list[str] | None = None) -> None:
     res.add_argument("--out", default="docs/study")
     rep = sub.add_parser("report", help="regenerate the report (README.md, plots) from the JSONs")
     rep.add_argument("--out", default="docs/study")
+    rep.add_argument(
+        "--readme",
+        default="README.md",
+        help="a README whose study summary (between the study-summary markers) is rewritten "
+        "too; one without the markers is left alone (default: README.md)",
+    )
     cmp = sub.add_parser("compare", help="compare the numbers of two exports of the same runs")
     cmp.add_argument("a", help="a folder of run JSONs (e.g. docs/study/first_registration/runs)")
     cmp.add_argument("b", help="another (e.g. docs/study/runs)")
@@ -47,5 +53,5 @@ def main(argv: list[str] | None = None) -> None:
         else:
             from smile_marl.study.report import write_report
 
-            write_report(args.out)
+            write_report(args.out, readme=args.readme)
             print(f"smile_marl.study: report in {args.out}/README.md")

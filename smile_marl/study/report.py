@@ -30,7 +30,7 @@ from smile_marl.study.analysis import (
 )
 from smile_marl.study.export import derive_results
 
-__all__ = ["write_report"]
+__all__ = ["SUMMARY_BEGIN", "SUMMARY_END", "update_summary", "write_report"]
 
 PLANNED = {  # the registered design: (robot, method) -> seeds
     (e, m): (10 if e == "halfcheetah" else 5)
@@ -314,13 +314,82 @@ def _reproduction(out: Path) -> list[str]:
     return lines
 
 
-def write_report(out: str | Path = "docs/study") -> str:
-    """Regenerate the report in ``out`` from ``out/runs/*.json``; returns the README's text."""
+SUMMARY_BEGIN = "<!-- study-summary:begin (python -m smile_marl.study report writes this) -->"
+SUMMARY_END = "<!-- study-summary:end -->"
+
+
+def _summary(study: Study | None, h: dict[str, dict[str, Any]], runs: int, planned: int) -> list:
+    """The top-level README's results: every verdict with its number, and the like-for-like
+    aggregate."""
+    state = "complete" if runs >= planned else "provisional: the study is incomplete"
+    lines = [f"**{runs} of {planned} runs in** ({state}; the report: "
+             "[docs/study/README.md](docs/study/README.md)).", ""]  # fmt: skip
+    if study is None:
+        return lines
+    lines += ["| | hypothesis | value [95% CI] | verdict |", "|---|---|---|---|"]
+    for k in ("H1", "H2", "H3", "H4", "H5"):
+        r = h[k]
+        if k == "H4":
+            g = r["per_env"]["halfcheetah"]
+            value = "–"
+            if g.get("seeds"):
+                value = f"ρ {_ci(g['entropy'], '.3f')}, excess MI {_ci(g['excess_mi'], '.3f')} bits"
+        else:
+            value = f"{r.get('statistic', '')} = {_ci(r['value'], '.3f')}" if "value" in r else "–"
+        lines.append(f"| {k} | {STATEMENTS[k]} | {value} | **{r['verdict']}** |")
+    methods = [m for m in METHODS if any((e, m) in study.norm for e in ENVS)]
+    common = [e for e in ENVS if all((e, m) in study.norm for m in methods)]
+    if common:
+        agg = ", ".join(
+            f"`{m}` {_ci(study.aggregate_iqm(m, common), '.2f')}" for m in methods
+        )  # fmt: skip
+        lines += ["", f"Normalised IQM over {', '.join(common)} (0: random, 1: `ppo`'s median): "
+                  f"{agg}."]  # fmt: skip
+    return lines
+
+
+def _summary_span(readme: Path) -> tuple[str, str, str] | None:
+    """``readme``'s text split around its study summary (before, summary, after), None when it
+    has neither marker; a ValueError when it has one alone or both out of order."""
+    text = readme.read_text() if readme.exists() else ""
+    begin, end = text.find(SUMMARY_BEGIN), text.find(SUMMARY_END)
+    if begin < 0 and end < 0:
+        return None
+    if begin < 0 or end < 0 or end < begin:
+        raise ValueError(
+            f"{readme}: expected the study summary between a line {SUMMARY_BEGIN!r} and a later "
+            f"line {SUMMARY_END!r}; found "
+            + ("the second before the first" if begin >= 0 and end >= 0 else "only one of them")
+        )
+    return text[: begin + len(SUMMARY_BEGIN)], text[begin + len(SUMMARY_BEGIN) : end], text[end:]
+
+
+def update_summary(readme: str | Path, lines: list[str]) -> bool:
+    """Replace what lies between :data:`SUMMARY_BEGIN` and :data:`SUMMARY_END` in ``readme``
+    with ``lines``; False (nothing written) when the file has neither marker."""
+    path = Path(readme)
+    span = _summary_span(path)
+    if span is None:
+        return False
+    head, body, tail = span
+    new = "\n" + "\n".join(lines) + "\n"
+    if new != body:
+        path.write_text(head + new + tail)
+    return True
+
+
+def write_report(out: str | Path = "docs/study", *, readme: str | Path | None = None) -> str:
+    """Regenerate the report in ``out`` from ``out/runs/*.json``; returns the README's text.
+
+    ``readme`` (the top-level README): its study summary, between :data:`SUMMARY_BEGIN` and
+    :data:`SUMMARY_END`, is rewritten too; a file without those lines is left alone."""
     out = Path(out)
+    if readme is not None:
+        _summary_span(Path(readme))  # a malformed README fails before anything is written
     derive_results(out)
     runs = load_runs(out)
-    readme = out / "README.md"
-    old = readme.read_text() if readme.exists() else ""
+    readme_path = out / "README.md"
+    old = readme_path.read_text() if readme_path.exists() else ""
     reading = old[old.index(_READING) :].split(_STATIC)[0].rstrip() + "\n" if _READING in old else (
         f"{_READING}\n\n(written by hand once the results are in; kept on regeneration)\n"
     )  # fmt: skip
@@ -339,6 +408,8 @@ def write_report(out: str | Path = "docs/study") -> str:
     ]
     if len(runs) < planned:
         lines += ["", "*Provisional: the study is incomplete; every verdict below can change.*"]
+    study: Study | None = None
+    h: dict[str, dict[str, Any]] = {}
     if runs:
         study = Study(runs)
         h = study.hypotheses()
@@ -411,5 +482,7 @@ def write_report(out: str | Path = "docs/study") -> str:
         lines.append(f"| {e} | " + " | ".join(row) + " |")
     lines += _reproduction(out)
     text = "\n".join(lines) + "\n\n" + reading + ("\n" + static if static else "")
-    readme.write_text(text)
+    if readme is not None:
+        update_summary(readme, _summary(study, h, len(runs), planned))
+    readme_path.write_text(text)
     return text

@@ -270,3 +270,39 @@ def test_the_report_says_how_the_first_registrations_reruns_compare(tmp_path) ->
     (out / "runs" / "hopper__mappo__100.json").write_text(json.dumps(rerun))
     text = write_report(out)
     assert "**1 of 2 identical**" in text and "* `hopper__mappo__100`: evaluation at" in text
+
+
+def test_the_report_rewrites_the_top_level_readmes_summary_alone(tmp_path) -> None:
+    import json
+
+    from smile_marl.study.report import SUMMARY_BEGIN, SUMMARY_END, write_report
+
+    out = tmp_path / "study"
+    (out / "runs").mkdir(parents=True)
+    rec = {"env": "hopper", "method": "ppo", "seed": 100, "frames": 1003520,
+           "final": {"mean": 900.0, "std": 1.0, "episodes": 20, "returns": [900.0] * 20},
+           "evals": [{"frames": 1003520, "final": True, "returns": [900.0] * 20}]}  # fmt: skip
+    (out / "runs" / "hopper__ppo__100.json").write_text(json.dumps(rec))
+    top = tmp_path / "README.md"
+    top.write_text(f"# Title\n\nbefore\n{SUMMARY_BEGIN}\nold numbers\n{SUMMARY_END}\nafter\n")
+    write_report(out, readme=top)
+    text = top.read_text()
+    assert text.startswith("# Title\n\nbefore\n" + SUMMARY_BEGIN + "\n**1 of 160 runs in**")
+    assert "old numbers" not in text and text.endswith(SUMMARY_END + "\nafter\n")
+    assert text.count("**inconclusive**") == 5
+    write_report(out, readme=top)
+    assert top.read_text() == text  # regenerating changes nothing
+
+    plain = tmp_path / "PLAIN.md"
+    plain.write_text("no markers here\n")
+    write_report(out, readme=plain)
+    assert plain.read_text() == "no markers here\n"  # a README without the markers: untouched
+
+    broken = tmp_path / "BROKEN.md"
+    broken.write_text(f"{SUMMARY_END}\nx\n{SUMMARY_BEGIN}\n")
+    fresh = tmp_path / "fresh"
+    (fresh / "runs").mkdir(parents=True)
+    (fresh / "runs" / "hopper__ppo__100.json").write_text(json.dumps(rec))
+    with pytest.raises(ValueError, match=r"BROKEN\.md: expected the study summary between"):
+        write_report(fresh, readme=broken)
+    assert not (fresh / "results.csv").exists() and not (fresh / "README.md").exists()
