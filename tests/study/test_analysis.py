@@ -229,18 +229,28 @@ def test_the_report_regenerates_from_the_jsons_alone(tmp_path) -> None:
     assert "My reading." in again and write_report(out) == again
 
 
+HOPPER_PPO_100 = {  # one finished run's JSON, as export writes it (the fields the report reads)
+    "env": "hopper", "method": "ppo", "seed": 100, "frames": 1003520,
+    "final": {"mean": 900.0, "std": 0.0, "episodes": 20, "returns": [900.0] * 20},
+    "evals": [{"frames": 1003520, "final": True, "returns": [900.0] * 20}],
+}  # fmt: skip
+
+
+def _one_run(out):
+    """A study folder holding :data:`HOPPER_PPO_100` alone."""
+    import json
+
+    (out / "runs").mkdir(parents=True)
+    (out / "runs" / "hopper__ppo__100.json").write_text(json.dumps(HOPPER_PPO_100))
+    return out
+
+
 def test_the_report_of_a_study_just_begun(tmp_path) -> None:
     """One run in: every hypothesis inconclusive, the run's points shown, nothing raises."""
-    import json
 
     from smile_marl.study.report import write_report
 
-    out = tmp_path / "study"
-    (out / "runs").mkdir(parents=True)
-    rec = {"env": "hopper", "method": "ppo", "seed": 100, "frames": 1003520,
-           "final": {"mean": 900.0, "std": 1.0, "episodes": 20, "returns": [900.0] * 20},
-           "evals": [{"frames": 1003520, "final": True, "returns": [900.0] * 20}]}  # fmt: skip
-    (out / "runs" / "hopper__ppo__100.json").write_text(json.dumps(rec))
+    out = _one_run(tmp_path / "study")
     text = write_report(out)
     assert "**1 of 160 runs in.**" in text and "Provisional" in text
     assert text.count("**inconclusive**") == 5
@@ -252,14 +262,9 @@ def test_the_report_says_how_the_first_registrations_reruns_compare(tmp_path) ->
 
     from smile_marl.study.report import write_report
 
-    out = tmp_path / "study"
-    rec = {"env": "hopper", "method": "ppo", "seed": 100, "frames": 1003520,
-           "final": {"mean": 900.0, "std": 0.0, "episodes": 20, "returns": [900.0] * 20},
-           "evals": [{"frames": 1003520, "final": True, "returns": [900.0] * 20}]}  # fmt: skip
-    (out / "runs").mkdir(parents=True)
+    out, rec = _one_run(tmp_path / "study"), HOPPER_PPO_100
     first = out / "first_registration" / "runs"
     first.mkdir(parents=True)
-    (out / "runs" / "hopper__ppo__100.json").write_text(json.dumps(rec))
     for name, ret in (("hopper__ppo__100", 900.0), ("hopper__mappo__100", 1.0)):
         old = dict(rec, final=dict(rec["final"], returns=[ret] * 20))
         (first / f"{name}.json").write_text(json.dumps(old))
@@ -273,16 +278,10 @@ def test_the_report_says_how_the_first_registrations_reruns_compare(tmp_path) ->
 
 
 def test_the_report_rewrites_the_top_level_readmes_summary_alone(tmp_path) -> None:
-    import json
 
     from smile_marl.study.report import SUMMARY_BEGIN, SUMMARY_END, write_report
 
-    out = tmp_path / "study"
-    (out / "runs").mkdir(parents=True)
-    rec = {"env": "hopper", "method": "ppo", "seed": 100, "frames": 1003520,
-           "final": {"mean": 900.0, "std": 1.0, "episodes": 20, "returns": [900.0] * 20},
-           "evals": [{"frames": 1003520, "final": True, "returns": [900.0] * 20}]}  # fmt: skip
-    (out / "runs" / "hopper__ppo__100.json").write_text(json.dumps(rec))
+    out = _one_run(tmp_path / "study")
     top = tmp_path / "README.md"
     top.write_text(f"# Title\n\nbefore\n{SUMMARY_BEGIN}\nold numbers\n{SUMMARY_END}\nafter\n")
     write_report(out, readme=top)
@@ -300,9 +299,7 @@ def test_the_report_rewrites_the_top_level_readmes_summary_alone(tmp_path) -> No
 
     broken = tmp_path / "BROKEN.md"
     broken.write_text(f"{SUMMARY_END}\nx\n{SUMMARY_BEGIN}\n")
-    fresh = tmp_path / "fresh"
-    (fresh / "runs").mkdir(parents=True)
-    (fresh / "runs" / "hopper__ppo__100.json").write_text(json.dumps(rec))
+    fresh = _one_run(tmp_path / "fresh")
     with pytest.raises(ValueError, match=r"BROKEN\.md: expected the study summary between"):
         write_report(fresh, readme=broken)
     assert not (fresh / "results.csv").exists() and not (fresh / "README.md").exists()
