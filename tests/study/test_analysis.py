@@ -303,3 +303,28 @@ def test_the_report_rewrites_the_top_level_readmes_summary_alone(tmp_path) -> No
     with pytest.raises(ValueError, match=r"BROKEN\.md: expected the study summary between"):
         write_report(fresh, readme=broken)
     assert not (fresh / "results.csv").exists() and not (fresh / "README.md").exists()
+
+
+def test_the_report_needs_no_torch(tmp_path) -> None:
+    """``pip install ".[study]"`` regenerates the report: torch, torchrl, tensordict and hydra
+    blocked, the report of a synthetic study is the one written with them importable."""
+    import subprocess
+    import sys
+
+    from smile_marl.study.report import write_report
+
+    out = _one_run(tmp_path / "study")
+    code = (
+        "import sys\n"
+        "class Block:\n"  # a finder that refuses the torch stack (as if not installed)
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name.split('.')[0] in ('torch', 'torchrl', 'tensordict', 'hydra', 'wandb'):\n"
+        "            raise ModuleNotFoundError(f'No module named {name!r}')\n"
+        "sys.meta_path.insert(0, Block())\n"
+        "from smile_marl.study.cli import main\n"
+        f"main(['report', '--out', {str(out)!r}, '--readme', 'NONE.md'])\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=tmp_path)
+    blocked = (out / "README.md").read_text()
+    assert "**1 of 160 runs in.**" in blocked and (out / "iqm.png").exists()
+    assert write_report(out) == blocked
