@@ -16,10 +16,14 @@ JSONs alone.
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import fcntl
 import json
 import math
+import os
 import re
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -155,25 +159,49 @@ def export_run(
         w = csv.DictWriter(f, fieldnames=[new for _, new in _CURVE_COLUMNS])
         w.writeheader()
         w.writerows(curve)
-    tmp = path.with_suffix(".json.tmp")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     tmp.write_text(text)
     tmp.replace(path)
     return path
 
 
+EXPORT_LOCK = ".export.lock"
+
+
+@contextlib.contextmanager
+def _exclusive(out: Path, log: Any) -> Iterator[None]:
+    """Hold ``<out>/.export.lock`` (an ``flock``): one export into ``out`` at a time, so that two
+    (a loop and a hand, say) never export one run twice at once; a second one waits."""
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / EXPORT_LOCK, "a") as f:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            log(f"  another export into {out} is running; waiting for it")
+            fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
 def export(root: str | Path, out: str | Path, *, log: Any = print) -> list[Path]:
-    """Export every finished run under ``root`` that ``out`` does not hold yet."""
+    """Export every finished run under ``root`` that ``out`` does not hold yet (one export into
+    ``out`` at a time: a second waits for the first, then skips what it exported)."""
     root, out = Path(root), Path(out)
     commit = registered_commit(out)
+    if not root.is_dir():
+        raise ValueError(f"export --root: {str(root)!r} is not a folder of run dirs")
     done = []
-    for d in sorted(p for p in root.iterdir() if p.is_dir() and p.name.count("__") == 2):
-        if (out / "runs" / f"{d.name}.json").exists():
-            continue
-        path = export_run(d, out, commit=commit)
-        if path is not None:
-            log(f"  exported {d.name}")
-            done.append(path)
-    derive_results(out)
+    with _exclusive(out, log):
+        for d in sorted(p for p in root.iterdir() if p.is_dir() and p.name.count("__") == 2):
+            if (out / "runs" / f"{d.name}.json").exists():
+                continue
+            path = export_run(d, out, commit=commit)
+            if path is not None:
+                log(f"  exported {d.name}")
+                done.append(path)
+        derive_results(out)
     return done
 
 

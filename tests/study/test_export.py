@@ -89,3 +89,30 @@ def test_export_refuses_another_commit_and_short_runs(runs: Path, tmp_path: Path
     (out / "REGISTRATION.md").write_text("nothing here\n")
     with pytest.raises(ValueError, match="registered commit"):
         E.registered_commit(out)
+
+
+def test_one_export_at_a_time(tmp_path: Path) -> None:
+    """A second export into the same folder waits for the first (an flock), then goes on."""
+    import fcntl
+    import threading
+    import time
+
+    out = _out(tmp_path, None)
+    root = tmp_path / "runs"
+    root.mkdir()
+    said: list[str] = []
+    with open(out / E.EXPORT_LOCK, "a") as held:
+        fcntl.flock(held, fcntl.LOCK_EX)  # a first export, holding the lock
+        second = threading.Thread(target=E.export, args=(root, out), kwargs={"log": said.append})
+        second.start()
+        deadline = time.time() + 30
+        while not said and time.time() < deadline:
+            time.sleep(0.01)
+        time.sleep(0.2)
+        assert said == [f"  another export into {out} is running; waiting for it"]
+        assert second.is_alive() and not (out / "results.csv").exists()
+        fcntl.flock(held, fcntl.LOCK_UN)
+    second.join(timeout=30)
+    assert not second.is_alive() and (out / "results.csv").exists()
+    with pytest.raises(ValueError, match=r"export --root: .* is not a folder of run dirs"):
+        E.export(tmp_path / "nope", out)
