@@ -43,6 +43,7 @@ R_RANDOM = {  # the uniform-random policy's mean return on seed 100's held-out e
 JOINTS = {"swimmer": 2, "hopper": 3, "walker2d": 6, "halfcheetah": 6, "ant": 8}
 ENVS = ("halfcheetah", "walker2d", "hopper", "swimmer", "ant")
 METHODS = ("ppo", "mappo", "full_central", "attention", "apodt", "apodt_paper")
+H4_ENVS = ("halfcheetah", "walker2d", "hopper", "ant")  # H4: HalfCheetah primary, then secondary
 MIN_SEEDS = 5
 MARGIN = 0.10  # H2's non-inferiority margin, in normalised units
 ENTROPY_BOUND = 0.95  # H4: a graph whose relative row entropy is below this is not uniform
@@ -171,6 +172,10 @@ class Study:
 
     def envs_with(self, *methods: str) -> list[str]:
         return [e for e in ENVS if all((e, m) in self.norm for m in methods)]
+
+    def methods(self) -> list[str]:
+        """The methods with a run on some robot, in :data:`METHODS` order."""
+        return [m for m in METHODS if any((e, m) in self.norm for e in ENVS)]
 
     # -- per robot ---------------------------------------------------------------------------
     def cell_iqm(self, env: str, method: str, *, normalised: bool = False) -> tuple:
@@ -350,7 +355,7 @@ class Study:
             }
         else:
             out["H2"] = {"verdict": "inconclusive", "envs": []}
-        h4 = {e: self.graph(e) for e in ("halfcheetah", "walker2d", "hopper", "ant")}
+        h4 = {e: self.graph(e) for e in H4_ENVS}
         out["H4"] = {
             "per_env": h4,
             "verdict": h4["halfcheetah"]["verdict"],

@@ -18,6 +18,7 @@ import numpy as np
 
 from smile_marl.study.analysis import (
     ENVS,
+    H4_ENVS,
     JOINTS,
     MARGIN,
     METHODS,
@@ -28,7 +29,7 @@ from smile_marl.study.analysis import (
     iqm,
     load_runs,
 )
-from smile_marl.study.export import derive_results
+from smile_marl.study.export import GRAPH_METHODS, derive_results
 
 __all__ = ["SUMMARY_BEGIN", "SUMMARY_END", "update_summary", "write_report"]
 
@@ -46,7 +47,6 @@ STATEMENTS = {
     "H4": "the learned graph is not uniform and depends on the posture (HalfCheetah)",
     "H5": "the advantage over `ppo` grows with the number of joints",
 }
-GRAPH_METHODS = ("attention", "apodt", "apodt_paper")
 PAIRS = (("apodt", "mappo"), ("apodt", "full_central"), ("apodt", "ppo"), ("apodt_paper", "ppo"))
 _READING = "## Reading"
 _STATIC = "## Running it"
@@ -63,6 +63,11 @@ def _ci(v: tuple, fmt: str = ".2f") -> str:
 
 def _num(v: float, fmt: str) -> str:
     return f"{v:{fmt}}" if v is not None and math.isfinite(v) else "–"
+
+
+def _h4_value(g: dict[str, Any], sep: str) -> str:
+    """H4's two numbers (of :meth:`Study.graph`) with their intervals."""
+    return f"ρ {_ci(g['entropy'], '.3f')}{sep}excess MI {_ci(g['excess_mi'], '.3f')} bits"
 
 
 def _hypotheses_table(study: Study, h: dict[str, dict[str, Any]]) -> list[str]:
@@ -85,9 +90,7 @@ def _hypotheses_table(study: Study, h: dict[str, dict[str, Any]]) -> list[str]:
             f"| {k} | {STATEMENTS[k]} | {stat} | {value} | **{r['verdict']}** | {per or '–'} |"
         )
     g = h["H4"]["per_env"]["halfcheetah"]
-    value = "–"
-    if g.get("seeds"):
-        value = f"ρ {_ci(g['entropy'], '.3f')}; excess MI {_ci(g['excess_mi'], '.3f')} bits"
+    value = _h4_value(g, "; ") if g.get("seeds") else "–"
     others = "; ".join(
         f"{e}: {d['verdict']} ({d.get('seeds', 0)} seeds)"
         for e, d in h["H4"]["per_env"].items()
@@ -102,7 +105,7 @@ def _hypotheses_table(study: Study, h: dict[str, dict[str, Any]]) -> list[str]:
 
 
 def _returns_table(study: Study) -> list[str]:
-    methods = [m for m in METHODS if any((e, m) in study.raw for e in ENVS)]
+    methods = study.methods()
     lines = ["| robot (joints) | " + " | ".join(f"`{m}`" for m in methods) + " |"]
     lines.append("|---" * (len(methods) + 1) + "|")
     for e in ENVS:
@@ -117,7 +120,7 @@ def _returns_table(study: Study) -> list[str]:
             pts = ", ".join(f"{v:.0f}" for v in x)
             cells.append(f"{_ci(study.cell_iqm(e, m), '.0f')} ({len(x)}: {pts})")
         lines.append(f"| {e} ({JOINTS[e]}) | " + " | ".join(cells) + " |")
-    common = [e for e in ENVS if all((e, m) in study.norm for m in methods)]
+    common = study.envs_with(*methods)
     for label, envs in (("all its robots", None), ("+".join(common), common)):
         if envs is not None and (not common or len(common) == len(ENVS)):
             continue
@@ -150,7 +153,7 @@ def _graph_table(study: Study) -> list[str]:
         "permutation p (median) | verdict |",
         "|---|---|---|---|---|---|---|",
     ]
-    for e in ("halfcheetah", "walker2d", "hopper", "ant"):
+    for e in H4_ENVS:
         for m in GRAPH_METHODS:
             if (e, m) not in study.raw:
                 continue
@@ -331,14 +334,12 @@ def _summary(study: Study | None, h: dict[str, dict[str, Any]], runs: int, plann
         r = h[k]
         if k == "H4":
             g = r["per_env"]["halfcheetah"]
-            value = "–"
-            if g.get("seeds"):
-                value = f"ρ {_ci(g['entropy'], '.3f')}, excess MI {_ci(g['excess_mi'], '.3f')} bits"
+            value = _h4_value(g, ", ") if g.get("seeds") else "–"
         else:
             value = f"{r.get('statistic', '')} = {_ci(r['value'], '.3f')}" if "value" in r else "–"
         lines.append(f"| {k} | {STATEMENTS[k]} | {value} | **{r['verdict']}** |")
-    methods = [m for m in METHODS if any((e, m) in study.norm for e in ENVS)]
-    common = [e for e in ENVS if all((e, m) in study.norm for m in methods)]
+    methods = study.methods()
+    common = study.envs_with(*methods)
     if common:
         agg = ", ".join(
             f"`{m}` {_ci(study.aggregate_iqm(m, common), '.2f')}" for m in methods
