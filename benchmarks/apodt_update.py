@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 
 import torch
@@ -30,22 +31,22 @@ def main() -> None:
     )
     coord, loss = mods.coordination, mods.loss
 
-    def total(out):
+    def total(out: Mapping[str, torch.Tensor]) -> torch.Tensor:
         return sum(v for k, v in out.items() if k.startswith("loss_"))
 
-    def two_pass():
+    def two_pass() -> None:
         loss.zero_grad()
         total(loss(mb)).backward()
         coord.mix_gradients(mb)
 
-    def one_pass():
+    def one_pass() -> None:
         loss.zero_grad()
         with coord.capture_attention() as cap:
             t = total(loss(mb))
         (t + coord.single_pass_coefficient * coord.single_pass_alignment(cap[0], mb)).backward()
         coord.finish_single_pass()
 
-    def one_pass_shared():
+    def one_pass_shared() -> None:
         with coord.shared_forward():
             one_pass()
 

@@ -29,7 +29,7 @@ import numpy as np
 warnings.filterwarnings("ignore")
 
 
-def _stub_step(model, data, nstep=1):
+def _stub_step(model: mujoco.MjModel, data: mujoco.MjData, nstep: int = 1) -> None:
     data.time += nstep * model.opt.timestep
 
 

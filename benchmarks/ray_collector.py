@@ -25,11 +25,18 @@ import argparse
 import statistics
 import time
 import warnings
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # the benchmark imports the torch stack lazily
+    from tensordict import TensorDictBase
+
+    from smile_marl.algos.config import OnPolicySettings
 
 warnings.filterwarnings("ignore")
 
 
-def _settings(overrides: list[str]):
+def _settings(overrides: list[str]) -> OnPolicySettings:
     from hydra import compose, initialize_config_dir
 
     from smile_marl.algos.config import CONFIG_DIR, derive
@@ -38,7 +45,7 @@ def _settings(overrides: list[str]):
         return derive(compose("config", overrides=["threads=1", *overrides]))
 
 
-def _local(s):
+def _local(s: OnPolicySettings) -> tuple[Callable[[], TensorDictBase], Callable[[], None]]:
     from torchrl.collectors import Collector
 
     from smile_marl.algos.build import build_modules, make_training_env
@@ -52,7 +59,7 @@ def _local(s):
     return (lambda: next(batches)), collector.shutdown
 
 
-def _ray(s):
+def _ray(s: OnPolicySettings) -> tuple[Callable[[], TensorDictBase], Callable[[], None]]:
     from smile_marl.algos.build import build_modules, make_training_env
     from smile_marl.algos.collectors import RayCollection
 

@@ -18,6 +18,12 @@ import statistics
 import time
 import warnings
 from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # the benchmark imports the torch stack lazily
+    from tensordict import TensorDictBase
+
+    from smile_marl.algos.config import OnPolicySettings
 
 warnings.filterwarnings("ignore")
 
@@ -52,7 +58,7 @@ def setup(overrides: list[str], minibatch: int, threads: int) -> tuple:
     return s, mods, data.reshape(-1)
 
 
-def _update(s, mods, mb) -> Callable[[], None]:
+def _update(s: OnPolicySettings, mods: Any, mb: TensorDictBase) -> Callable[[], None]:
     """One minibatch update exactly as the trainer makes it: the trainer's own
     :func:`~smile_marl.algos.on_policy.minibatch_update` (forward, backward with the DoI
     method's hooks, eq. 5 for A-PODT, clipping, the optimiser step) over ``mb`` as one

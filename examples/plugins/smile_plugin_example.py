@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -140,7 +141,8 @@ def run_random_search(opened: Any, s: Any, c: RandomSearchSettings) -> dict[str,
     policy, norm = _Linear(A, S), _Norm(S)
     rng = np.random.default_rng(s.seed)
 
-    def act(thetas: np.ndarray):  # [K, A, S] → act(states [K, S]) → actions [K, A]
+    # thetas [K, A, S] → act(states [K, S]) → actions [K, A]
+    def act(thetas: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
         return lambda states: np.tanh(np.einsum("kas,ks->ka", thetas, norm(states)))
 
     def evaluate_theta(frames: int) -> dict[str, Any]:
@@ -192,7 +194,7 @@ def run_random_search(opened: Any, s: Any, c: RandomSearchSettings) -> dict[str,
     return run.finish()
 
 
-def _prepare(cfg: Any, s: Any):
+def _prepare(cfg: Any, s: Any) -> Callable[[Any], dict[str, Any]]:
     c = random_search_settings(cfg)  # its own config group, checked before the run dir opens
     if not math.isfinite(c.step_size):
         raise ValueError("config algo.random_search.step_size: expected a finite number")

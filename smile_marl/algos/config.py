@@ -181,7 +181,9 @@ def _widths(cfg: Any, key: str) -> tuple[int, ...]:
     return tuple(value)
 
 
-def _num(cfg: Any, key: str, *, low: float = 0.0, high: float = math.inf, open_low=True) -> float:
+def _num(
+    cfg: Any, key: str, *, low: float = 0.0, high: float = math.inf, open_low: bool = True
+) -> float:
     value = _get(cfg, key)
     ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
     ok = ok and (value > low if open_low else value >= low) and value <= high

@@ -78,7 +78,7 @@ class LocScale(nn.Module):
         action_dim: int,
         init_log_std: float,
         pad_mask: torch.Tensor | None = None,
-    ):
+    ) -> None:
         super().__init__()
         self.head = head
         self.log_std = nn.Parameter(torch.full((n_agents, action_dim), float(init_log_std)))
