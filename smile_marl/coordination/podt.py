@@ -216,6 +216,6 @@ class PODT(CoordinationModule):
         self._rebuild_graph()
         return err
 
-    def _load_from_state_dict(self, *args, **kwargs) -> None:
+    def _load_from_state_dict(self, *args: Any, **kwargs: Any) -> None:
         super()._load_from_state_dict(*args, **kwargs)
         self._rebuild_graph()
