@@ -78,6 +78,19 @@ def _wait_for(pattern: str, root: Path, timeout: float = 240) -> None:
         time.sleep(0.1)
 
 
+def _wait_for_every_started_run_to_checkpoint(root: Path, runs: int, timeout: float = 240) -> None:
+    """Wait until ``runs`` run dirs have started and each holds a ``checkpoint.pt``: killed then,
+    every one is ``partial``. (A run killed before its first checkpoint is ``no checkpoint``,
+    which a grid leaves alone by design.)"""
+    deadline = time.time() + timeout
+    while True:
+        started = [d for d in root.glob("*") if d.is_dir() and rd.run_files(d)]
+        if len(started) >= runs and all((d / "checkpoint.pt").is_file() for d in started):
+            return
+        assert time.time() < deadline, f"{runs} checkpointed runs not seen in {timeout} s"
+        time.sleep(0.05)
+
+
 def test_plan_order_overrides_and_errors(tmp_path: Path) -> None:
     gfile, mfile = _files(tmp_path)
     runs = G.plan(G.load_grid(gfile), G.load_methods(mfile))
@@ -224,7 +237,8 @@ def test_run_kill_and_resume_in_parallel(tmp_path: Path) -> None:
     """A grid killed mid-run resumes its partial runs, skips finished ones, and completes."""
     gfile, mfile = _files(tmp_path, frames=1024)
     with _grid_cli(gfile, mfile, "--jobs", "2"):
-        _wait_for("*/checkpoint.pt", tmp_path / "runs")  # then kill everything (on the way out)
+        # both running runs checkpointed: then kill everything (on the way out)
+        _wait_for_every_started_run_to_checkpoint(tmp_path / "runs", runs=2)
     runs = G.plan(G.load_grid(gfile), G.load_methods(mfile))
     states = [r.state() for r in runs]
     assert "partial" in states and "done" not in states, states
