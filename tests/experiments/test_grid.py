@@ -10,7 +10,7 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
@@ -71,24 +71,27 @@ def _wait_for_session_to_end(sid: int, timeout: float = 30) -> None:
         time.sleep(0.1)
 
 
-def _wait_for(pattern: str, root: Path, timeout: float = 240) -> None:
+def _until(condition: Callable[[], bool], what: str, timeout: float) -> None:
     deadline = time.time() + timeout
-    while not list(root.glob(pattern)):
-        assert time.time() < deadline, f"nothing matched {pattern} in {timeout} s"
+    while not condition():
+        assert time.time() < deadline, f"{what} in {timeout} s"
         time.sleep(0.1)
+
+
+def _wait_for(pattern: str, root: Path, timeout: float = 240) -> None:
+    _until(lambda: bool(list(root.glob(pattern))), f"nothing matched {pattern}", timeout)
 
 
 def _wait_for_every_started_run_to_checkpoint(root: Path, runs: int, timeout: float = 240) -> None:
     """Wait until ``runs`` run dirs have started and each holds a ``checkpoint.pt``: killed then,
     every one is ``partial``. (A run killed before its first checkpoint is ``no checkpoint``,
     which a grid leaves alone by design.)"""
-    deadline = time.time() + timeout
-    while True:
+
+    def checkpointed() -> bool:
         started = [d for d in root.glob("*") if d.is_dir() and rd.run_files(d)]
-        if len(started) >= runs and all((d / "checkpoint.pt").is_file() for d in started):
-            return
-        assert time.time() < deadline, f"{runs} checkpointed runs not seen in {timeout} s"
-        time.sleep(0.05)
+        return len(started) >= runs and all((d / "checkpoint.pt").is_file() for d in started)
+
+    _until(checkpointed, f"{runs} checkpointed runs not seen", timeout)
 
 
 def test_plan_order_overrides_and_errors(tmp_path: Path) -> None:
