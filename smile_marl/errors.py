@@ -18,8 +18,10 @@ USAGE_EXIT = 2  # as argparse exits on a bad command line
 
 
 def one_line(err: BaseException) -> str:
-    """The error's message on one line (continuation lines joined with ' ')."""
+    """The error's message on one line (continuation lines joined with ' '), every other
+    control character (a terminal escape from a file's name or a host's) written as its escape."""
     text = " ".join(part.strip() for part in str(err).splitlines() if part.strip())
+    text = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
     return text or type(err).__name__
 
 

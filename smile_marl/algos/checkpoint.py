@@ -28,6 +28,8 @@ from typing import Any
 
 import numpy as np
 
+from smile_marl import safe_files as sf
+
 __all__ = ["FORMAT", "decode", "encode", "load_checkpoint", "save_checkpoint", "upgrade"]
 
 FORMAT = "smile_marl.checkpoint/2"
@@ -65,8 +67,11 @@ def decode(obj: Any) -> Any:
     if isinstance(obj, dict):
         if set(obj) == {_ND}:
             spec = obj[_ND]
+            dtype = np.dtype(spec["dtype"])
+            if dtype.hasobject:
+                raise ValueError(f"an array of dtype {dtype} (objects are never loaded)")
             raw = spec["data"].numpy().tobytes()
-            return np.frombuffer(raw, dtype=np.dtype(spec["dtype"])).reshape(spec["shape"]).copy()
+            return np.frombuffer(raw, dtype=dtype).reshape(spec["shape"]).copy()
         if set(obj) == {_TD}:
             from tensordict import TensorDict
 
@@ -96,27 +101,8 @@ def save_checkpoint(state: dict[str, Any], path: str | Path) -> None:
     import torch
 
     path = Path(path)
-    tmp = path.with_suffix(path.suffix + ".tmp")
     payload = {"format": FORMAT, **encode(state)}
-    with open(tmp, "wb") as f:
-        torch.save(payload, f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-    _fsync_dir(path.parent)
-
-
-def _fsync_dir(folder: Path) -> None:
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:  # pragma: no cover - a platform without directory fds
-        return
-    try:
-        os.fsync(fd)
-    except OSError:  # pragma: no cover
-        pass
-    finally:
-        os.close(fd)
+    sf.write_atomic(path, lambda f: torch.save(payload, f))
 
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
@@ -129,12 +115,20 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     import torch
 
     path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"checkpoint {str(path)!r}: no such file")
+    where = f"checkpoint {sf.printable(str(path))!r}"
+    try:  # never through a symlink, never a FIFO (which would hang the load)
+        with sf.open_dir(path.parent, follow=True) as d:
+            fd = d.open_fd(path.name)
+    except FileNotFoundError:
+        raise ValueError(f"{where}: no such file") from None
+    except sf.UnsafeFile as err:
+        raise ValueError(f"{where}: {err.what}") from None
+    except OSError as err:
+        raise ValueError(f"{where}: unreadable ({err.strerror})") from None
     try:
-        with warnings.catch_warnings():  # a foreign file's protocol warning is not news
+        with warnings.catch_warnings(), os.fdopen(fd, "rb") as f:
             warnings.filterwarnings("ignore", message="Detected pickle protocol")
-            raw = torch.load(path, map_location="cpu", weights_only=True)
+            raw = torch.load(f, map_location="cpu", weights_only=True)
     except Exception as err:  # noqa: BLE001 - every unreadable file is the same user error
         why = _why(err)
         if _looks_v1(why):
@@ -150,7 +144,15 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
             f"checkpoint {str(path)!r}: not a smile_marl checkpoint (format {got!r}, expected "
             f"{FORMAT!r})"
         )
-    return decode({k: v for k, v in raw.items() if k != "format"})
+    try:
+        return decode({k: v for k, v in raw.items() if k != "format"})
+    except (ValueError, TypeError, KeyError, AttributeError, RuntimeError) as err:
+        raise ValueError(f"{where}: malformed ({_first_line(err)})") from None
+
+
+def _first_line(err: BaseException) -> str:
+    text = str(err).strip().splitlines()
+    return sf.printable(text[0] if text else type(err).__name__)
 
 
 def _why(err: Exception) -> str:

@@ -4,15 +4,26 @@ learning curve."""
 
 from __future__ import annotations
 
+import io
 import json
-import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["batched_env", "finish_run", "play_episodes", "plot_learning_curve", "summary"]
+from smile_marl import safe_files as sf
+
+__all__ = [
+    "batched_env",
+    "finish_run",
+    "play_episodes",
+    "plot_learning_curve",
+    "read_final",
+    "summary",
+]
+
+_MAX_EVAL = 1024 * 1024  # bytes: the largest eval.json read back
 
 
 def batched_env(s: Any, num_envs: int, *, seed: int) -> Any:
@@ -69,18 +80,26 @@ def summary(s: Any, method: str, returns: Any, *, frames: int) -> dict[str, Any]
 
 
 def finish_run(
-    run_dir: Path, result: dict[str, Any], logger: Any, evals: Any, *, iteration: int
+    run_dir: Path,
+    result: dict[str, Any],
+    logger: Any,
+    evals: Any,
+    *,
+    iteration: int,
+    guard: Callable[[], None] = lambda: None,
 ) -> dict[str, Any]:
-    """Record the final evaluation in ``evals.jsonl`` (unless the last iteration's periodic
-    evaluation was it), write ``eval.json``, close the logger, draw the curve, print the result."""
+    """Record the final evaluation in ``evals.jsonl`` (unless the last iteration's evaluation,
+    or one recorded before a kill, was it), close the logger, draw the curve, write ``eval.json``
+    (last: a run dir holding it is finished, curve included), print the result. ``guard()``
+    runs before each write (the lease check: a run taken over writes nothing)."""
     last = evals.last
     if last is None or last["frames"] != result["frames"]:
         evals.record(iteration, result["frames"], result, final=True)
-    tmp = run_dir / "eval.json.tmp"
-    tmp.write_text(json.dumps(result, indent=2))
-    os.replace(tmp, run_dir / "eval.json")
     logger.close()
+    guard()
     plot_learning_curve(run_dir)
+    guard()
+    sf.write_atomic(run_dir / "eval.json", json.dumps(result, indent=2))
     print(
         f"{result['env']} {result['method']} seed={result['seed']}: final evaluation return "
         f"{result['mean']:.1f} ± {result['std']:.1f} over {result['episodes']} episodes "
@@ -98,8 +117,9 @@ def plot_learning_curve(run_dir: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    with open(run_dir / "metrics.csv", newline="") as f:
-        rows = [r for r in csv.DictReader(f) if r["charts/episodic_return"]]
+    text = sf.read_text(run_dir / "metrics.csv")
+    rows = [r for r in csv.DictReader(io.StringIO(text, newline="")) if _number(r, "frames")]
+    rows = [r for r in rows if _number(r, "charts/episodic_return")]
     fig, ax = plt.subplots(figsize=(6, 3.5))
     if rows:
         ax.plot(
@@ -108,7 +128,7 @@ def plot_learning_curve(run_dir: Path) -> None:
             label="training episodes",
         )
     path = run_dir / "evals.jsonl"
-    evals = [json.loads(line) for line in path.read_text().splitlines()] if path.exists() else []
+    evals = _evaluations(sf.read_text(path)) if sf.lexists(path) else []
     periodic = [e for e in evals if not e["final"]]
     if periodic:
         ax.errorbar(
@@ -127,5 +147,40 @@ def plot_learning_curve(run_dir: Path) -> None:
     ax.set_title(run_dir.name, fontsize=8)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(run_dir / "learning_curve.png", dpi=120)
+    png = io.BytesIO()
+    fig.savefig(png, format="png", dpi=120)
     plt.close(fig)
+    sf.write_atomic(run_dir / "learning_curve.png", png.getvalue())
+
+
+def _number(row: dict[str, Any], key: str) -> bool:
+    try:
+        float(row.get(key) or "")
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+def _evaluations(text: str) -> list[dict[str, Any]]:
+    """The well-formed lines of ``evals.jsonl`` (a line torn by a kill, or not an evaluation,
+    is skipped)."""
+    out = []
+    for line in text.splitlines():
+        try:
+            e = json.loads(line)
+            float(e["frames"]), float(e["mean"]), float(e["std"]), bool(e["final"])
+        except (ValueError, KeyError, TypeError, RecursionError):
+            continue
+        out.append(e)
+    return out
+
+
+def read_final(run_dir: Path) -> dict[str, Any]:
+    """A finished run's ``eval.json`` (a ValueError naming it if it is not a final evaluation)."""
+    path = run_dir / "eval.json"
+    try:
+        result = json.loads(sf.read_text(path, limit=_MAX_EVAL))
+        float(result["mean"]), float(result["std"]), int(result["frames"])
+    except (OSError, ValueError, KeyError, TypeError, RecursionError) as err:
+        raise ValueError(f"{sf.printable(str(path))}: not a final evaluation ({err})") from None
+    return result

@@ -14,7 +14,11 @@ others can see die). The lease covers that case:
 * A lease whose heartbeat stopped (its host died, or its process was paused longer than the
   timeout) is **taken over** by the next writer, which moves it to
   ``.smile-train.lease.expired-<token>`` (kept, as a record) and writes its own. A lease of this
-  host whose process is gone (its ``flock`` is free) is taken over at once.
+  host is taken over at once if its process is not provably alive (the lease names its boot id
+  and start time, :class:`~smile_marl.processes.ProcessId`); one whose process runs refuses
+  every other writer, even one that got the ``flock`` (the lock file was deleted, and a new one
+  made). A file in the lease's place that is not a lease (malformed, or not a regular file) is
+  nobody's: it is moved aside as ``.smile-train.lease.malformed-<random>`` and the lease taken.
 * **Fencing.** The owner checks before each write that the lease still carries its token
   (:meth:`Lease.check`); a writer that finds itself taken over (it was paused past its timeout)
   raises :class:`LeaseLost` and writes nothing more.
@@ -28,11 +32,13 @@ import datetime
 import json
 import os
 import secrets
-import socket
 import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
+
+from smile_marl import safe_files as sf
+from smile_marl.processes import ProcessId
 
 __all__ = [
     "DEFAULT_TIMEOUT",
@@ -45,6 +51,7 @@ __all__ = [
     "LeaseLost",
     "lease_timeout",
     "read_lease",
+    "release_token",
 ]
 
 LEASE_FILE = ".smile-train.lease"
@@ -52,6 +59,7 @@ TIMEOUT_ENV = "SMILE_LEASE_TIMEOUT"  # seconds a lease lives after its last hear
 LEASE_TOKEN_ENV = "SMILE_RUN_LEASE_TOKEN"  # set by smile-grid: the lease its trainer takes up
 DEFAULT_TIMEOUT = 120.0
 LEASE_LOST_EXIT = 75  # smile-train's exit status when its lease was taken over (EX_TEMPFAIL)
+_MAX_LEASE = 4096  # bytes: a lease is one short line
 
 
 class LeaseLost(RuntimeError):
@@ -83,6 +91,12 @@ class LeaseInfo:
     token: str
     timeout: float
     beat: float  # time.time() of the latest heartbeat
+    boot: str = ""  # the owner's kernel boot id and process start time (ProcessId)
+    start: int | None = None
+
+    @property
+    def process(self) -> ProcessId:
+        return ProcessId(self.host, self.boot, self.pid, self.start)
 
     def age(self, now: float | None = None) -> float:
         """Seconds since the latest heartbeat."""
@@ -92,30 +106,57 @@ class LeaseInfo:
         return self.age(now) < self.timeout
 
     def on_this_host(self) -> bool:
-        return self.host == socket.gethostname()
+        return self.process.on_this_host()
 
     def describe(self) -> str:
-        return (
-            f"pid {self.pid} on host {self.host} (since {self.since}; last heartbeat "
-            f"{max(0.0, self.age()):.0f} s ago)"
-        )
+        host, since = sf.printable(self.host, limit=64), sf.printable(self.since, limit=40)
+        age = max(0.0, self.age())
+        return f"pid {self.pid} on host {host} (since {since}; last heartbeat {age:.0f} s ago)"
 
 
 def _path(run_dir: Path) -> Path:
     return Path(run_dir) / LEASE_FILE
 
 
+_MISSING, _MALFORMED = "missing", "malformed"
+
+
+def _parse(raw: bytes) -> LeaseInfo:
+    data = json.loads(raw)
+    p = ProcessId.from_record(data)
+    token, timeout, beat = data["token"], float(data["timeout"]), float(data["beat"])
+    if not isinstance(token, str) or not token or not timeout > 0 or beat != beat:
+        raise ValueError("not a lease")
+    return LeaseInfo(
+        host=p.host, pid=p.pid, role=str(data["role"]), since=str(data["since"]), token=token,
+        timeout=timeout, beat=beat, boot=p.boot, start=p.start,
+    )  # fmt: skip
+
+
+def _read_in(d: sf.SafeDir, name: str) -> LeaseInfo | str:
+    """The lease in ``d``'s file ``name``, or why not: :data:`_MISSING` or :data:`_MALFORMED`
+    (not a regular file, too large, not a lease record)."""
+    try:
+        raw = d.read_bytes(name, limit=_MAX_LEASE)
+    except FileNotFoundError:
+        return _MISSING
+    except OSError:
+        return _MALFORMED if d.lstat(name) is not None else _MISSING
+    try:
+        return _parse(raw)
+    except (ValueError, KeyError, TypeError, RecursionError):
+        return _MALFORMED
+
+
 def read_lease(run_dir: str | Path, *, path: Path | None = None) -> LeaseInfo | None:
     """The run dir's lease, or None (no lease, or one that does not read as a lease)."""
+    path = path or _path(Path(run_dir))
     try:
-        data = json.loads((path or _path(Path(run_dir))).read_text())
-        return LeaseInfo(
-            host=str(data["host"]), pid=int(data["pid"]), role=str(data["role"]),
-            since=str(data["since"]), token=str(data["token"]),
-            timeout=float(data["timeout"]), beat=float(data["beat"]),
-        )  # fmt: skip
-    except (OSError, ValueError, KeyError, TypeError):
+        with sf.open_dir(path.parent) as d:
+            found = _read_in(d, path.name)
+    except OSError:
         return None
+    return found if isinstance(found, LeaseInfo) else None
 
 
 class Lease:
@@ -150,69 +191,77 @@ class Lease:
         lease = cls(run_dir, adopt or secrets.token_hex(8), role,
                     lease_timeout() if timeout is None else timeout)  # fmt: skip
         for _ in range(10):  # each pass either ends or sees another writer's move
-            current = read_lease(run_dir)
-            if current is not None and current.token == lease.token:
-                lease.beat()  # taken up: now ours, with our pid and role
-                return lease
-            if current is not None:
-                if current.live() and not current.on_this_host():
-                    raise ValueError(
-                        f"config run_dir: {run_dir} is leased by {current.describe()}; its "
-                        f"lease is taken over {current.timeout:.0f} s after its last heartbeat "
-                        "(one process writes a run dir at a time)"
-                    )
-                if not lease._retire(current):
+            with sf.open_dir(run_dir) as d:
+                current = _read_in(d, LEASE_FILE)
+                if current == _MALFORMED:
+                    d.move_to(LEASE_FILE, d, f"{LEASE_FILE}.malformed-{secrets.token_hex(4)}")
                     continue
-                lease.took_over = current
-            if lease._create():
-                return lease
+                if isinstance(current, LeaseInfo):
+                    if current.token == lease.token:
+                        lease.beat()  # taken up: now ours, with our pid and role
+                        return lease
+                    # this host: its process runs (the flock alone does not prove it gone: the
+                    # lock file may have been deleted and made anew); another host: its heartbeat
+                    here = current.on_this_host()
+                    live = current.process.proven_alive() if here else current.live()
+                    if live:
+                        until = (
+                            "is held while that process runs" if here else
+                            f"is taken over {current.timeout:.0f} s after its last heartbeat"
+                        )  # fmt: skip
+                        raise ValueError(
+                            f"config run_dir: {run_dir} is leased by {current.describe()}; "
+                            f"its lease {until} (one process writes a run dir at a time)"
+                        )
+                    if not lease._retire(d, current):
+                        continue
+                    lease.took_over = current
+                if lease._create(d):
+                    return lease
         raise ValueError(f"config run_dir: {run_dir}: its lease keeps changing; try again")
 
-    def _retire(self, expired: LeaseInfo) -> bool:
+    def _retire(self, d: sf.SafeDir, expired: LeaseInfo) -> bool:
         """Move the expired lease aside; False if it changed meanwhile (someone else's move)."""
-        path = _path(self.run_dir)
-        aside = path.with_name(f"{LEASE_FILE}.expired-{expired.token}")
+        aside = f"{LEASE_FILE}.expired-{sf.printable(expired.token, limit=32).replace('/', '_')}"
         try:
-            os.rename(path, aside)
+            d.move_to(LEASE_FILE, d, aside)
         except FileNotFoundError:
             return False
-        moved = read_lease(self.run_dir, path=aside)
-        if moved is None or moved.token != expired.token:  # a fresh lease: put it back
+        moved = _read_in(d, aside)
+        if not isinstance(moved, LeaseInfo) or moved.token != expired.token:  # a fresh one: back
             try:
-                os.link(aside, path)
+                os.link(aside, LEASE_FILE, src_dir_fd=d.fd, dst_dir_fd=d.fd, follow_symlinks=False)
             except FileExistsError:
                 pass
-            os.unlink(aside)
+            d.unlink(aside)
             return False
         return True
 
     def _record(self) -> bytes:
         info = {
-            "host": socket.gethostname(), "pid": os.getpid(), "role": self.role,
-            "since": self.since, "token": self.token, "timeout": self.timeout,
-            "beat": time.time(),
+            **ProcessId.mine().record(), "role": self.role, "since": self.since,
+            "token": self.token, "timeout": self.timeout, "beat": time.time(),
         }  # fmt: skip
         return (json.dumps(info) + "\n").encode()
 
-    def _write_tmp(self) -> Path:
-        tmp = _path(self.run_dir).with_name(f"{LEASE_FILE}.{self.token}.tmp")
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_CLOEXEC, 0o644)
+    def _tmp_name(self) -> str:
+        return f"{LEASE_FILE}.{self.token}.tmp"
+
+    def _create(self, d: sf.SafeDir) -> bool:
+        tmp = self._tmp_name()
+        fd = d._fresh(tmp)
         try:
             os.write(fd, self._record())
             os.fsync(fd)
         finally:
             os.close(fd)
-        return tmp
-
-    def _create(self) -> bool:
-        tmp = self._write_tmp()
-        try:
-            os.link(tmp, _path(self.run_dir))  # atomic: fails if a lease appeared meanwhile
+        try:  # atomic: fails if a lease appeared meanwhile
+            os.link(tmp, LEASE_FILE, src_dir_fd=d.fd, dst_dir_fd=d.fd, follow_symlinks=False)
             return True
         except FileExistsError:
             return False
         finally:
-            os.unlink(tmp)
+            d.unlink(tmp)
 
     # -- holding it --------------------------------------------------------------------------
     def _still_ours(self) -> bool:
@@ -228,7 +277,8 @@ class Lease:
     def beat(self) -> None:
         """Renew the heartbeat, if the lease is still ours (else :meth:`check` raises)."""
         if self._still_ours():
-            os.replace(self._write_tmp(), _path(self.run_dir))
+            with sf.open_dir(self.run_dir) as d:
+                d.write_atomic(LEASE_FILE, self._record(), tmp=self._tmp_name())
 
     def start_heartbeat(self, interval: float | None = None) -> None:
         """Renew the lease every ``interval`` seconds (default ``timeout / 8``) in a daemon
@@ -265,14 +315,21 @@ class Lease:
         self._stop.set()
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(timeout=5)
-        current = read_lease(self.run_dir)
-        if current is not None and current.token == self.token:
-            try:
-                os.unlink(_path(self.run_dir))
-            except FileNotFoundError:
-                pass
+        release_token(self.run_dir, self.token)
 
     def handoff(self) -> None:
         """Stop the heartbeat, leaving the lease file for the child process that takes it up
         (its :data:`LEASE_TOKEN_ENV`: ``adopt``)."""
         self._stop.set()
+
+
+def release_token(run_dir: str | Path, token: str) -> None:
+    """Remove the run dir's lease file if it carries ``token`` (a lease handed to a child that
+    has exited, or this process's own)."""
+    current = read_lease(run_dir)
+    if current is not None and current.token == token:
+        try:
+            with sf.open_dir(Path(run_dir)) as d:
+                d.unlink(LEASE_FILE)
+        except OSError:
+            pass

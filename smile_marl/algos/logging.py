@@ -10,12 +10,16 @@ Metric names follow CleanRL's namespaces: ``charts/episodic_return``, ``charts/e
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+from smile_marl import safe_files as sf
 
 __all__ = ["METRICS", "EvalLog", "MetricLogger", "print_progress"]
 
@@ -45,8 +49,21 @@ METRICS = (
 )
 
 
+def _nothing() -> None:
+    return None
+
+
+def _csv_line(row: list[str]) -> str:
+    out = io.StringIO(newline="")
+    csv.writer(out).writerow(row)
+    return out.getvalue()
+
+
 class MetricLogger:
-    """Writes one row per iteration to ``run_dir/metrics.csv`` and to the configured backend."""
+    """Writes one row per iteration to ``run_dir/metrics.csv`` and to the configured backend.
+
+    ``guard()`` runs right before each row is written (the run's lease check,
+    :meth:`~smile_marl.algos.run_dir.RunLock.check`: a writer taken over writes no row)."""
 
     def __init__(
         self,
@@ -56,12 +73,14 @@ class MetricLogger:
         run_name: str,
         config: dict[str, Any],
         resume: bool,
+        guard: Callable[[], None] = _nothing,
     ) -> None:
         self.path = Path(run_dir) / "metrics.csv"
         self.backend = backend.get("backend", "csv")
-        if not resume or not self.path.exists():
-            with open(self.path, "w", newline="") as f:
-                csv.writer(f).writerow(METRICS)
+        self.guard = guard
+        if not resume or not sf.lexists(self.path):
+            guard()
+            sf.write_atomic(self.path, _csv_line(list(METRICS)))
         self._wandb = self._tb = None
         if self.backend == "wandb":
             import wandb
@@ -85,10 +104,9 @@ class MetricLogger:
         unknown = set(row) - set(METRICS)
         if unknown:
             raise ValueError(f"unknown metric(s) {sorted(unknown)}; known: {list(METRICS)}")
-        with open(self.path, "a", newline="") as f:
-            csv.writer(f).writerow([_fmt(row.get(k)) for k in METRICS])
-            f.flush()
-            os.fsync(f.fileno())
+        line = _csv_line([_fmt(row.get(k)) for k in METRICS])
+        self.guard()
+        sf.append_text(self.path, line)
         step = int(row["frames"])
         numeric = {k: float(v) for k, v in row.items() if _is_num(v) and k not in ("frames",)}
         if self._wandb is not None:
@@ -100,10 +118,9 @@ class MetricLogger:
     def truncate(self, last_iteration: int) -> None:
         """On resume: drop the rows written after the checkpoint that the run restarts from
         (and a row torn by a kill); the file is replaced atomically."""
-        if not self.path.exists():
+        if not sf.lexists(self.path):
             return
-        with open(self.path, newline="") as f:
-            rows = list(csv.reader(f))
+        rows = list(csv.reader(io.StringIO(sf.read_text(self.path), newline="")))
         if not rows:
             return
         header = rows[0]
@@ -112,6 +129,7 @@ class MetricLogger:
             for r in rows[1:]
             if len(r) == len(header) and r[0].isdigit() and int(r[0]) <= last_iteration
         ]
+        self.guard()
         _replace_lines(self.path, keep, csv_rows=True)
 
     def close(self) -> None:
@@ -135,15 +153,12 @@ def _fmt(v: Any) -> str:
 
 def _replace_lines(path: Path, lines: list[Any], *, csv_rows: bool = False) -> None:
     """Rewrite ``path`` with ``lines`` atomically (a temporary file renamed over it)."""
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with open(tmp, "w", newline="") as f:
-        if csv_rows:
-            csv.writer(f).writerows(lines)
-        else:
-            f.writelines(lines)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    out = io.StringIO(newline="")
+    if csv_rows:
+        csv.writer(out).writerows(lines)
+    else:
+        out.writelines(lines)
+    sf.write_atomic(path, out.getvalue())
 
 
 class EvalLog:
@@ -151,23 +166,39 @@ class EvalLog:
     ``{"iteration", "frames", "final", "mean", "std", "returns": [per episode]}``.
 
     ``every`` (frames, 0: only the final one): :meth:`due` says whether an iteration that took
-    the run from ``before`` to ``after`` frames crossed a multiple of it.
+    the run from ``before`` to ``after`` frames crossed a multiple of it. On a resume from
+    iteration ``resume_from``, lines after it are dropped, and a final evaluation recorded at it
+    (a kill before ``eval.json``) is :attr:`last`: the run's end does not record it twice.
+    ``guard()`` runs right before each line is written (see :class:`MetricLogger`).
     """
 
-    def __init__(self, run_dir: Path, every: int, *, resume_from: int | None = None) -> None:
+    def __init__(
+        self,
+        run_dir: Path,
+        every: int,
+        *,
+        resume_from: int | None = None,
+        guard: Callable[[], None] = _nothing,
+    ) -> None:
         self.path = Path(run_dir) / "evals.jsonl"
         self.every = int(every)
-        if resume_from is not None and self.path.exists():
-            kept = []
-            for line in self.path.read_text().splitlines(keepends=True):
+        self.guard = guard
+        self.last: dict[str, Any] | None = None
+        if resume_from is not None and sf.lexists(self.path):
+            kept, last = [], None
+            for line in sf.read_text(self.path).splitlines(keepends=True):
                 try:
                     rec = json.loads(line)
-                except ValueError:
-                    continue  # a line torn by a kill
-                if line.endswith("\n") and int(rec.get("iteration", 0)) <= resume_from:
+                    iteration = int(rec.get("iteration", 0))
+                except (ValueError, TypeError, AttributeError, RecursionError):
+                    continue  # a line torn by a kill, or not an evaluation
+                if line.endswith("\n") and iteration <= resume_from:
                     kept.append(line)
+                    last = rec
+            guard()
             _replace_lines(self.path, kept)
-        self.last: dict[str, Any] | None = None
+            if last is not None and last.get("final") is True and last["iteration"] == resume_from:
+                self.last = {**last, "restored": True}
 
     def due(self, before: int, after: int, *, last: bool) -> bool:
         """Evaluate now: a multiple of ``every`` frames was passed, or (``every`` > 0) the run's
@@ -185,16 +216,20 @@ class EvalLog:
             "std": summary["std"],
             "returns": summary["returns"],
         }
-        with open(self.path, "a") as f:
-            f.write(json.dumps(rec) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
+        line = json.dumps(rec) + "\n"
+        self.guard()
+        sf.append_text(self.path, line)
         self.last = {**summary, "iteration": iteration}
 
     def final(self, frames: int, evaluate: Any) -> dict[str, Any]:
         """The run's final evaluation: the last iteration's, if it evaluated at ``frames``,
-        else ``evaluate()`` (the summary :meth:`record` keeps, without its iteration)."""
+        else ``evaluate()`` (the summary :meth:`record` keeps, without its iteration). One
+        recorded before a kill is evaluated again for ``eval.json``'s fields (the evaluation is
+        deterministic), with the recorded numbers, and not recorded again."""
         if self.last is not None and self.last["frames"] == frames:
+            if self.last.get("restored"):  # eval.json's other fields; the recorded numbers
+                done = {k: self.last[k] for k in ("mean", "std", "returns")}
+                return {**evaluate(), **done, "episodes": len(done["returns"])}
             return {k: v for k, v in self.last.items() if k != "iteration"}
         return evaluate()
 

@@ -16,7 +16,11 @@ A run dir belongs to one run of ``smile-train``. This module owns its rules:
   run dir that holds any of them is refused, unless ``overwrite=true`` moves them aside with
   :func:`move_aside` into ``replaced/<date-time>/``, never deleting them.
 * **Plain data only.** :func:`read_config` reads a run dir's ``config.yaml`` with
-  ``yaml.safe_load``: no tags, no interpolation, nothing instantiated.
+  ``yaml.safe_load``: no tags, no interpolation, nothing instantiated, no alias expanded
+  (:mod:`smile_marl.safe_yaml`), at most :data:`MAX_CONFIG` bytes.
+* **Nothing outside the run dir.** Every file of a run dir is opened, written and moved through
+  :mod:`smile_marl.safe_files`: no symlink followed, regular files only, bounded reads, atomic
+  writes; ``replaced/`` is walked without following a symlink.
 * **A resume is the same run.** :func:`resume_changes` lists every setting a resume changes other
   than extending ``total_frames`` and the settings that cannot change results
   (:data:`NEUTRAL_KEYS`).
@@ -36,6 +40,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from smile_marl import safe_files as sf
 from smile_marl.algos.lease import LEASE_TOKEN_ENV, Lease, read_lease
 
 __all__ = [
@@ -70,6 +75,7 @@ RUN_FILES = (
     "wandb",
 )
 REPLACED = "replaced"  # overwrite=true moves old files to <run_dir>/replaced/<date-time>/
+MAX_CONFIG = 1024 * 1024  # bytes: the largest config.yaml read from a run dir
 # Top-level settings a resume may change: they do not change what the run computes.
 NEUTRAL_KEYS = (
     "logger", "device", "threads", "progress", "run_dir", "resume", "overwrite",
@@ -127,14 +133,29 @@ class RunLock:
 
 
 def _open_lock(run_dir: Path, *, create: bool) -> int | None:
+    """The lock file's descriptor (made if missing and ``create``), never through a symlink;
+    None if it is missing. A ValueError if it cannot be opened (a symlink, a FIFO, …)."""
     path = run_dir / LOCK_FILE
     try:
-        flags = os.O_RDWR | os.O_CREAT if create else os.O_RDONLY
-        return os.open(path, flags | os.O_CLOEXEC, 0o644)
+        with sf.open_dir(run_dir) as d:
+            return d.open_fd(LOCK_FILE, os.O_RDWR | os.O_CREAT if create else os.O_RDONLY)
     except FileNotFoundError:
         return None
     except OSError as err:
-        raise ValueError(f"config run_dir: cannot open {str(path)!r} ({err.strerror})") from None
+        why = err.what if isinstance(err, sf.UnsafeFile) else err.strerror
+        raise ValueError(
+            f"config run_dir: cannot open {sf.printable(str(path))!r} ({why})"
+        ) from None
+
+
+def _still_the_lock_file(run_dir: Path, fd: int) -> bool:
+    """The descriptor ``fd`` is the file that holds the lock file's name now (not one deleted
+    or replaced since it was opened)."""
+    try:
+        st, now = os.fstat(fd), os.lstat(run_dir / LOCK_FILE)
+    except OSError:
+        return False
+    return (st.st_dev, st.st_ino) == (now.st_dev, now.st_ino)
 
 
 def _flock(fd: int) -> bool:
@@ -145,15 +166,12 @@ def _flock(fd: int) -> bool:
     return True
 
 
-def _describe(fd_or_path: int | Path) -> str:
+def _describe(fd: int) -> str:
     try:
-        if isinstance(fd_or_path, Path):
-            text = fd_or_path.read_text()
-        else:
-            text = os.pread(fd_or_path, 4096, 0).decode()
-        info = json.loads(text)
-        return f"pid {info['pid']} on host {info['host']} (since {info['since']})"
-    except (OSError, ValueError, KeyError, TypeError):
+        info = json.loads(os.pread(fd, 4096, 0).decode())
+        who = f"pid {int(info['pid'])} on host {info['host']} (since {info['since']})"
+        return sf.printable(who, limit=160)
+    except (OSError, ValueError, KeyError, TypeError, RecursionError):
         return "another process"
 
 
@@ -166,7 +184,7 @@ def _inherited(run_dir: Path) -> RunLock | None:
     path = run_dir / LOCK_FILE
     try:
         fd = int(value)
-        st, mine = os.fstat(fd), os.stat(path)
+        st, mine = os.fstat(fd), os.lstat(path)
     except (ValueError, OSError):
         return None
     if (st.st_dev, st.st_ino) != (mine.st_dev, mine.st_ino) or not _flock(fd):
@@ -196,10 +214,15 @@ def lock(run_dir: str | Path, *, wait: float = 2.0) -> RunLock:
         assert inherited.lease is not None
         inherited.lease.start_heartbeat()
         return inherited
-    fd = _open_lock(run_dir, create=True)
-    assert fd is not None
     deadline = time.monotonic() + wait
-    while not _flock(fd):
+    while True:
+        fd = _open_lock(run_dir, create=True)
+        assert fd is not None
+        if _flock(fd):
+            if _still_the_lock_file(run_dir, fd):
+                break
+            os.close(fd)  # locked a file deleted meanwhile: take the one there now
+            continue
         if time.monotonic() >= deadline:
             who = _describe(fd)
             os.close(fd)
@@ -207,6 +230,7 @@ def lock(run_dir: str | Path, *, wait: float = 2.0) -> RunLock:
                 f"config run_dir: {run_dir} is in use by {who}; one process writes a run dir "
                 "at a time (wait for it, or choose another run_dir)"
             )
+        os.close(fd)
         time.sleep(0.05)
     held = RunLock(run_dir / LOCK_FILE, fd)
     _take_lease(held, run_dir, role="smile-train")
@@ -227,7 +251,7 @@ def try_lock(run_dir: str | Path, *, role: str) -> RunLock | None:
     run_dir = Path(run_dir)
     fd = _open_lock(run_dir, create=True)
     assert fd is not None
-    if not _flock(fd):
+    if not _flock(fd) or not _still_the_lock_file(run_dir, fd):
         os.close(fd)
         return None
     held = RunLock(run_dir / LOCK_FILE, fd)
@@ -243,7 +267,10 @@ def holder(run_dir: str | Path) -> str | None:
     """Who holds the run dir's lock now (``"pid N on host H (since T)"``), or None."""
     run_dir = Path(run_dir)
     lease = read_lease(run_dir)
-    fd = _open_lock(run_dir, create=False)
+    try:
+        fd = _open_lock(run_dir, create=False)
+    except ValueError:
+        fd = None  # not a lock file (a planted symlink or FIFO): only the lease can tell
     if fd is None:  # never locked here: a writer on another host may hold its lease
         live_elsewhere = lease is not None and lease.live() and not lease.on_this_host()
         return lease.describe() if live_elsewhere else None
@@ -262,22 +289,33 @@ def holder(run_dir: str | Path) -> str | None:
 def run_files(run_dir: str | Path) -> list[str]:
     """The run files ``run_dir`` holds, by name (empty: a new or empty run dir)."""
     run_dir = Path(run_dir)
-    return [name for name in RUN_FILES if (run_dir / name).exists()]
+    return [name for name in RUN_FILES if sf.lexists(run_dir / name)]
 
 
 def move_aside(run_dir: str | Path, names: list[str]) -> Path:
-    """Move ``names`` from ``run_dir`` into ``run_dir/replaced/<date-time>/``; returns it."""
+    """Move ``names`` from ``run_dir`` into ``run_dir/replaced/<date-time>/`` (a folder made
+    fresh; ``replaced`` must be a real folder of the run dir: a symlink there is refused);
+    returns it."""
     run_dir = Path(run_dir)
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
-    dest = run_dir / REPLACED / stamp
-    n = 1
-    while dest.exists():
-        n += 1
-        dest = run_dir / REPLACED / f"{stamp}-{n}"
-    dest.mkdir(parents=True)
-    for name in names:
-        os.replace(run_dir / name, dest / name)
-    return dest
+    try:
+        with sf.open_dir(run_dir) as d, d.subdir(REPLACED, create=True) as replaced:
+            n, name = 1, stamp
+            while True:
+                try:
+                    os.mkdir(name, 0o777, dir_fd=replaced.fd)
+                    break
+                except FileExistsError:
+                    n += 1
+                    name = f"{stamp}-{n}"
+            with replaced.subdir(name) as dest:
+                for item in names:
+                    d.move_to(item, dest)
+                dest.sync()
+            d.sync()
+    except sf.UnsafeFile as err:
+        raise ValueError(f"config run_dir: cannot move old files aside: {err}") from None
+    return run_dir / REPLACED / name
 
 
 def read_config(path: str | Path, *, sections: bool = True) -> dict[str, Any]:
@@ -286,13 +324,18 @@ def read_config(path: str | Path, *, sections: bool = True) -> dict[str, Any]:
     and ``algo`` sections, unless ``sections=False``; no ``${…}`` interpolation)."""
     import yaml
 
+    from smile_marl.safe_yaml import load_plain_yaml
+
     path = Path(path)
+    where = f"run config {sf.printable(str(path))!r}"
     try:
-        data = yaml.safe_load(path.read_text())
+        data = load_plain_yaml(sf.read_text(path, limit=MAX_CONFIG), where)
     except FileNotFoundError:
-        raise ValueError(f"run config {str(path)!r}: no such file") from None
+        raise ValueError(f"{where}: no such file") from None
+    except sf.UnsafeFile as err:
+        raise ValueError(f"{where}: {err.what}") from None
     except (OSError, UnicodeDecodeError) as err:
-        raise ValueError(f"run config {str(path)!r}: unreadable ({err})") from None
+        raise ValueError(f"{where}: unreadable ({err})") from None
     except yaml.YAMLError as err:
         where = getattr(err, "problem_mark", None)
         at = f" at line {where.line + 1}" if where is not None else ""
@@ -322,13 +365,7 @@ def write_config(path: str | Path, resolved: dict[str, Any]) -> None:
     """Write the resolved config as YAML atomically (a temporary file renamed over ``path``)."""
     from omegaconf import OmegaConf
 
-    path = Path(path)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with open(tmp, "w") as f:
-        f.write(OmegaConf.to_yaml(OmegaConf.create(resolved)))
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    sf.write_atomic(path, OmegaConf.to_yaml(OmegaConf.create(resolved)))
 
 
 def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -403,12 +440,28 @@ class OpenedRun:
     resolved: dict[str, Any]  # the run's config, resolved (what config.yaml holds)
     lock: RunLock
     checkpoint: dict[str, Any] | None  # resume: the checkpoint, safely loaded and checked
+    extends: bool = False  # resume: a finished run to a larger total_frames
+    completed: dict[str, Any] | None = None  # a finished run: its eval.json (nothing to train)
+
+    def begin_extension(self) -> None:
+        """An extension has written its first checkpoint (at the larger ``total_frames``): the
+        finished budget's ``eval.json``, curve and ``config.yaml`` move to ``replaced/`` and the
+        new config is written. Until then the finished run is intact: an extension that fails
+        while building, or is killed before its first checkpoint, leaves it as it was."""
+        if not self.extends:
+            return
+        self.lock.check()
+        names = ("eval.json", "learning_curve.png", "config.yaml")
+        move_aside(self.run_dir, [n for n in names if sf.lexists(self.run_dir / n)])
+        write_config(self.run_dir / "config.yaml", self.resolved)
+        self.extends = False
 
     def write_config(self) -> None:
         """Write ``config.yaml`` for a fresh run, and the provenance of this start or resume
         (:func:`record_provenance`). The trainer calls it when everything is built, right
         before its first checkpoint, so that a run dir holding a config holds a checkpoint too
         (but for a kill in those milliseconds)."""
+        self.lock.check()
         if self.checkpoint is None:
             write_config(self.run_dir / "config.yaml", self.resolved)
             record_provenance(self.run_dir, event="start", frames=0)
@@ -425,7 +478,7 @@ class OpenedRun:
         self.write_config()
         logger = MetricLogger(
             self.run_dir, s.logger, run_name=self.run_dir.name, config=self.resolved,
-            resume=s.resume,
+            resume=s.resume, guard=self.lock.check,
         )  # fmt: skip
         if resume_from is not None:
             logger.truncate(resume_from)
@@ -457,23 +510,22 @@ def open_run(cfg: Any, s: Any) -> OpenedRun:
 
     resolved = OmegaConf.to_container(cfg, resolve=True) if OmegaConf.is_config(cfg) else cfg
     assert isinstance(resolved, dict)
-    run_dir = Path(str(cfg["run_dir"])).expanduser().resolve() if cfg["run_dir"] else None
+    # absolute, but not resolved: a run dir that is itself a symlink is refused, not followed
+    run_dir = (
+        Path(os.path.abspath(Path(str(cfg["run_dir"])).expanduser())) if cfg["run_dir"] else None
+    )
     run_dir = run_dir or default_run_dir(s)
-    if run_dir.exists() and not run_dir.is_dir():
-        raise ValueError(f"config run_dir: {run_dir} exists and is not a folder")
-    try:
-        run_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise ValueError(f"config run_dir: cannot make {run_dir} ({err.strerror})") from None
-    if not os.access(run_dir, os.W_OK | os.X_OK):
-        raise ValueError(f"config run_dir: {run_dir} is not writable")
+    check_run_dir_path(run_dir)
     held = lock(run_dir)
+    extends, completed = False, None
     try:
         ckpt_path = run_dir / "checkpoint.pt"
         present = run_files(run_dir)
         checkpoint = None
         if s.resume:
-            checkpoint = _check_resume(run_dir, ckpt_path, resolved, load_checkpoint)
+            checkpoint, extends, completed = _check_resume(
+                run_dir, ckpt_path, resolved, load_checkpoint
+            )
         elif present:
             if not s.overwrite:
                 raise ValueError(
@@ -485,7 +537,28 @@ def open_run(cfg: Any, s: Any) -> OpenedRun:
     except BaseException:
         held.release()
         raise
-    return OpenedRun(run_dir, ckpt_path, resolved, held, checkpoint)
+    return OpenedRun(run_dir, ckpt_path, resolved, held, checkpoint, extends, completed)
+
+
+def check_run_dir_path(run_dir: Path) -> None:
+    """Make the run dir if missing; a ValueError if it is not a writable folder of its own (a
+    file, a symlink to one)."""
+    if run_dir.is_symlink():
+        raise ValueError(
+            f"config run_dir: {run_dir} is a symbolic link (never followed: a run dir is a "
+            "folder of its own); name the folder it points to"
+        )
+    if sf.lexists(run_dir) and not run_dir.is_dir():
+        raise ValueError(f"config run_dir: {run_dir} exists and is not a folder")
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        sf.open_dir(run_dir).close()
+    except sf.UnsafeFile as err:
+        raise ValueError(f"config run_dir: {err}") from None
+    except OSError as err:
+        raise ValueError(f"config run_dir: cannot make {run_dir} ({err.strerror})") from None
+    if not os.access(run_dir, os.W_OK | os.X_OK):
+        raise ValueError(f"config run_dir: {run_dir} is not writable")
 
 
 def _describe_changes(changes: dict[str, tuple[Any, Any]]) -> str:
@@ -494,8 +567,10 @@ def _describe_changes(changes: dict[str, tuple[Any, Any]]) -> str:
 
 def _check_resume(
     run_dir: Path, ckpt_path: Path, resolved: dict[str, Any], load: Any
-) -> dict[str, Any]:
-    if not ckpt_path.is_file():
+) -> tuple[dict[str, Any], bool, dict[str, Any] | None]:
+    """The checkpoint to resume from, whether the resume extends a finished run, and (a
+    finished run whose curve a kill left out, redrawn now) its final evaluation."""
+    if not sf.lexists(ckpt_path):
         raise ValueError(f"config resume=true: no checkpoint at {ckpt_path}")
     ck = load(ckpt_path)
     theirs = ck.get("config")
@@ -515,20 +590,26 @@ def _check_resume(
                 f"{', '.join(NEUTRAL_KEYS)} may change): start a new run_dir to change them"
             )
     want = resolved.get("total_frames")
-    finished = run_dir / "eval.json"
-    if finished.exists():
-        if want == saved.get("total_frames"):
-            raise ValueError(
-                f"config resume=true: the run in {run_dir} is finished (eval.json); nothing to "
-                "resume; raise total_frames to extend it"
-            )
-    if want != saved.get("total_frames"):  # extending: the old budget's files move aside
-        names = [n for n in ("eval.json", "learning_curve.png", "config.yaml")]
-        move_aside(run_dir, [n for n in names if (run_dir / n).exists()])
+    if sf.lexists(run_dir / "eval.json") and want == saved.get("total_frames"):
+        if not sf.lexists(run_dir / "learning_curve.png"):  # a kill between the two
+            from smile_marl.algos.episodes import plot_learning_curve, read_final
+
+            completed = read_final(run_dir)
+            plot_learning_curve(run_dir)
+            return ck, False, completed
+        raise ValueError(
+            f"config resume=true: the run in {run_dir} is finished (eval.json); nothing to "
+            "resume; raise total_frames to extend it"
+        )
+    # extending: the finished budget's files move aside at the extension's first checkpoint
+    extends = want != saved.get("total_frames") and sf.lexists(run_dir / "eval.json")
+    if want != saved.get("total_frames") and not extends:  # a partial run to a larger budget
+        move_aside(run_dir, [n for n in ("learning_curve.png", "config.yaml")
+                             if sf.lexists(run_dir / n)])  # fmt: skip
         write_config(config_path, resolved)
-    elif not config_path.exists():
+    elif not sf.lexists(config_path):
         write_config(config_path, resolved)
-    return ck
+    return ck, extends, None
 
 
 PROVENANCE = "provenance.jsonl"
@@ -581,7 +662,4 @@ def record_provenance(run_dir: Path, *, event: str, frames: int) -> None:
         "host": socket.gethostname(),
         "pid": os.getpid(),
     }
-    with open(run_dir / PROVENANCE, "a") as f:
-        f.write(json.dumps(rec) + "\n")
-        f.flush()
-        os.fsync(f.fileno())
+    sf.append_text(run_dir / PROVENANCE, json.dumps(rec) + "\n")

@@ -41,6 +41,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from smile_marl.safe_files import printable
+
 __all__ = [
     "NumpyGenerator",
     "NumpyGlobalRNG",
@@ -130,6 +132,11 @@ class TorchGenerator(StateHooks):
         super().__init__(gen.get_state, gen.set_state)
 
 
+def _first_line(err: BaseException) -> str:
+    lines = [ln.strip() for ln in str(err).splitlines() if ln.strip()]
+    return printable(lines[0] if lines else type(err).__name__)
+
+
 # -- the skeleton -------------------------------------------------------------------------------
 _COUNTERS = ("iteration", "frames", "elapsed")
 
@@ -184,10 +191,16 @@ class RunSkeleton:
         if ck is not None:
             self._load(ck)
         self.evals = EvalLog(
-            opened.run_dir, s.eval_every, resume_from=self.iteration if self.resumed else None
+            opened.run_dir,
+            s.eval_every,
+            resume_from=self.iteration if self.resumed else None,
+            guard=opened.lock.check,
         )
         if not self.resumed:
             self.checkpoint()  # the run can resume from its first moment: never a bare dir
+        elif opened.extends:  # the extension's first checkpoint: the finished budget steps aside
+            self.checkpoint()
+            opened.begin_extension()
         self.logger = opened.open_logger(s, resume_from=self.iteration if self.resumed else None)
 
     def _load(self, ck: dict[str, Any]) -> None:
@@ -198,12 +211,34 @@ class RunSkeleton:
                 "was written by another learning rule or smile_marl version (resume it with the "
                 "version that started it, or start afresh with overwrite=true)"
             )
-        for name, component in self.components.items():
-            if component is not None and ck[name] is not None:
-                component.load_state_dict(ck[name])
+        where = f"checkpoint {printable(str(self.opened.checkpoint_path))!r}"
         # CEM's checkpoints before the skeleton counted generations
-        self.iteration = ck["iteration"] if "iteration" in ck else ck["generation"]
-        self.frames, self.elapsed = ck["frames"], ck["elapsed"]
+        counters = {
+            "iteration": ck.get("iteration", ck.get("generation")),
+            "frames": ck.get("frames"),
+            "elapsed": ck.get("elapsed"),
+        }
+        for key, value in counters.items():
+            number = isinstance(value, (int, float)) and not isinstance(value, bool)
+            whole = isinstance(value, int) or key == "elapsed"
+            if not (number and whole and 0 <= value < float("inf")):
+                raise ValueError(
+                    f"{where}: {key} must be a {'number' if key == 'elapsed' else 'whole number'}"
+                    f" >= 0, got {printable(repr(value))}"
+                )
+        for name, component in self.components.items():
+            if component is None or ck[name] is None:
+                continue
+            try:
+                component.load_state_dict(ck[name])
+            except Exception as err:  # noqa: BLE001 - a state of the wrong shape, type or dtype
+                raise ValueError(
+                    f"{where}: its {name!r} state does not fit this run "
+                    f"({type(err).__name__}: {_first_line(err)}); nothing was written"
+                ) from None
+        self.iteration, self.frames, self.elapsed = (
+            counters["iteration"], counters["frames"], counters["elapsed"]
+        )  # fmt: skip
 
     def checkpoint(self) -> None:
         """Save every component's state and the counters, atomically."""
@@ -276,5 +311,6 @@ class RunSkeleton:
         result = self.evals.final(self.frames, self.evaluate)
         self.opened.lock.check()
         return finish_run(
-            self.opened.run_dir, result, self.logger, self.evals, iteration=self.iteration
-        )
+            self.opened.run_dir, result, self.logger, self.evals, iteration=self.iteration,
+            guard=self.opened.lock.check,
+        )  # fmt: skip

@@ -47,6 +47,13 @@ def run(cfg: Any) -> dict[str, Any]:
     start = rule.prepare(cfg, s)  # its own settings validated before the run dir opens
     opened = open_run(cfg, s)
     try:
+        if opened.completed is not None:  # finished, but a kill left its curve out: redrawn
+            print(
+                f"smile-train: the run in {opened.run_dir} was finished; its learning_curve.png, "
+                f"which a kill left out, is drawn (final evaluation return "
+                f"{opened.completed['mean']:.1f} ± {opened.completed['std']:.1f})"
+            )
+            return opened.completed
         return start(opened)
     finally:
         opened.lock.release()

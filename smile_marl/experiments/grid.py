@@ -42,6 +42,7 @@ import functools
 import json
 import os
 import signal
+import stat
 import subprocess
 import sys
 import threading
@@ -62,12 +63,14 @@ __all__ = [
     "start_run",
 ]
 
+from smile_marl import safe_files as sf
 from smile_marl.algos import run_dir as rd
 from smile_marl.algos.config import CONFIG_DIR, moved_overrides, with_moved_keys
-from smile_marl.algos.lease import LEASE_LOST_EXIT
+from smile_marl.algos.lease import LEASE_LOST_EXIT, release_token
 from smile_marl.cpus import available_cpus
 from smile_marl.experiments.names import check_name
 from smile_marl.experiments.runners import Announcement, live_runners, request_stop
+from smile_marl.processes import python_command
 
 DEFAULT_METHODS = CONFIG_DIR / "grid" / "methods.yml"
 DEFAULT_GRID = CONFIG_DIR / "grid" / "paper.yml"
@@ -97,40 +100,58 @@ class RunSpec:
 
     def frames_logged(self) -> int | None:
         """The frames of the last row of the run dir's ``metrics.csv`` (None: none yet)."""
-        path = self.run_dir / "metrics.csv"
         try:
-            with open(path, "rb") as f:
-                header = f.readline().decode().strip().split(",")
+            with sf.open_dir(self.run_dir) as d:
+                fd = d.open_fd("metrics.csv")
+            with os.fdopen(fd, "rb") as f:
+                header = f.readline(4096).decode().strip().split(",")
                 f.seek(0, os.SEEK_END)
                 f.seek(max(0, f.tell() - 4096))
-                lines = f.read().decode(errors="replace").strip().splitlines()
+                lines = f.read(4096).decode(errors="replace").strip().splitlines()
             last = lines[-1].split(",")
             return int(float(last[header.index("frames")])) if len(lines) > 1 else None
-        except (OSError, ValueError, IndexError):
+        except (OSError, ValueError, IndexError, OverflowError):
             return None
+
+    def unsafe(self) -> str | None:
+        """Why the run dir is not a folder of the root's own (a symlink, a file), or None."""
+        try:
+            st = os.lstat(self.run_dir)
+        except FileNotFoundError:
+            return None
+        except OSError as err:
+            return f"its run dir cannot be examined ({err.strerror})"
+        if stat.S_ISLNK(st.st_mode):
+            return "its run dir is a symbolic link (never followed)"
+        if not stat.S_ISDIR(st.st_mode):
+            return "its run dir is not a folder"
+        return None
 
     def state(self) -> str:
         """``done``, ``published``, ``partial``, ``new``, or why the run dir is left alone:
         ``other budget`` (a run started with another ``total_frames``: never resumed to this
         budget), ``other config`` (settings that differ from what the methods file asks for now;
         see :meth:`config_changes`), ``no checkpoint`` (run files but nothing to resume from) or
-        ``unreadable`` (its ``eval.json`` or ``config.yaml`` cannot be read)."""
+        ``unreadable`` (its ``eval.json`` or ``config.yaml`` cannot be read, or the run dir is
+        not a folder of its own: a symlink is never followed)."""
+        if self.unsafe() is not None:
+            return "unreadable"
         ev = self.run_dir / "eval.json"
-        if ev.is_file():
+        if sf.lexists(ev):
             try:
-                frames = json.loads(ev.read_text())["frames"]
-                if not isinstance(frames, int):
+                frames = json.loads(sf.read_text(ev, limit=1 << 20))["frames"]
+                if not isinstance(frames, int) or isinstance(frames, bool):
                     raise ValueError(frames)
-            except (OSError, ValueError, KeyError, TypeError):
+            except (OSError, ValueError, KeyError, TypeError, RecursionError):
                 return "unreadable"
             if frames >= self.frames:
-                if (self.run_dir / "config.yaml").exists() and _saved_config(self.run_dir) is None:
+                if sf.lexists(self.run_dir / "config.yaml") and _saved_config(self.run_dir) is None:
                     return "unreadable"
                 return "other config" if self.config_changes() else "done"
-            if not (self.run_dir / "checkpoint.pt").is_file():
+            if not sf.lexists(self.run_dir / "checkpoint.pt"):
                 return "other budget"  # a finished run of a smaller budget
-        if (self.run_dir / "checkpoint.pt").is_file():
-            if (self.run_dir / "config.yaml").exists() and _saved_config(self.run_dir) is None:
+        if sf.lexists(self.run_dir / "checkpoint.pt"):
+            if sf.lexists(self.run_dir / "config.yaml") and _saved_config(self.run_dir) is None:
                 return "unreadable"  # (a checkpoint alone carries its config: a resume checks it)
             if self._saved_frames() not in (None, self.frames):
                 return "other budget"
@@ -154,9 +175,7 @@ class RunSpec:
 
     def command(self, *, resume: bool, threads: int | None = None) -> list[str]:
         return [
-            sys.executable,
-            "-m",
-            "smile_marl.algos.train",
+            *python_command("smile_marl.algos.train"),  # never a smile_marl/ of the cwd
             f"env={self.env}",
             *moved_overrides(self.overrides),  # a methods file from before a key moved
             f"seed={self.seed}",
@@ -406,7 +425,7 @@ def plan(grid: Grid, methods: dict[str, dict[str, Any]]) -> list[RunSpec]:
                 overrides = method_overrides(methods[method], env)
                 name = f"{env}__{method}__{seed}"
                 run_path = grid.root / name
-                if run_path.resolve().parent != grid.root.resolve():
+                if run_path.parent != grid.root or name in (".", ".."):  # (names are checked)
                     raise ValueError(f"grid run {name!r}: its run dir leaves the root {grid.root}")
                 runs.append(
                     RunSpec(
@@ -433,7 +452,7 @@ def _why_left_alone(spec: RunSpec, state: str) -> str:
         return f"its run dir holds a run with other settings: {changes}"
     if state == "no checkpoint":
         return f"its run dir holds {', '.join(rd.run_files(spec.run_dir))} but no checkpoint"
-    return "its eval.json or config.yaml cannot be read"
+    return spec.unsafe() or "its eval.json or config.yaml cannot be read"
 
 
 def _parent_death_signal() -> Any:
@@ -454,11 +473,44 @@ def _parent_death_signal() -> Any:
     return hook
 
 
+class TrainerLog:
+    """A started trainer's output file, ``<root>/<run>.log`` (opened for appending, never
+    through a symlink). :meth:`close` it once the trainer has exited: that also drops the lease
+    the grid handed the trainer, if the trainer never took it up (it failed before)."""
+
+    def __init__(self, file: Any, run_dir: Path, token: str | None) -> None:
+        self.file, self.run_dir, self.token = file, run_dir, token
+
+    def fileno(self) -> int:
+        return self.file.fileno()
+
+    def close(self) -> None:
+        self.file.close()
+        if self.token is not None:
+            release_token(self.run_dir, self.token)
+            self.token = None
+
+
+def _open_log(spec: RunSpec) -> Any:
+    with sf.open_dir(spec.run_dir.parent, follow=True) as root:
+        fd = root.open_fd(f"{spec.name}.log", os.O_WRONLY | os.O_APPEND | os.O_CREAT)
+    return os.fdopen(fd, "ab")
+
+
 def start_run(spec: RunSpec, *, threads: int, env: dict[str, str], log: Any) -> Any:
     """Claim ``spec``'s run dir (its lock) and start its trainer with the lock handed down;
-    returns ``(process, log file)``, or the outcome of a run that is not started."""
+    returns ``(process, log)`` (a :class:`TrainerLog`), or the outcome of a run that is not
+    started."""
+    unsafe = spec.unsafe()
+    if unsafe is not None:
+        log(f"  skip   {spec.name} (unreadable: {unsafe}; left alone)")
+        return "unreadable"
     spec.run_dir.mkdir(parents=True, exist_ok=True)
-    claim = rd.try_lock(spec.run_dir, role="smile-grid")  # the one test of "held elsewhere"
+    try:
+        claim = rd.try_lock(spec.run_dir, role="smile-grid")  # the one test of "held elsewhere"
+    except ValueError as err:  # a lock file that is not one (a symlink, a FIFO)
+        log(f"  skip   {spec.name} (unreadable: {sf.printable(str(err))}; left alone)")
+        return "unreadable"
     if claim is None:
         log(f"  skip   {spec.name} (running elsewhere: {spec.holder()})")
         return "running elsewhere"
@@ -472,7 +524,11 @@ def start_run(spec: RunSpec, *, threads: int, env: dict[str, str], log: Any) -> 
             log(f"  skip   {spec.name} ({state}: {_why_left_alone(spec, state)}; left alone)")
             return state
         resume = state == "partial"
-        out = open(spec.run_dir.parent / f"{spec.name}.log", "a")
+        try:
+            out = _open_log(spec)
+        except OSError as err:
+            log(f"  skip   {spec.name} (its log: {sf.printable(str(err))}; left alone)")
+            return "unreadable"
         if claim.lease is not None and claim.lease.took_over is not None:
             gone = claim.lease.took_over
             log(f"  lease  {spec.name}: taken over from {gone.describe()} (expired)")
@@ -485,10 +541,11 @@ def start_run(spec: RunSpec, *, threads: int, env: dict[str, str], log: Any) -> 
             preexec_fn=_parent_death_signal(),  # only prctl, before exec
         )
         handed_down = True  # its inherited descriptor holds the lock; it takes the lease up
+        token = claim.lease.token if claim.lease is not None else None
     finally:
         claim.release(handed_down=handed_down)
     log(f"  start  {spec.name} ({'resume' if resume else 'new'})")
-    return proc, out
+    return proc, TrainerLog(out, spec.run_dir, token)
 
 
 def run_grid(

@@ -23,8 +23,9 @@ from smile_marl.experiments import runners as R
 
 def _remote_runner(root: Path, *, age: float, pid: int = 777) -> Path:
     root.mkdir(parents=True, exist_ok=True)
-    info = {"host": "node-b", "pid": pid, "launcher": "ray", "since": "2026-12-16T10:00:00",
-            "timeout": 120.0, "runs": 4, "beat": time.time() - age}  # fmt: skip
+    info = {"host": "node-b", "boot": "b0", "pid": pid, "start": 1234, "token": "t0ken",
+            "launcher": "ray", "since": "2026-12-16T10:00:00", "timeout": 120.0, "runs": 4,
+            "beat": time.time() - age}  # fmt: skip
     path = root / f".runner.node-b.{pid}"
     path.write_text(json.dumps(info) + "\n")
     return path
@@ -69,19 +70,17 @@ def test_stop_reaches_a_live_runner_of_another_host_and_not_a_dead_one(tmp_path:
     assert R.live_runners(tmp_path) == []
 
 
-def test_a_runner_file_from_before_hosts_were_named_is_this_hosts(tmp_path: Path) -> None:
+def test_a_runner_file_from_before_hosts_were_named_proves_nothing(tmp_path: Path) -> None:
     sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
     try:
-        (tmp_path / f".runner.{sleeper.pid}").write_text("3 runs to run\n")
-        [runner] = R.live_runners(tmp_path)
-        assert runner.pid == sleeper.pid and runner.local
-        R.request_stop(tmp_path)
-        assert (tmp_path / f".stop.{sleeper.pid}").exists()  # where such a grid looks
-        assert sleeper.poll() is None  # a plain stop sends no signal
+        (tmp_path / f".runner.{sleeper.pid}").write_text("3 runs to run\n")  # a bare pid
+        assert R.live_runners(tmp_path) == []
+        assert R.request_stop(tmp_path, now=True) == []
+        assert sleeper.poll() is None  # no signal to the process a file names
+        assert not list(tmp_path.glob(".stop.*"))
     finally:
         sleeper.kill()
         sleeper.wait()
-    assert R.live_runners(tmp_path) == []
 
 
 @pytest.mark.torchrl
