@@ -50,6 +50,7 @@ ACTIVATIONS = ("tanh", "relu", "elu")
 DEVICES = ("auto", "cpu", "cuda")
 LOGGER_PACKAGES = {"wandb": "wandb", "tensorboard": "tensorboard"}  # backend: the module it needs
 SEED_MAX = 2**31 - 1
+MAX_FRAMES = 10**11  # a larger total_frames is refused: a typo, not a budget
 # Subtrees whose keys are checked elsewhere: the robot's arguments (by the env), the DoI
 # method's (by its config dataclass).
 FREE_KEYS = ("env.kwargs", "doi.kwargs")
@@ -376,6 +377,14 @@ def _collector(cfg: Any, *, on_policy: bool, loss: str) -> CollectorSettings:
             "config collector: collector=ray needs Ray, which is not installed (pip install "
             "'smile-marl[train,ray]'); or use collector=local"
         )
+    plugins = cfg.get("plugins") if hasattr(cfg, "get") else None
+    files = [p for p in plugins or () if isinstance(p, str) and p.endswith(".py")]
+    if files:
+        raise ValueError(
+            f"config plugins: {files} with collector=ray: Ray's workers import a plugin by its "
+            "module name, never from a .py path; install it as a module (pip install -e your "
+            "package) and name it (plugins=[my_package.my_plugin]), or use collector=local"
+        )
     address = node.get("address") if hasattr(node, "get") else None
     if address is not None and (not isinstance(address, str) or not address):
         _fail("collector.address", "null (a local Ray) or an address (auto, host:6379)", address)
@@ -416,6 +425,8 @@ def derive(cfg: Any) -> RunSettings:
             f"not installed (pip install {package}); or use logger=csv"
         )
     total = _int(cfg, "total_frames")
+    if total > MAX_FRAMES:
+        _fail("total_frames", f"<= {MAX_FRAMES:,} (the largest budget smile-train runs)", total)
     seed = _get(cfg, "seed")
     if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed <= SEED_MAX:
         _fail("seed", f"an int in [0, {SEED_MAX}]", seed)

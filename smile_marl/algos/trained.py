@@ -166,7 +166,7 @@ def load_trained(
             f"load_trained (and smile-explain) read the policies of algo={', '.join(readable)}"
         )
     ck = load_checkpoint(ckpt_path)  # weights_only: a crafted file is refused, never run
-    if "policy" not in ck:
+    if not isinstance(ck.get("policy"), dict):
         raise ValueError(f"checkpoint {str(ckpt_path)!r}: not a smile-train checkpoint")
     for key, want in (("env_id", s.env_id), ("method", s.method)):
         got = ck.get(key)
@@ -183,10 +183,10 @@ def load_trained(
     env.close()
     try:
         mods.policy.load_state_dict(ck["policy"])
-    except RuntimeError as err:
+    except Exception as err:  # noqa: BLE001 - wrong shapes, wrong types: the same user error
         raise ValueError(
             f"checkpoint {str(ckpt_path)!r}: its policy does not fit the one config.yaml builds "
-            f"for {s.env_id} with doi={s.method} ({str(err).splitlines()[0]})"
+            f"for {s.env_id} with doi={s.method} ({_first_line(err)})"
         ) from None
     mods.policy.eval()
     normalizer = None
@@ -199,10 +199,10 @@ def load_trained(
         normalizer = observation_norm(env)
         try:
             normalizer.load_state_dict(ck["transform"])
-        except RuntimeError as err:
+        except Exception as err:  # noqa: BLE001
             raise ValueError(
                 f"checkpoint {str(ckpt_path)!r}: observation statistics of another shape "
-                f"({str(err).splitlines()[0]})"
+                f"({_first_line(err)})"
             ) from None
         normalizer.frozen = True
     return TrainedRun(
@@ -213,10 +213,24 @@ def load_trained(
         normalizer=normalizer,
         agents=list(env.engine.agents),
         group=env.group,
-        frames=int(ck.get("frames", 0)),
+        frames=_frames(ck, ckpt_path),
         coordination=mods.coordination,
         head=mods.head,
     )  # (the env was only read: its sizes and agents)
+
+
+def _first_line(err: BaseException) -> str:
+    from smile_marl.safe_files import printable
+
+    lines = [ln.strip() for ln in str(err).splitlines() if ln.strip()]
+    return printable(f"{type(err).__name__}: {lines[0]}" if lines else type(err).__name__)
+
+
+def _frames(ck: dict[str, Any], path: Path) -> int:
+    frames = ck.get("frames", 0)
+    if not isinstance(frames, int) or isinstance(frames, bool) or frames < 0:
+        raise ValueError(f"checkpoint {str(path)!r}: frames must be a whole number >= 0")
+    return frames
 
 
 def _with_defaults(saved: dict[str, Any]) -> Any:

@@ -90,7 +90,7 @@ def root_of(model: mujoco.MjModel, where: str = "model") -> dict[str, Any]:
     if not _axis_is(model, first, 0):
         raise ValueError(
             f"{where}: the root body {bname!r}'s first joint {jnames[0]!r} slides along "
-            f"{list(model.jnt_axis[first])}; the first root joint must slide along x (1 0 0)"
+            f"{model.jnt_axis[first].tolist()}; the first root joint must slide along x (1 0 0)"
         )
     dims = 2 if len(joints) > 1 and types[1] == _SLIDE and _axis_is(model, first + 1, 1) else 1
     z = next(

@@ -72,12 +72,35 @@ def gymnasium_asset(xml_file: str) -> str:
     return path
 
 
+_SHIPPED_DEPRECATIONS = ("compiler attribute 'settotalmass' is deprecated",)
+
+
+def compile_xml_path(path: str) -> mujoco.MjModel:
+    """``MjModel.from_xml_path(path)`` without MuJoCo's notice that Gymnasium's assets use the
+    deprecated ``settotalmass`` (MuJoCo would print it and append it to ``MUJOCO_LOG.TXT`` in the
+    working directory); any other warning of the compiler is raised as a Python
+    ``RuntimeWarning``. The model is the same: only where the warning goes changes."""
+    import warnings
+
+    said: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(said.append)
+    try:
+        model = mujoco.MjModel.from_xml_path(path)
+    finally:
+        mujoco.set_mju_user_warning(previous)
+    for text in said:
+        if not text.startswith(_SHIPPED_DEPRECATIONS):
+            warnings.warn(f"MuJoCo: {text}", RuntimeWarning, stacklevel=2)
+    return model
+
+
 def load_model(source: Any) -> mujoco.MjModel:
     """An ``MjModel`` from an MjModel, an MJCF path (or Gymnasium asset name), or a MuJoCo env."""
     if isinstance(source, mujoco.MjModel):
         return source
     if isinstance(source, (str, os.PathLike)):
-        return mujoco.MjModel.from_xml_path(gymnasium_asset(os.fspath(source)))
+        return compile_xml_path(gymnasium_asset(os.fspath(source)))
     model = getattr(getattr(source, "unwrapped", source), "model", None)
     if isinstance(model, mujoco.MjModel):
         return model
@@ -421,6 +444,8 @@ def _within(adjacency: np.ndarray, i: int, k: int) -> tuple[int, ...]:
     """The agents within ``k`` hops of ``i`` (not ``i``), nearest first, then by index."""
     seen, frontier, out = {i}, [i], []
     for _ in range(k):
+        if not frontier:  # every reachable agent seen: more hops add nothing
+            break
         nxt = sorted({int(j) for f in frontier for j in np.flatnonzero(adjacency[f])} - seen)
         out += nxt
         seen |= set(nxt)
@@ -465,6 +490,11 @@ class ObservationLayout:
     ) -> None:
         if isinstance(obs_k, bool) or not isinstance(obs_k, (int, np.integer)) or obs_k < 0:
             raise ValueError(f"obs_k must be an int >= 0, got {obs_k!r}")
+        if obs_k > dec.n_agents:
+            raise ValueError(
+                f"obs_k must be <= the robot's {dec.n_agents} agents (hops beyond that reach no "
+                f"one new), got {obs_k!r}"
+            )
         self.obs_k = int(obs_k)
         self.segments: tuple[Segment, ...] = tuple(segments)
         labels: list[str] = []

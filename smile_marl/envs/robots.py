@@ -28,6 +28,7 @@ from smile_marl.envs.decomposition import (
     QposSegment,
     QvelSegment,
     Segment,
+    compile_xml_path,
     gymnasium_asset,
 )
 
@@ -122,7 +123,7 @@ class Robot:
 
     # -- model ---------------------------------------------------------------------------------
     def load_model(self) -> mujoco.MjModel:
-        return mujoco.MjModel.from_xml_path(gymnasium_asset(self.params["xml_file"]))
+        return compile_xml_path(gymnasium_asset(self.params["xml_file"]))
 
     @property
     def frame_skip(self) -> int:

@@ -52,12 +52,12 @@ def _main(argv: list[str]) -> None:
         print(f"{arguments_table(env)}\n")
 
 
-if __name__ == "__main__":
-    _main(sys.argv[1:])
-
-
 def arguments_table(env: JointsEnv) -> str:
     """The robot's Gymnasium v5 arguments and their defaults."""
     rows = ["| Argument | Default |", "| --- | --- |"]
     rows += [f"| `{k}` | `{v!r}` |" for k, v in type(env.robot).defaults.items()]
     return "\n".join(rows)
+
+
+if __name__ == "__main__":
+    _main(sys.argv[1:])

@@ -26,6 +26,7 @@ from typing import Any
 __all__ = ["explain", "main"]
 
 _GL_FLAG = "_SMILE_EXPLAIN_GL_CHOSEN"
+_LARGEST = {"width": 4096, "height": 4096, "episodes": 1000}  # pixels; a frame is width × height
 
 
 def explain(
@@ -66,8 +67,11 @@ def explain(
         ("width", width, 64),
         ("height", height, 64),
     ):
+        high = _LARGEST.get(name)
         if not isinstance(value, int) or isinstance(value, bool) or value < low:
             raise ValueError(f"{name}: expected an int >= {low}, got {value!r}")
+        if high is not None and value > high:
+            raise ValueError(f"{name}: expected an int in [{low}, {high}], got {value!r}")
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise ValueError(f"seed: expected a non-negative int, got {seed!r}")
     if max_steps is not None and (not isinstance(max_steps, int) or max_steps < 1):
@@ -78,6 +82,11 @@ def explain(
 
     run = load_trained(run_dir, checkpoint=checkpoint, plugins=plugins)
     out = Path(out) if out is not None else Path(run_dir) / "explain"
+    if out.is_symlink():
+        raise ValueError(
+            f"--out {str(out)!r}: a symbolic link (never followed: the files would land where "
+            "it points); remove it or name another folder"
+        )
     staging, created = _staging_folder(out)
     try:
         kind = type(run.coordination).graph_kind
@@ -210,7 +219,9 @@ def _choose_gl() -> None:
             env = {**os.environ, "MUJOCO_GL": backend, _GL_FLAG: "1"}
             if backend == "osmesa":
                 env.setdefault("PYOPENGL_PLATFORM", "osmesa")
-            argv = [sys.executable, "-m", "smile_marl.explain", *sys.argv[1:]]
+            from smile_marl.processes import python_command
+
+            argv = python_command("smile_marl.explain", *sys.argv[1:])  # never the cwd's code
             os.execve(sys.executable, argv, env)
 
 

@@ -208,7 +208,18 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--eval-episodes", type=int, default=10)
     ap.add_argument("--save-folder", default=None)
     ap.add_argument("--loggers", default="csv", help="comma-separated: csv, wandb, tensorboard")
+    ap.add_argument(
+        "--threads", type=int, default=None,
+        help="torch threads (default: the CPUs this process may use, as smile-train's threads=auto)",
+    )  # fmt: skip
     args = ap.parse_args(argv)
+    if args.threads is not None and args.threads < 1:
+        ap.error(f"--threads: expected an int >= 1, got {args.threads}")
+    import torch
+
+    from smile_marl.cpus import available_cpus
+
+    torch.set_num_threads(args.threads or available_cpus())
 
     algorithm = getattr(algorithms, f"{args.algorithm.capitalize()}Config").get_from_yaml()
     config = ExperimentConfig.get_from_yaml()
