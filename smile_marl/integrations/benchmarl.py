@@ -210,7 +210,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--loggers", default="csv", help="comma-separated: csv, wandb, tensorboard")
     ap.add_argument(
         "--threads", type=int, default=None,
-        help="torch threads (default: the CPUs this process may use, as smile-train's threads=auto)",
+        help="torch threads (default: the CPUs this process may use, as smile-train's threads)",
     )  # fmt: skip
     args = ap.parse_args(argv)
     if args.threads is not None and args.threads < 1:

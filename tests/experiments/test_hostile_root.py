@@ -53,7 +53,8 @@ def sleeper():
 def _runner(root: Path, pid: int, **fields) -> None:
     me = ProcessId.of(os.getpid())
     info = {"host": me.host, "boot": me.boot, "pid": pid, "start": None, "token": "t",
-            "launcher": "local", "since": "", "timeout": 120.0, "beat": time.time(), **fields}  # fmt: skip
+            "launcher": "local", "since": "", "timeout": 120.0, "beat": time.time()}  # fmt: skip
+    info.update(fields)
     (root / f".runner.{R._safe(me.host)}.{pid}").write_text(json.dumps(info))
 
 
