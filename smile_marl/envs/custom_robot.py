@@ -6,12 +6,13 @@ and no actuator drives them (they form the global state). Two kinds are understo
 
 * **free**: one free joint. Progress is the root's (x, y), forward reward on x; height is
   ``qpos[2]``; the observation skips x and y (as Ant's).
-* **planar**: slide and hinge joints, a slide along x first (``rootx``), optionally one along y
-  next (progress in x and y, as Swimmer's) and one along z (the height). The observation skips
-  the x (and y) slides (as Hopper's, HalfCheetah's, Swimmer's).
+* **planar**: slide and hinge joints in any order, with a slide along x (``rootx``), optionally
+  one along y (progress in x and y, as Swimmer's) and one along z (the height): Gymnasium's
+  x, z, y order and dm_control's z, x, y alike. The observation skips the x (and y) slides (as
+  Hopper's, HalfCheetah's, Swimmer's).
 
-Any other root (a fixed base, a ball joint, a first slide not along x) is refused with a
-ValueError naming the body and its joints. Every actuator must drive one hinge or slide joint
+Any other root (a fixed base, a ball joint, no slide along x) is refused with a ValueError
+naming the body and its joints. Every actuator must drive one hinge or slide joint
 (:class:`~smile_marl.envs.decomposition.Decomposition`).
 """
 
@@ -24,6 +25,7 @@ from typing import Any, ClassVar
 import mujoco
 import numpy as np
 
+from smile_marl.envs.decomposition import QposSegment, QvelSegment, Segment
 from smile_marl.envs.robots import Robot
 
 __all__ = ["DEFAULT_XML", "CustomRobot", "root_of"]
@@ -80,29 +82,29 @@ def root_of(model: mujoco.MjModel, where: str = "model") -> dict[str, Any]:
     if types[0] == _FREE:
         if len(joints) != 1:
             raise ValueError(f"{where}: the root body {bname!r} has a free joint and more {jnames}")
-        return {"body": bname, "kind": "free", "position_dims": 2, "x": 0, "z": 2, "nq": 7}
-    if any(t not in (_SLIDE, _HINGE) for t in types) or types[0] != _SLIDE:
+        return {"body": bname, "kind": "free", "position_dims": 2, "x": 0, "y": 1, "z": 2,
+                "nq": 7}  # fmt: skip
+    if any(t not in (_SLIDE, _HINGE) for t in types):
         kinds = [mujoco.mjtJoint(t).name for t in types]
         raise ValueError(
             f"{where}: the root body {bname!r} has joints {jnames} ({kinds}); expected a free "
-            "joint or planar slide/hinge joints starting with a slide along x"
+            "joint or planar slide/hinge joints with a slide along x"
         )
-    if not _axis_is(model, first, 0):
+
+    def slide(k: int) -> int | None:  # the qpos index of the root's slide along axis k
+        found = [j for j, t in zip(joints, types) if t == _SLIDE and _axis_is(model, j, k)]
+        return int(model.jnt_qposadr[found[0]]) if found else None
+
+    x, y, z = slide(0), slide(1), slide(2)
+    if x is None:
+        axes = {n: model.jnt_axis[j].tolist() for j, n, t in zip(joints, jnames, types)
+                if t == _SLIDE}  # fmt: skip
         raise ValueError(
-            f"{where}: the root body {bname!r}'s first joint {jnames[0]!r} slides along "
-            f"{model.jnt_axis[first].tolist()}; the first root joint must slide along x (1 0 0)"
+            f"{where}: the root body {bname!r} has no slide along x (its slides: {axes}); "
+            "progress is measured along x (1 0 0)"
         )
-    dims = 2 if len(joints) > 1 and types[1] == _SLIDE and _axis_is(model, first + 1, 1) else 1
-    z = next(
-        (
-            int(model.jnt_qposadr[j])
-            for j, t in zip(joints, types)
-            if t == _SLIDE and _axis_is(model, j, 2)
-        ),
-        None,
-    )
-    return {"body": bname, "kind": "planar", "position_dims": dims, "x": 0, "z": z,
-            "nq": len(joints)}  # fmt: skip
+    return {"body": bname, "kind": "planar", "position_dims": 1 if y is None else 2, "x": x,
+            "y": y, "z": z, "nq": len(joints)}  # fmt: skip
 
 
 class CustomRobot(Robot):
@@ -187,10 +189,28 @@ class CustomRobot(Robot):
             return False
         return ~self.healthy(f)
 
+    def _xy(self) -> tuple[int, int | None]:
+        assert self.root is not None
+        return self.root["x"], self.root["y"]
+
+    def segments(self, model: mujoco.MjModel) -> list[Segment]:
+        x, y = self._xy()
+        leading = (x, y) == (0, 1) if self.position_dims == 2 else x == 0
+        if leading or not self.params["exclude_current_positions_from_observation"]:
+            return super().segments(model)
+        return [QposSegment(exclude=(x,) if y is None else (x, y)), QvelSegment()]
+
+    def position(self, model: mujoco.MjModel, f: Any) -> Any:
+        x, y = self._xy()
+        if y is None:
+            return f.qpos[x] if f.qpos.ndim == 1 else f.qpos[..., x].copy()
+        return f.qpos[..., [x, y]]
+
     def position_info(self, model: mujoco.MjModel, f: Any) -> dict[str, Any]:
-        info = {"x_position": f.qpos[0] if f.qpos.ndim == 1 else f.qpos[..., 0].copy()}
-        if self.position_dims == 2:
-            info["y_position"] = f.qpos[1] if f.qpos.ndim == 1 else f.qpos[..., 1].copy()
+        x, y = self._xy()
+        info = {"x_position": f.qpos[x] if f.qpos.ndim == 1 else f.qpos[..., x].copy()}
+        if y is not None:
+            info["y_position"] = f.qpos[y] if f.qpos.ndim == 1 else f.qpos[..., y].copy()
         return info
 
     def reward_term_names(self) -> tuple[str, ...]:

@@ -349,13 +349,18 @@ def _joint_of_dof(model: mujoco.MjModel, dof: int) -> str:
 
 @dataclass(frozen=True)
 class QposSegment(Segment):
-    """``qpos[skip:]`` (Gymnasium excludes the root's x or x, y positions)."""
+    """``qpos[skip:]`` (Gymnasium excludes the root's x or x, y positions), less the entries in
+    ``exclude`` (a root whose x and y slides are not its first joints)."""
 
     field: str = "qpos"
     skip: int = 0
+    exclude: tuple[int, ...] = ()
 
     def extract(self, source: Any) -> np.ndarray:
-        return source.qpos[..., self.skip :]
+        if not self.exclude:
+            return source.qpos[..., self.skip :]
+        q = source.qpos
+        return q[..., [k for k in range(self.skip, q.shape[-1]) if k not in self.exclude]]
 
     def owners(self, model: mujoco.MjModel, dec: Decomposition) -> list[tuple[str, list[int]]]:
         by_adr: dict[int, list[int]] = {}
@@ -364,6 +369,8 @@ class QposSegment(Segment):
                 by_adr.setdefault(int(model.jnt_qposadr[j]), []).append(i)
         out = []
         for q in range(self.skip, model.nq):
+            if q in self.exclude:
+                continue
             j = int(np.searchsorted(model.jnt_qposadr, q, side="right") - 1)
             name = _name(model, mujoco.mjtObj.mjOBJ_JOINT, j)
             offset = q - int(model.jnt_qposadr[j])
@@ -535,6 +542,7 @@ class ObservationLayout:
         plain = (
             len(self.segments) == 2
             and type(self.segments[0]) is QposSegment
+            and not self.segments[0].exclude  # type: ignore[attr-defined]
             and type(self.segments[1]) is QvelSegment
             and self.segments[1].clip is None
         )

@@ -69,7 +69,7 @@ def test_the_default_is_the_crawler_with_a_planar_root() -> None:
     env = smile_marl.make(ID)
     assert env.robot.xml_path == DEFAULT_XML
     assert env.robot.root == {"body": "torso", "kind": "planar", "position_dims": 1, "x": 0,
-                              "z": 1, "nq": 3}  # fmt: skip
+                              "y": None, "z": 1, "nq": 3}  # fmt: skip
     assert env.decomposition.joint_names == ("back_hip", "back_knee", "front_hip", "front_knee")
     # global state: rootz, rooty and the root's three velocities; local: a joint's qpos, qvel
     assert (env.layout.local_dim, env.layout.global_dim, env.layout.state_dim) == (2, 5, 13)
@@ -199,7 +199,10 @@ SITE = (
     [
         (FIXED, r"no body under the world has a joint \(bodies \['base'\]\): a fixed-base"),
         (BALL, r"the root body 'base' has joints \['ball'\] \(\['mjJNT_BALL'\]\); expected a free"),
-        (NOT_X, r"the root body 'base'\'s first joint 'sz' slides along .*must slide along x"),
+        (
+            NOT_X,
+            r"the root body 'base' has no slide along x \(its slides: \{'sz': \[0\.0, 0\.0, 1\.0\]\}\)",
+        ),
         (DRIVEN, r"the root body 'base'\'s joints \['sz'\] are driven by actuators"),
         (
             SITE,
@@ -223,3 +226,24 @@ def test_bad_arguments_name_the_argument(tmp_path) -> None:
         smile_marl.make(ID, healthy_z_range=(2.0, 1.0))
     with pytest.raises(ValueError, match=r"unknown argument\(s\) \['n_segments'\] for Custom"):
         smile_marl.make(ID, n_segments=3)
+
+
+# dm_control's planar walker order: the root slides along z first, then x, then the pitch hinge.
+Z_FIRST = PLANAR_XY.replace(
+    '<joint name="sx" type="slide" axis="1 0 0"/><joint name="sy" type="slide" axis="0 1 0"/>',
+    '<joint name="rz" type="slide" axis="0 0 1"/><joint name="rx" type="slide" axis="1 0 0"/>',
+)
+
+
+def test_a_planar_root_whose_slides_come_in_another_order(tmp_path) -> None:
+    env = smile_marl.make(ID, xml_file=_xml(tmp_path, Z_FIRST))
+    assert env.robot.root == {"body": "head", "kind": "planar", "position_dims": 1, "x": 1,
+                              "y": None, "z": 0, "nq": 3}  # fmt: skip
+    labels = env.layout.state_labels  # the observation leaves out x and keeps the height
+    assert "qpos:rz" in labels and not any(lab.startswith("qpos:rx") for lab in labels)
+    env.reset(seed=0)
+    env.data.qpos[:] = np.arange(1.0, env.model.nq + 1)  # rz=1, rx=2, rot=3, j1=4, j2=5
+    state = env.layout.state(env.data)
+    assert state[labels.index("qpos:rz")] == 1.0 and 2.0 not in state[: env.model.nq - 1]
+    _, _, _, _, infos = env.step({a: np.zeros(1, dtype=np.float32) for a in env.agents})
+    assert next(iter(infos.values()))["x_position"] == pytest.approx(env.data.qpos[1])
