@@ -100,7 +100,7 @@ def test_a_symlinked_lock_or_replaced_folder_is_refused(tiny_cfg, tmp_path, vict
     from smile_marl.explain.cli import explain
 
     train.run(tiny_cfg("env=hopper", "doi=none", "overwrite=true"))
-    with pytest.raises(ValueError, match="--out .*a symbolic link"):
+    with pytest.raises(ValueError, match=r"--out .*a symbolic link"):
         explain(run_dir, renderer="schematic", gif_steps=2, max_steps=5, log=lambda *_: None)
     assert sorted(os.listdir(victim.parent)) == ["authorized_keys"]
 

@@ -201,7 +201,8 @@ SITE = (
         (BALL, r"the root body 'base' has joints \['ball'\] \(\['mjJNT_BALL'\]\); expected a free"),
         (
             NOT_X,
-            r"the root body 'base' has no slide along x \(its slides: \{'sz': \[0\.0, 0\.0, 1\.0\]\}\)",
+            r"the root body 'base' has no slide along x "
+            r"\(its slides: \{'sz': \[0\.0, 0\.0, 1\.0\]\}\)",
         ),
         (DRIVEN, r"the root body 'base'\'s joints \['sz'\] are driven by actuators"),
         (
