@@ -129,3 +129,12 @@ def test_load_plugins_errors_name_the_plugin(tmp_path: Path) -> None:
     first = load_plugins([str(ok)])[0]
     assert load_plugins([str(ok)])[0] is first and first.COUNT == 1  # imported once
     assert load_plugins(None) == [] and load_plugins([]) == []
+
+
+def test_a_py_plugin_with_ray_collection_is_one_line_not_a_hang(tmp_path: Path) -> None:
+    pytest.importorskip("ray")
+    out = _train("doi=none", "collector=ray", f"run_dir={tmp_path / 'r'}", cwd=tmp_path)
+    assert out.returncode == 2, out.stderr[-2000:]
+    [line] = out.stderr.strip().splitlines()
+    assert "with collector=ray" in line and "never from a .py path" in line, line
+    assert not (tmp_path / "r").exists()

@@ -170,9 +170,9 @@ def test_bad_config_is_one_clear_error_before_any_work(override: str, match: str
         out.stderr[-2000:]
     )
     assert not (tmp_path / "r").exists()  # nothing started
-    # Nothing of ours (no Hydra log) is left in the cwd; MuJoCo itself logs its XML deprecation
-    # warnings (Gymnasium's assets use `settotalmass`) to MUJOCO_LOG.TXT, as it does for anyone.
-    assert [p.name for p in tmp_path.iterdir() if p.name != "MUJOCO_LOG.TXT"] == []
+    # Nothing is left in the cwd: no Hydra log, and no MUJOCO_LOG.TXT (MuJoCo's notice that
+    # Gymnasium's assets use `settotalmass` is not printed or logged for the shipped robots).
+    assert [p.name for p in tmp_path.iterdir()] == []
 
 
 def test_single_agent_ppo_baseline_in_the_robot_view(tiny_cfg) -> None:

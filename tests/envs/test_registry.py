@@ -75,3 +75,33 @@ def test_many_segment_swimmer_has_n_minus_one_agents(n_segments: int) -> None:
 def test_many_segment_swimmer_rejects_bad_n_segments(bad) -> None:
     with pytest.raises(ValueError, match="n_segments must be an int >= 2"):
         smile_marl.make("smile/ManySegmentSwimmerJoints-v0", n_segments=bad)
+
+
+def test_the_shipped_robots_leave_no_mujoco_log_and_print_no_deprecation(tmp_path) -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import smile_marl\n"
+        "for env_id in smile_marl.registered_ids():\n"
+        "    smile_marl.make(env_id).reset(seed=0)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-P", "-c", code], cwd=tmp_path, capture_output=True, text=True,
+        timeout=300,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "settotalmass" not in out.stdout + out.stderr
+    assert list(tmp_path.iterdir()) == []  # no MUJOCO_LOG.TXT in the cwd
+
+
+def test_spec_tables_runs_as_a_module() -> None:
+    import subprocess
+    import sys
+
+    out = subprocess.run(
+        [sys.executable, "-P", "-m", "smile_marl.envs.spec_tables", "smile/HalfCheetahJoints-v0"],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "| Argument | Default |" in out.stdout and "| `forward_reward_weight` |" in out.stdout
