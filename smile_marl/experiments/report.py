@@ -37,6 +37,7 @@ one paired with seed ``k`` of the other: same env seeds).
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import warnings
@@ -46,6 +47,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from smile_marl import safe_files as sf
 
 __all__ = [
     "RunResult",
@@ -140,9 +143,13 @@ def _read_result(
     frames, return, frames/s, s/update and DoI row entropy columns are named ``columns`` (a
     column the file lacks reads as NaN)."""
     rows: list[dict[str, str]] = []
-    if path.is_file():
-        with open(path, newline="") as f:
-            rows = list(csv.DictReader(f))
+    if sf.lexists(path):
+        try:
+            rows = list(csv.DictReader(io.StringIO(sf.read_text(path), newline="")))
+        except (OSError, csv.Error) as err:
+            raise ValueError(
+                f"metrics file {sf.printable(str(path))!r}: unreadable ({err})"
+            ) from None
     frames, returns, sps, update_s, entropy = (
         np.array([_published(r.get(name, ""), fmt) for r in rows], dtype=np.float64)
         for name, fmt in zip(columns, _CURVE_FORMATS)
@@ -228,8 +235,8 @@ def collect(root: str | Path, *, published: str | Path | None = None) -> list[Ru
 def _read_eval(path: Path) -> dict[str, Any]:
     """A run's ``eval.json``; a ValueError naming it if it is not one."""
     try:
-        ev = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, ValueError) as err:
+        ev = json.loads(sf.read_text(path, limit=1 << 20))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as err:
         raise ValueError(f"eval file {str(path)!r}: unreadable ({err})") from None
     if not isinstance(ev, dict) or not isinstance(ev.get("frames"), int) or "mean" not in ev:
         raise ValueError(f"eval file {str(path)!r}: expected a smile-train eval.json")

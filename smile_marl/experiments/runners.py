@@ -139,6 +139,8 @@ def request_stop(root: str | Path, *, now: bool = False) -> list[Runner]:
     its running runs at once (they resume from their last checkpoint next time). A grid of this
     host is also sent SIGTERM, if its process is proven to be the grid that announced itself."""
     runners = live_runners(root)
+    if not runners:
+        return []
     with sf.open_dir(Path(root), follow=True) as d:
         for runner in runners:
             d.write_atomic(runner.stop_file.name, "now\n" if now else "after\n")

@@ -14,7 +14,6 @@ seeds gets points, no interval.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -22,6 +21,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from smile_marl.study.records import read_record
 
 __all__ = [
     "JOINTS",
@@ -66,7 +67,7 @@ def load_runs(out: str | Path) -> list[Run]:
     """Every ``<out>/runs/*.json``."""
     runs = []
     for path in sorted((Path(out) / "runs").glob("*.json")):
-        r = json.loads(path.read_text())
+        r = read_record(path)
         evals = tuple((int(e["frames"]), float(np.mean(e["returns"]))) for e in r["evals"])
         runs.append(
             Run(

@@ -19,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import fcntl
+import io
 import json
 import math
 import os
@@ -28,6 +29,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from smile_marl import safe_files as sf
+from smile_marl.algos.episodes import read_final
+from smile_marl.study.records import read_record
 
 __all__ = ["GRAPH_METHODS", "derive_results", "export", "export_run", "registered_commit"]
 
@@ -57,20 +62,30 @@ def registered_commit(out: str | Path) -> str:
 
 
 def _jsonl(path: Path) -> list[dict[str, Any]]:
-    if not path.is_file():
-        raise ValueError(f"run file {str(path)!r}: missing")
+    try:
+        text = sf.read_text(path)
+    except FileNotFoundError:
+        raise ValueError(f"run file {str(path)!r}: missing") from None
+    except OSError as err:
+        raise ValueError(f"run file {str(path)!r}: unreadable ({err})") from None
     out = []
-    for n, line in enumerate(path.read_text().splitlines(), 1):
+    for n, line in enumerate(text.splitlines(), 1):
         try:
-            out.append(json.loads(line))
-        except ValueError:
+            rec = json.loads(line)
+        except (ValueError, RecursionError):
             raise ValueError(f"run file {str(path)!r} line {n}: not JSON") from None
+        if not isinstance(rec, dict):
+            raise ValueError(f"run file {str(path)!r} line {n}: not a JSON object")
+        out.append(rec)
     return out
 
 
 def _curve(run_dir: Path) -> list[dict[str, str]]:
-    with open(run_dir / "metrics.csv", newline="") as f:
-        rows = list(csv.DictReader(f))
+    try:
+        text = sf.read_text(run_dir / "metrics.csv")
+    except OSError as err:
+        raise ValueError(f"run {run_dir.name}: metrics.csv unreadable ({err})") from None
+    rows = list(csv.DictReader(io.StringIO(text, newline="")))
     return [{new: r.get(old, "") for old, new in _CURVE_COLUMNS} for r in rows]
 
 
@@ -98,9 +113,9 @@ def export_run(
         raise ValueError(f"run dir {str(run_dir)!r}: expected <env>__<method>__<seed>")
     env, method, seed = parts[0], parts[1], int(parts[2])
     ev_path = run_dir / "eval.json"
-    if not ev_path.is_file():
+    if not sf.lexists(ev_path):
         return None
-    final = json.loads(ev_path.read_text())
+    final = read_final(run_dir)
     if final["frames"] < frames:
         raise ValueError(f"run {name}: finished at {final['frames']} frames, not {frames}")
     config = read_config(run_dir / "config.yaml")
@@ -210,7 +225,7 @@ def derive_results(out: str | Path) -> Path:
     out = Path(out)
     rows = []
     for path in sorted((out / "runs").glob("*.json")):
-        r = json.loads(path.read_text())
+        r = read_record(path)
         mean = float(np.mean(r["final"]["returns"]))
         if not math.isclose(mean, r["final"]["mean"], rel_tol=1e-12, abs_tol=1e-9):
             raise ValueError(f"run file {str(path)!r}: final mean disagrees with its returns")

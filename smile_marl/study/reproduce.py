@@ -7,9 +7,10 @@ computed: every evaluation's frames and per-episode returns, and the final evalu
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
+
+from smile_marl.study.records import read_record
 
 __all__ = ["compare_exports"]
 
@@ -46,8 +47,8 @@ def compare_exports(a: str | Path, b: str | Path) -> list[tuple[str, bool, str]]
         raise ValueError(f"no run is exported in both {str(a)!r} and {str(b)!r}")
     out = []
     for name in names:
-        ra = _numbers(json.loads((a / f"{name}.json").read_text()))
-        rb = _numbers(json.loads((b / f"{name}.json").read_text()))
+        ra = _numbers(read_record(a / f"{name}.json"))
+        rb = _numbers(read_record(b / f"{name}.json"))
         same = ra == rb
         detail = "identical" if same else _first_difference(ra, rb)
         out.append((name, same, detail))

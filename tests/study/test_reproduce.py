@@ -13,6 +13,9 @@ from smile_marl.study.reproduce import compare_exports
 
 def _record(returns: list[float], commit: str, frames: int = 1000) -> dict:
     return {
+        "env": "hopper",
+        "method": "ppo",
+        "seed": 100,
         "frames": frames,
         "commit": commit,
         "cost": {"median_update_s": 1.0 if commit == "a" else 2.0},
@@ -20,7 +23,7 @@ def _record(returns: list[float], commit: str, frames: int = 1000) -> dict:
             {"frames": 500, "final": False, "returns": [1.0, 2.0]},
             {"frames": frames, "final": True, "returns": returns},
         ],
-        "final": {"returns": returns},
+        "final": {"mean": sum(returns) / len(returns), "returns": returns},
     }
 
 
@@ -57,3 +60,29 @@ def test_nothing_in_common_is_an_error(tmp_path: Path) -> None:
         compare_exports(tmp_path / "a", tmp_path / "b")
     with pytest.raises(ValueError, match="not a folder"):
         compare_exports(tmp_path / "a", tmp_path / "missing")
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        (lambda r: r.pop("final"), "final must hold"),
+        (lambda r: r.update(frames="1000"), "frames must be a whole number"),
+        (lambda r: r["final"].update(mean="big"), "final must hold"),
+        (lambda r: r["evals"][0].update(returns=["1", "2"]), r"evals\[0\].returns"),
+        (lambda r: r.update(env=None), "env must be a string"),
+    ],
+)
+def test_a_malformed_record_is_one_line_naming_its_field(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], change, field: str
+) -> None:
+    from smile_marl.study.cli import main
+
+    good, bad = _record([3.0, 4.0], "a"), _record([3.0, 4.0], "b")
+    change(bad)
+    _write(tmp_path / "a", "hopper__ppo__100", good)
+    _write(tmp_path / "b", "hopper__ppo__100", bad)
+    with pytest.raises(SystemExit) as exit_:
+        main(["compare", str(tmp_path / "a"), str(tmp_path / "b")])
+    assert exit_.value.code == 2
+    [line] = capsys.readouterr().err.strip().splitlines()
+    assert "hopper__ppo__100.json" in line and __import__("re").search(field, line), line
