@@ -1,12 +1,14 @@
 """How the command-line tools report a user's mistake: one line on stderr, exit status 2.
 
-A user error is a ``ValueError`` whose message names the file, key, row or agent and what was
+A storage error (a full disk or quota, a read-only mount) is reported the same way. A user
+error is a ``ValueError`` whose message names the file, key, row or agent and what was
 expected (the library raises them before any state changes). The console scripts wrap their work
 in :func:`exit_on_user_error`; ``SMILE_DEBUG=1`` lets the exception through with its traceback.
 """
 
 from __future__ import annotations
 
+import errno
 import os
 import sys
 from collections.abc import Iterator
@@ -15,6 +17,7 @@ from contextlib import contextmanager
 __all__ = ["USAGE_EXIT", "exit_on_user_error", "one_line"]
 
 USAGE_EXIT = 2  # as argparse exits on a bad command line
+_STORAGE = (errno.ENOSPC, errno.EDQUOT, errno.EROFS)
 
 
 def one_line(err: BaseException) -> str:
@@ -34,4 +37,14 @@ def exit_on_user_error(prog: str) -> Iterator[None]:
         if os.environ.get("SMILE_DEBUG", "") not in ("", "0"):
             raise
         print(f"{prog}: {one_line(err)}", file=sys.stderr)
+        raise SystemExit(USAGE_EXIT) from None
+    except OSError as err:  # a full disk or quota, a read-only mount: the storage, not the code
+        if err.errno not in _STORAGE or os.environ.get("SMILE_DEBUG", "") not in ("", "0"):
+            raise
+        where = f" ({err.filename})" if err.filename else ""
+        print(
+            f"{prog}: cannot write{where}: {err.strerror}; nothing was half-written (writes are "
+            "atomic); free space and run it again (a run resumes from its last checkpoint)",
+            file=sys.stderr,
+        )
         raise SystemExit(USAGE_EXIT) from None

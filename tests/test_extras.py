@@ -15,7 +15,9 @@ def _extra(name: str) -> dict[str, Requirement]:
     cfg = configparser.ConfigParser()
     cfg.read(SETUP)
     lines = cfg["options.extras_require"][name].splitlines()
-    reqs = [Requirement(ln.strip()) for ln in lines if ln.strip() and not ln.strip().startswith("#")]
+    reqs = [
+        Requirement(ln.strip()) for ln in lines if ln.strip() and not ln.strip().startswith("#")
+    ]
     return {r.name: r for r in reqs}
 
 

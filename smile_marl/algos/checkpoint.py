@@ -205,7 +205,7 @@ def upgrade(path: str | Path) -> Path:
 
     path = Path(path)
     kept = path.with_name(path.name + ".v1")
-    if kept.exists():
+    if sf.lexists(kept):
         raise ValueError(
             f"checkpoint {str(path)!r}: {kept.name} already exists; move it away first"
         )

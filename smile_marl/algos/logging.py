@@ -82,6 +82,10 @@ class MetricLogger:
             guard()
             sf.write_atomic(self.path, _csv_line(list(METRICS)))
         self._wandb = self._tb = None
+        if self.backend in ("wandb", "tensorboard"):  # its folder: a real one of the run dir
+            sub = Path(run_dir) / self.backend
+            sub.mkdir(exist_ok=True)
+            sf.open_dir(sub).close()
         if self.backend == "wandb":
             import wandb
 

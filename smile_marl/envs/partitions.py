@@ -110,6 +110,11 @@ def resolve_partition(
             )
         ids = []
         for name in group:
+            if not isinstance(name, str):
+                raise ValueError(
+                    f"partition group {g}: expected actuator or joint names (strings), got "
+                    f"{name!r}: a partition is a flat list of groups, not nested deeper"
+                )
             if name not in by_name:
                 raise ValueError(
                     f"partition group {g}: {name!r} names no actuator or actuated joint of this "

@@ -223,3 +223,9 @@ def test_obs_k_follows_the_groups() -> None:
     assert lay.neighbours == ((1,), (0,))  # the legs meet at the torso
     assert lay.local_dim == 12 and not lay.pad_mask.any()  # each leg sees both legs
     assert lay.observation_labels(1)[:2] == ("qpos:fthigh", "qvel:fthigh")
+
+
+@pytest.mark.parametrize("groups", [[["bthigh", ["bshin"]], ["bfoot"]], [[["bthigh"]]], [[3]]])
+def test_a_nested_or_non_string_group_is_one_value_error(groups) -> None:
+    with pytest.raises(ValueError, match=r"partition group 0: expected actuator or joint names"):
+        smile_marl.make("smile/HalfCheetahJoints-v0", partition=groups)
