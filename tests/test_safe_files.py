@@ -7,7 +7,6 @@ bytes afterwards.
 
 from __future__ import annotations
 
-import hashlib
 import os
 import subprocess
 import sys
@@ -18,17 +17,16 @@ import pytest
 
 from smile_marl import safe_files as sf
 from smile_marl.processes import ProcessId, python_command, start_time
+from tests.hostile import digest, plant_victim
 
 
 def _victim(tmp_path: Path) -> tuple[Path, str]:
-    victim = tmp_path / "victim" / "authorized_keys"
-    victim.parent.mkdir()
-    victim.write_text("ssh-ed25519 AAAA the owner's key\n")
-    return victim, hashlib.sha256(victim.read_bytes()).hexdigest()
+    victim = plant_victim(tmp_path)
+    return victim, digest(victim)
 
 
-def _same(victim: Path, digest: str) -> bool:
-    return hashlib.sha256(victim.read_bytes()).hexdigest() == digest
+def _same(victim: Path, sha: str) -> bool:
+    return digest(victim) == sha
 
 
 @pytest.fixture

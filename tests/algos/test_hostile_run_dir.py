@@ -8,7 +8,6 @@ from a fenced writer, one ValueError (one line from the CLI) with nothing writte
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import shutil
@@ -25,21 +24,16 @@ from smile_marl.algos import run_dir as rd
 from smile_marl.algos import skeleton, train
 from smile_marl.errors import one_line
 from tests.algos.conftest import TINY
+from tests.algos.helpers import lease_lost_line
 from tests.algos.test_run_dir import _cmd, _rows, _snapshot
+from tests.hostile import digest, plant_victim
 
 pytestmark = pytest.mark.torchrl
 
 
-def _digest(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 @pytest.fixture
 def victim(tmp_path: Path) -> Path:
-    v = tmp_path / "home" / "authorized_keys"
-    v.parent.mkdir()
-    v.write_text("ssh-ed25519 AAAA the owner's key\n")
-    return v
+    return plant_victim(tmp_path)
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +55,7 @@ def _copy(src: Path, dst: Path) -> Path:
 
 # -- writes that would follow a symlink ---------------------------------------------------------
 def test_symlinks_planted_where_a_run_writes_redirect_nothing(tiny_cfg, tmp_path, victim) -> None:
-    digest = _digest(victim)
+    sha = digest(victim)
     run_dir = tmp_path / "run"
     run_dir.mkdir()
     for name in ("config.yaml.tmp", "eval.json.tmp", "metrics.csv.tmp", "evals.jsonl.tmp",
@@ -70,7 +64,7 @@ def test_symlinks_planted_where_a_run_writes_redirect_nothing(tiny_cfg, tmp_path
         (run_dir / name).symlink_to(victim)
     summary = train.run(tiny_cfg("env=hopper", "doi=none", "overwrite=true"))
     assert summary["frames"] == 1536
-    assert _digest(victim) == digest
+    assert digest(victim) == sha
     [aside] = (run_dir / rd.REPLACED).iterdir()
     assert sorted(p.name for p in aside.iterdir()) == [
         "checkpoint.pt.tmp", "learning_curve.png", "metrics.csv", "provenance.jsonl",
@@ -78,11 +72,13 @@ def test_symlinks_planted_where_a_run_writes_redirect_nothing(tiny_cfg, tmp_path
     assert all(p.is_symlink() for p in aside.iterdir())  # moved as links, never followed
     for name in ("metrics.csv", "provenance.jsonl", "learning_curve.png", "eval.json"):
         assert (run_dir / name).is_file() and not (run_dir / name).is_symlink()
-    assert not list(run_dir.glob("*.tmp"))
+    # the temporary files a run wrote replaced the links planted there (evals.jsonl.tmp is
+    # written only by a resume: that link is left, unfollowed)
+    assert [p.name for p in run_dir.glob("*.tmp")] == ["evals.jsonl.tmp"]
 
 
 def test_a_symlinked_lock_or_replaced_folder_is_refused(tiny_cfg, tmp_path, victim) -> None:
-    digest = _digest(victim)
+    sha = digest(victim)
     run_dir = tmp_path / "run"
     run_dir.mkdir()
     (run_dir / rd.LOCK_FILE).symlink_to(victim)
@@ -94,7 +90,7 @@ def test_a_symlinked_lock_or_replaced_folder_is_refused(tiny_cfg, tmp_path, vict
     with pytest.raises(ValueError, match="cannot move old files aside"):
         train.run(tiny_cfg("env=hopper", "doi=none", "overwrite=true"))
     assert (run_dir / "metrics.csv").read_text() == "iteration\n"  # still where it was
-    assert _digest(victim) == digest and sorted(os.listdir(victim.parent)) == ["authorized_keys"]
+    assert digest(victim) == sha and sorted(os.listdir(victim.parent)) == ["authorized_keys"]
     (run_dir / rd.REPLACED).unlink()
     (run_dir / "explain").symlink_to(victim.parent, target_is_directory=True)
     from smile_marl.explain.cli import explain
@@ -172,9 +168,7 @@ def test_a_paused_writer_taken_over_writes_nothing_when_it_resumes(tmp_path: Pat
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == L.LEASE_LOST_EXIT, err[-2000:]
-    lines = [ln for ln in err.splitlines() if ln.startswith("smile-train:")]
-    assert len(lines) == 1 and "taken over by pid 4242 on host node-b" in lines[0], err[-2000:]
+    assert "taken over by pid 4242 on host node-b" in lease_lost_line(proc.returncode, err)
     now = _snapshot(run_dir)
     assert now == after_takeover, sorted(k for k in now if now.get(k) != after_takeover.get(k))
     assert {k: v for k, v in before.items() if k != L.LEASE_FILE} == {

@@ -166,6 +166,7 @@ def test_a_trainer_taken_over_mid_run_stops_before_its_next_write(tmp_path: Path
     LEASE_LOST_EXIT and one line, and writes no row, checkpoint or eval.json after noticing."""
     pytest.importorskip("torchrl")
     from tests.algos.conftest import TINY
+    from tests.algos.helpers import lease_lost_line
     from tests.algos.test_run_dir import _cmd, _rows
 
     run_dir = tmp_path / "run"
@@ -185,10 +186,8 @@ def test_a_trainer_taken_over_mid_run_stops_before_its_next_write(tmp_path: Path
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == L.LEASE_LOST_EXIT, err[-2000:]
-    lines = [ln for ln in err.splitlines() if ln.startswith("smile-train:")]
-    assert len(lines) == 1 and "Traceback" not in err, err[-2000:]
-    assert "lease was taken over by pid 4242 on host node-b" in lines[0]
+    line = lease_lost_line(proc.returncode, err)
+    assert "lease was taken over by pid 4242 on host node-b" in line
     assert len(_rows(run_dir)) <= rows_then + 1  # at most the row in flight at the swap
     assert not (run_dir / "eval.json").exists()
     assert L.read_lease(run_dir).token == "nodeb"  # the new owner's lease is left as it was

@@ -7,7 +7,6 @@ has its bytes, the command ends in time with one line.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import socket
@@ -22,6 +21,7 @@ from smile_marl.algos import run_dir as rd
 from smile_marl.experiments import grid as G
 from smile_marl.experiments import runners as R
 from smile_marl.processes import ProcessId
+from tests.hostile import digest, plant_victim
 
 BOMB = (
     'a: &a ["x","x","x","x","x","x","x","x","x"]\n'
@@ -30,16 +30,9 @@ BOMB = (
 )
 
 
-def _digest(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 @pytest.fixture
 def victim(tmp_path: Path) -> Path:
-    v = tmp_path / "home" / "authorized_keys"
-    v.parent.mkdir()
-    v.write_text("ssh-ed25519 AAAA the owner's key\n")
-    return v
+    return plant_victim(tmp_path)
 
 
 @pytest.fixture
@@ -91,7 +84,7 @@ def test_stop_now_signals_no_process_that_a_runner_file_merely_names(tmp_path, s
 def test_fifos_and_symlinks_in_a_root_neither_hang_nor_redirect_stop(tmp_path, victim) -> None:
     root = tmp_path / "root"
     root.mkdir()
-    digest = _digest(victim)
+    sha = digest(victim)
     os.mkfifo(root / f".runner.{R._safe(socket.gethostname())}.4242")
     os.mkfifo(root / ".runner.node-b.4243")
     t0 = time.monotonic()
@@ -108,7 +101,7 @@ def test_fifos_and_symlinks_in_a_root_neither_hang_nor_redirect_stop(tmp_path, v
         assert not stop.is_symlink()
     finally:
         announced.close()
-    assert _digest(victim) == digest
+    assert digest(victim) == sha
 
 
 def _spec(root: Path, name: str = "hopper__ippo__0") -> G.RunSpec:
@@ -118,7 +111,7 @@ def _spec(root: Path, name: str = "hopper__ippo__0") -> G.RunSpec:
 def test_a_symlinked_log_or_run_dir_is_left_alone(tmp_path, victim) -> None:
     root = tmp_path / "root"
     root.mkdir()
-    digest = _digest(victim)
+    sha = digest(victim)
     spec = _spec(root)
     (root / f"{spec.name}.log").symlink_to(victim)
     said: list[str] = []
@@ -130,7 +123,7 @@ def test_a_symlinked_log_or_run_dir_is_left_alone(tmp_path, victim) -> None:
     assert other.state() == "unreadable"
     assert G.start_run(other, threads=1, env=dict(os.environ), log=said.append) == "unreadable"
     assert "run dir is a symbolic link" in said[-1]
-    assert _digest(victim) == digest and sorted(os.listdir(victim.parent)) == ["authorized_keys"]
+    assert digest(victim) == sha and sorted(os.listdir(victim.parent)) == ["authorized_keys"]
 
 
 def test_an_alias_bomb_config_is_refused_at_once(tmp_path: Path) -> None:
