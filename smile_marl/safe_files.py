@@ -9,7 +9,8 @@ folder or hangs a command:
   symlink is refused too) and each file relative to it with ``O_NOFOLLOW``; sub-folders
   (``replaced/``) are walked the same way, one component at a time.
 * **Regular files only**: a FIFO, a device or a socket is refused after a non-blocking open
-  (opening a FIFO never waits), before anything is read or written.
+  (opening a FIFO never waits), before anything is read or written; a file opened for writing
+  in place (appended to) must have one link (a hard link to a file elsewhere is refused).
 * **Reads are bounded**: :func:`read_bytes` and :func:`read_text` stop at a stated size.
 * **Writes are atomic**: :func:`write_atomic` writes a temporary file made fresh (``O_EXCL``;
   a symlink planted under its name is removed as a name, never followed), flushes it to disk and
@@ -147,6 +148,11 @@ class SafeDir:
         if not stat.S_ISREG(st.st_mode):
             os.close(fd)
             raise UnsafeFile(self.path / name, f"{_kind(st.st_mode)}, not a regular file")
+        if flags & (os.O_WRONLY | os.O_RDWR) and st.st_nlink > 1:
+            os.close(fd)  # a hard link to a file elsewhere: writing it would write that file
+            raise UnsafeFile(
+                self.path / name, f"a file with {st.st_nlink} hard links (not written)"
+            )
         os.set_blocking(fd, True)
         return fd
 

@@ -124,3 +124,12 @@ def test_children_never_import_a_smile_marl_folder_of_the_cwd(tmp_path: Path) ->
         [sys.executable, "-m", "smile_marl.envs.spec_tables"], cwd=tmp_path, capture_output=True
     )  # what the grid and smile-explain ran before: the planted package
     assert naive.returncode != 0 or marker.exists()
+
+
+def test_an_append_never_writes_through_a_hard_link(tmp_path, shared) -> None:
+    victim, sha = _victim(tmp_path)
+    os.link(victim, shared / "metrics.csv")  # where protected_hardlinks lets a co-user do it
+    with pytest.raises(sf.UnsafeFile, match="2 hard links"):
+        sf.append_text(shared / "metrics.csv", "attacker line\n")
+    sf.write_atomic(shared / "metrics.csv", "header\n")  # a rename replaces the name only
+    assert _same(victim, sha) and (shared / "metrics.csv").read_text() == "header\n"
