@@ -186,7 +186,7 @@ class SafeDir:
         with os.fdopen(fd, "a", newline=newline) as f:
             yield f
 
-    def _fresh(self, name: str) -> int:
+    def create_new(self, name: str) -> int:
         """Create ``name`` anew for writing: whatever holds the name (a stale temporary file, a
         planted symlink or FIFO) is unlinked as a name first, never opened."""
         flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | _NOFOLLOW | os.O_CLOEXEC
@@ -214,7 +214,7 @@ class SafeDir:
         ``data`` (bytes, text, or a function writing to the binary file), flushed to disk and
         renamed over ``name``."""
         tmp = self._name(tmp or f"{name}.tmp")
-        fd = self._fresh(tmp)
+        fd = self.create_new(tmp)
         with os.fdopen(fd, "wb") as f:
             if callable(data):
                 data(f)

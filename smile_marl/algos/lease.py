@@ -249,7 +249,7 @@ class Lease:
 
     def _create(self, d: sf.SafeDir) -> bool:
         tmp = self._tmp_name()
-        fd = d._fresh(tmp)
+        fd = d.create_new(tmp)
         try:
             os.write(fd, self._record())
             os.fsync(fd)
