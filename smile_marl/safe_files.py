@@ -209,19 +209,28 @@ class SafeDir:
         data: bytes | str | Callable[[IO[bytes]], Any],
         *,
         tmp: str | None = None,
+        guard: Callable[[], None] | None = None,
     ) -> None:
         """Write ``name`` atomically: ``tmp`` (default ``<name>.tmp``) made fresh, filled with
         ``data`` (bytes, text, or a function writing to the binary file), flushed to disk and
-        renamed over ``name``."""
+        renamed over ``name``. ``guard()`` runs right before the rename, the write's one moment
+        of effect (a fencing check: if it raises, the temporary file is removed and ``name`` is
+        left as it was)."""
         tmp = self._name(tmp or f"{name}.tmp")
         fd = self.create_new(tmp)
-        with os.fdopen(fd, "wb") as f:
-            if callable(data):
-                data(f)
-            else:
-                f.write(data.encode() if isinstance(data, str) else data)
-            f.flush()
-            os.fsync(f.fileno())
+        try:
+            with os.fdopen(fd, "wb") as f:
+                if callable(data):
+                    data(f)
+                else:
+                    f.write(data.encode() if isinstance(data, str) else data)
+                f.flush()
+                os.fsync(f.fileno())
+            if guard is not None:
+                guard()
+        except BaseException:
+            self.unlink(tmp)
+            raise
         st = self.lstat(name)
         if st is not None and stat.S_ISDIR(st.st_mode):
             os.unlink(tmp, dir_fd=self.fd)
@@ -305,12 +314,16 @@ def read_text(path: str | Path, *, limit: int = MAX_TEXT) -> str:
 
 
 def write_atomic(
-    path: str | Path, data: bytes | str | Callable[[IO[bytes]], Any], *, tmp: str | None = None
+    path: str | Path,
+    data: bytes | str | Callable[[IO[bytes]], Any],
+    *,
+    tmp: str | None = None,
+    guard: Callable[[], None] | None = None,
 ) -> None:
     """:meth:`SafeDir.write_atomic` of ``path`` in its folder."""
     path = Path(path)
     with open_dir(path.parent) as d:
-        d.write_atomic(path.name, data, tmp=tmp)
+        d.write_atomic(path.name, data, tmp=tmp, guard=guard)
 
 
 def append_text(path: str | Path, text: str, *, sync: bool = True) -> None:

@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import os
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -94,15 +95,18 @@ def _is_tensordict(obj: Any) -> bool:
     return isinstance(obj, TensorDictBase)
 
 
-def save_checkpoint(state: dict[str, Any], path: str | Path) -> None:
+def save_checkpoint(
+    state: dict[str, Any], path: str | Path, *, guard: Callable[[], None] | None = None
+) -> None:
     """Write ``state`` (encoded, with its format) to ``path`` atomically: a temporary file,
     flushed to disk, then renamed over ``path``, so a kill at any moment leaves the previous
-    checkpoint or the new one, never a torn file."""
+    checkpoint or the new one, never a torn file. ``guard()`` runs right before the rename (the
+    lease check: a writer taken over while it wrote replaces nothing)."""
     import torch
 
     path = Path(path)
     payload = {"format": FORMAT, **encode(state)}
-    sf.write_atomic(path, lambda f: torch.save(payload, f))
+    sf.write_atomic(path, lambda f: torch.save(payload, f), guard=guard)
 
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:

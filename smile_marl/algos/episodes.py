@@ -97,9 +97,8 @@ def finish_run(
         evals.record(iteration, result["frames"], result, final=True)
     logger.close()
     guard()
-    plot_learning_curve(run_dir)
-    guard()
-    sf.write_atomic(run_dir / "eval.json", json.dumps(result, indent=2))
+    plot_learning_curve(run_dir, guard=guard)
+    sf.write_atomic(run_dir / "eval.json", json.dumps(result, indent=2), guard=guard)
     print(
         f"{result['env']} {result['method']} seed={result['seed']}: final evaluation return "
         f"{result['mean']:.1f} ± {result['std']:.1f} over {result['episodes']} episodes "
@@ -108,8 +107,9 @@ def finish_run(
     return result
 
 
-def plot_learning_curve(run_dir: Path) -> None:
-    """``learning_curve.png``: training episodes' returns and every evaluation, against frames."""
+def plot_learning_curve(run_dir: Path, *, guard: Callable[[], None] | None = None) -> None:
+    """``learning_curve.png``: training episodes' returns and every evaluation, against frames
+    (``guard()``: run right before the file replaces the old one, see ``finish_run``)."""
     import csv
 
     import matplotlib
@@ -150,7 +150,7 @@ def plot_learning_curve(run_dir: Path) -> None:
     png = io.BytesIO()
     fig.savefig(png, format="png", dpi=120)
     plt.close(fig)
-    sf.write_atomic(run_dir / "learning_curve.png", png.getvalue())
+    sf.write_atomic(run_dir / "learning_curve.png", png.getvalue(), guard=guard)
 
 
 def _number(row: dict[str, Any], key: str) -> bool:

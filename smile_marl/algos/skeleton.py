@@ -255,7 +255,7 @@ class RunSkeleton:
         s = self.s
         state.update(env_id=s.env_id, method=s.method, config=self.opened.resolved)
         state.update(self.metadata)
-        save_checkpoint(state, self.opened.checkpoint_path)
+        save_checkpoint(state, self.opened.checkpoint_path, guard=self.opened.lock.check)
 
     def evaluate(self) -> dict[str, Any]:
         """The current policy's deterministic evaluation at :attr:`frames`."""

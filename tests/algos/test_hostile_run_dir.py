@@ -169,11 +169,13 @@ def test_a_paused_writer_taken_over_writes_nothing_when_it_resumes(tmp_path: Pat
         if proc.poll() is None:
             proc.kill()
     assert "taken over by pid 4242 on host node-b" in lease_lost_line(proc.returncode, err)
-    now = _snapshot(run_dir)
-    assert now == after_takeover, sorted(k for k in now if now.get(k) != after_takeover.get(k))
-    assert {k: v for k, v in before.items() if k != L.LEASE_FILE} == {
-        k: v for k, v in now.items() if k != L.LEASE_FILE
-    }
+    # a temporary file caught mid-write at the pause is removed, never renamed into place
+    now = {k: v for k, v in _snapshot(run_dir).items() if not k.endswith(".tmp")}
+    then = {k: v for k, v in after_takeover.items() if not k.endswith(".tmp")}
+    assert now == then, sorted(k for k in now.keys() | then.keys() if now.get(k) != then.get(k))
+    assert not list(run_dir.glob("*.tmp"))
+    same = {k: v for k, v in before.items() if k != L.LEASE_FILE and not k.endswith(".tmp")}
+    assert same == {k: v for k, v in now.items() if k != L.LEASE_FILE}
 
 
 def test_a_lease_host_name_cannot_inject_lines_or_escapes(tmp_path: Path) -> None:
