@@ -224,7 +224,7 @@ def _finals(run_dir: Path) -> list[dict]:
 def test_a_kill_before_eval_json_finishes_once_on_resume(tiny_cfg, tmp_path, monkeypatch) -> None:
     from smile_marl.algos import episodes
 
-    def killed(run_dir: Path) -> None:
+    def killed(run_dir: Path, **_: object) -> None:
         raise KeyboardInterrupt  # as a kill right before the curve and eval.json
 
     monkeypatch.setattr(episodes, "plot_learning_curve", killed)
