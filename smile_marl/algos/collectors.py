@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import gc
 from typing import Any
 
 import torch
@@ -38,6 +39,15 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 
 __all__ = ["FrozenNorm", "RayCollection", "worker_env"]
+
+
+def _cause(err: BaseException) -> str:
+    """The line of a Ray error's remote traceback that names the worker's own exception (the
+    first of a chain: Ray may fail again while it stores the error)."""
+    text = str(err).split("During handling of the above exception")[0]
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    named = [ln for ln in lines if ln.split(":")[0].endswith(("Error", "Exception"))]
+    return (named or lines or [type(err).__name__])[-1][:300]
 
 
 class FrozenNorm(TensorDictModuleBase):
@@ -102,18 +112,27 @@ class RayCollection:
             functools.partial(worker_env, s, n, s.seed + start_frames + k * n)
             for k in range(c.workers)
         ]
-        self.collector = RayCollector(
-            makers,
-            policy=self.policy,
-            frames_per_batch=s.frames_per_batch,
-            total_frames=1 << 62,  # the trainer decides when to stop (-1 ends RayCollector)
-            sync=True,
-            collector_class=Collector,
-            collector_kwargs=dict(
-                device="cpu", storing_device="cpu", auto_register_policy_transforms=False
-            ),
-            remote_configs=dict(num_cpus=c.cpus_per_worker, num_gpus=0, memory=1 << 30),
-        )
+        failure = None
+        try:
+            self.collector = RayCollector(
+                makers,
+                policy=self.policy,
+                frames_per_batch=s.frames_per_batch,
+                total_frames=1 << 62,  # the trainer decides when to stop (-1 ends RayCollector)
+                sync=True,
+                collector_class=Collector,
+                collector_kwargs=dict(
+                    device="cpu", storing_device="cpu", auto_register_policy_transforms=False
+                ),
+                remote_configs=dict(num_cpus=c.cpus_per_worker, num_gpus=0, memory=1 << 30),
+            )
+        except Exception as err:  # noqa: BLE001 - a worker's env or policy raised while built
+            failure = _cause(err)
+        if failure is not None:  # out of the except: the half-built collector is gone (its
+            gc.collect()  # __del__ kills its workers while Ray is still up, never after)
+            if self.started_ray:
+                ray.shutdown()
+            raise ValueError(f"collector=ray: a worker failed while it was built: {failure}")
         self._batches = iter(self.collector)
 
     def next_batch(self) -> TensorDictBase:
@@ -123,8 +142,12 @@ class RayCollection:
         if self.frozen is not None:
             self.frozen.load_from(self.norm)
         # every time, the first too: a resume loads the checkpoint after the workers were built
-        self.collector.update_policy_weights_()
-        batch = next(self._batches)  # [W, n, T]
+        try:
+            self.collector.update_policy_weights_()
+            batch = next(self._batches)  # [W, n, T]
+        except Exception as err:  # a worker died or raised: the run ends now, with its error
+            self.close()
+            raise ValueError(f"collector=ray: a worker failed: {_cause(err)}") from err
         batch = batch.reshape(-1, batch.shape[-1])
         if self.norm is not None:
             for i, key in enumerate(self.norm.in_keys):

@@ -33,3 +33,55 @@ def test_ray_collector_over_env_instances_and_worker_makers() -> None:
             assert len(batches) == 2 and ("next", "joint", "reward") in batches[0].keys(True)
     finally:
         ray.shutdown()
+
+
+FAILING_DOI = """
+import os
+from smile_marl import coordination
+
+class FailsOnWorkers(coordination.METHODS["none"]):
+    def coordinate(self, obs):
+        if os.environ.get("DRIVER_PID") != str(os.getpid()):
+            raise RuntimeError("this worker cannot coordinate")
+        return super().coordinate(obs)
+
+coordination.register("fails_on_workers", FailsOnWorkers)
+"""
+
+
+def test_a_worker_that_fails_ends_the_run_at_once_with_its_error(tmp_path) -> None:
+    """A worker whose policy raises (here: a DoI method of a plugin, on the workers only) ends
+    smile-train in one line with the worker's error, instead of a collection waiting for good."""
+    import os
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    (tmp_path / "pkg").mkdir()
+    (tmp_path / "pkg" / "failing_doi.py").write_text(FAILING_DOI)
+    (tmp_path / "configs" / "doi").mkdir(parents=True)
+    (tmp_path / "configs" / "doi" / "fails_on_workers.yaml").write_text(
+        "method: fails_on_workers\nkwargs: {}\n"
+    )
+    exe = Path(sys.executable).with_name("smile-train")
+    args = [
+        "plugins=[failing_doi]", f"hydra.searchpath=[file://{tmp_path / 'configs'}]",
+        "doi=fails_on_workers", "env=hopper", "collector=ray", "collector.workers=1",
+        "algo.num_envs=4", "algo.frames_per_batch=512", "algo.minibatch_size=256",
+        "algo.epochs=1", "total_frames=1536", "logger=none", "progress=false", "threads=1",
+        f"run_dir={tmp_path / 'run'}",
+    ]  # fmt: skip
+    code = f"import os, sys; os.environ['DRIVER_PID'] = str(os.getpid()); os.execv({str(exe)!r}, [{str(exe)!r}, *sys.argv[1:]])"  # noqa: E501
+    t0 = time.monotonic()
+    out = subprocess.run(
+        [sys.executable, "-c", code, *args], capture_output=True, text=True, timeout=300,
+        env={**os.environ, "PYTHONPATH": str(tmp_path / "pkg")}, cwd=tmp_path,
+    )  # fmt: skip
+    assert out.returncode == 2, out.stderr[-3000:]
+    lines = [ln for ln in out.stderr.splitlines() if ln.startswith("smile-train:")]
+    assert lines == [
+        "smile-train: collector=ray: a worker failed while it was built: RuntimeError: this "
+        "worker cannot coordinate"
+    ], out.stderr[-3000:]
+    assert time.monotonic() - t0 < 240
