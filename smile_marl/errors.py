@@ -14,7 +14,7 @@ import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-__all__ = ["USAGE_EXIT", "exit_on_user_error", "one_line"]
+__all__ = ["USAGE_EXIT", "exit_on_user_error", "first_line", "one_line"]
 
 USAGE_EXIT = 2  # as argparse exits on a bad command line
 _STORAGE = (errno.ENOSPC, errno.EDQUOT, errno.EROFS)
@@ -26,6 +26,17 @@ def one_line(err: BaseException) -> str:
     text = " ".join(part.strip() for part in str(err).splitlines() if part.strip())
     text = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
     return text or type(err).__name__
+
+
+def first_line(err: BaseException, *, kind: bool = False) -> str:
+    """The first non-empty line of the error's message (``kind``: after its type's name),
+    control characters escaped: what a one-line message quotes of an error from elsewhere (a
+    library's ``load_state_dict``, Ray's remote traceback)."""
+    lines = [ln.strip() for ln in str(err).splitlines() if ln.strip()]
+    text = lines[0] if lines else ""
+    if kind or not text:
+        text = f"{type(err).__name__}: {text}" if text else type(err).__name__
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)[:300]
 
 
 @contextmanager

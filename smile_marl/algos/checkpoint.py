@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from smile_marl import safe_files as sf
+from smile_marl.errors import first_line
 
 __all__ = ["FORMAT", "decode", "encode", "load_checkpoint", "save_checkpoint", "upgrade"]
 
@@ -151,12 +152,7 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     try:
         return decode({k: v for k, v in raw.items() if k != "format"})
     except (ValueError, TypeError, KeyError, AttributeError, RuntimeError) as err:
-        raise ValueError(f"{where}: malformed ({_first_line(err)})") from None
-
-
-def _first_line(err: BaseException) -> str:
-    text = str(err).strip().splitlines()
-    return sf.printable(text[0] if text else type(err).__name__)
+        raise ValueError(f"{where}: malformed ({first_line(err)})") from None
 
 
 def _why(err: Exception) -> str:

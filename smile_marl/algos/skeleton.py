@@ -41,6 +41,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from smile_marl.errors import first_line
 from smile_marl.safe_files import printable
 
 __all__ = [
@@ -130,11 +131,6 @@ class TorchGenerator(StateHooks):
 
     def __init__(self, gen: Any) -> None:
         super().__init__(gen.get_state, gen.set_state)
-
-
-def _first_line(err: BaseException) -> str:
-    lines = [ln.strip() for ln in str(err).splitlines() if ln.strip()]
-    return printable(lines[0] if lines else type(err).__name__)
 
 
 # -- the skeleton -------------------------------------------------------------------------------
@@ -234,7 +230,7 @@ class RunSkeleton:
             except Exception as err:  # noqa: BLE001 - a state of the wrong shape, type or dtype
                 raise ValueError(
                     f"{where}: its {name!r} state does not fit this run "
-                    f"({type(err).__name__}: {_first_line(err)}); nothing was written"
+                    f"({first_line(err, kind=True)}); nothing was written"
                 ) from None
         self.iteration, self.frames, self.elapsed = (
             counters["iteration"], counters["frames"], counters["elapsed"]

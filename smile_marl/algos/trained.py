@@ -22,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from smile_marl.errors import first_line
+
 __all__ = ["TrainedRun", "load_trained"]
 
 
@@ -186,7 +188,7 @@ def load_trained(
     except Exception as err:  # noqa: BLE001 - wrong shapes, wrong types: the same user error
         raise ValueError(
             f"checkpoint {str(ckpt_path)!r}: its policy does not fit the one config.yaml builds "
-            f"for {s.env_id} with doi={s.method} ({_first_line(err)})"
+            f"for {s.env_id} with doi={s.method} ({first_line(err, kind=True)})"
         ) from None
     mods.policy.eval()
     normalizer = None
@@ -202,7 +204,7 @@ def load_trained(
         except Exception as err:  # noqa: BLE001
             raise ValueError(
                 f"checkpoint {str(ckpt_path)!r}: observation statistics of another shape "
-                f"({_first_line(err)})"
+                f"({first_line(err, kind=True)})"
             ) from None
         normalizer.frozen = True
     return TrainedRun(
@@ -217,13 +219,6 @@ def load_trained(
         coordination=mods.coordination,
         head=mods.head,
     )  # (the env was only read: its sizes and agents)
-
-
-def _first_line(err: BaseException) -> str:
-    from smile_marl.safe_files import printable
-
-    lines = [ln.strip() for ln in str(err).splitlines() if ln.strip()]
-    return printable(f"{type(err).__name__}: {lines[0]}" if lines else type(err).__name__)
 
 
 def _frames(ck: dict[str, Any], path: Path) -> int:
