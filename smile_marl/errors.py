@@ -14,6 +14,8 @@ import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 
+from smile_marl.safe_files import UnsafeFile
+
 __all__ = ["USAGE_EXIT", "exit_on_user_error", "first_line", "one_line"]
 
 USAGE_EXIT = 2  # as argparse exits on a bad command line
@@ -48,6 +50,11 @@ def exit_on_user_error(prog: str) -> Iterator[None]:
         if os.environ.get("SMILE_DEBUG", "") not in ("", "0"):
             raise
         print(f"{prog}: {one_line(err)}", file=sys.stderr)
+        raise SystemExit(USAGE_EXIT) from None
+    except UnsafeFile as err:  # a symlink, FIFO or hard link planted where a run file goes
+        if os.environ.get("SMILE_DEBUG", "") not in ("", "0"):
+            raise
+        print(f"{prog}: refused {err} (nothing was read from or written to it)", file=sys.stderr)
         raise SystemExit(USAGE_EXIT) from None
     except OSError as err:  # a full disk or quota, a read-only mount: the storage, not the code
         if err.errno not in _STORAGE or os.environ.get("SMILE_DEBUG", "") not in ("", "0"):

@@ -26,3 +26,17 @@ def test_a_full_disk_is_one_line_and_other_os_errors_pass(capsys, monkeypatch) -
 def test_one_line_escapes_control_characters() -> None:
     text = one_line(ValueError("key 'a\x1b[2Jb'\nsecond line\r"))
     assert text == "key 'a\\x1b[2Jb' second line"
+
+
+def test_a_planted_file_is_one_line(capsys, monkeypatch) -> None:
+    from smile_marl.safe_files import UnsafeFile
+
+    monkeypatch.delenv("SMILE_DEBUG", raising=False)
+    with pytest.raises(SystemExit) as exit_, exit_on_user_error("smile-train"):
+        raise UnsafeFile("/runs/x/provenance.jsonl", "a symbolic link (not followed)")
+    assert exit_.value.code == 2
+    [line] = capsys.readouterr().err.strip().splitlines()
+    assert line == (
+        "smile-train: refused '/runs/x/provenance.jsonl': a symbolic link (not followed) "
+        "(nothing was read from or written to it)"
+    )

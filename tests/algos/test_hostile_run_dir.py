@@ -77,6 +77,22 @@ def test_symlinks_planted_where_a_run_writes_redirect_nothing(tiny_cfg, tmp_path
     assert [p.name for p in run_dir.glob("*.tmp")] == ["evals.jsonl.tmp"]
 
 
+def test_a_resume_never_appends_through_a_planted_symlink(
+    finished, tiny_cfg, tmp_path, victim
+) -> None:
+    from smile_marl.safe_files import UnsafeFile
+
+    sha = digest(victim)
+    run_dir = _copy(finished, tmp_path / "run")
+    (run_dir / "eval.json").unlink()  # a partial run: resumable
+    (run_dir / "provenance.jsonl").unlink()
+    (run_dir / "provenance.jsonl").symlink_to(victim)
+    before = (run_dir / "metrics.csv").read_bytes()
+    with pytest.raises(UnsafeFile, match="symbolic link"):
+        train.run(tiny_cfg("env=hopper", "doi=none", "resume=true"))
+    assert digest(victim) == sha and (run_dir / "metrics.csv").read_bytes() == before
+
+
 def test_a_symlinked_lock_or_replaced_folder_is_refused(tiny_cfg, tmp_path, victim) -> None:
     sha = digest(victim)
     run_dir = tmp_path / "run"
