@@ -39,8 +39,6 @@ __all__ = [
     "SafeDir",
     "UnsafeFile",
     "append_text",
-    "ensure_dir",
-    "is_regular",
     "lexists",
     "open_dir",
     "printable",
@@ -290,14 +288,6 @@ def open_dir(path: str | Path, *, follow: bool = False) -> SafeDir:
     return SafeDir(fd, path)
 
 
-def ensure_dir(path: str | Path) -> None:
-    """Make the folder ``path`` (and its parents) if missing; refused if it is a symlink or a
-    file."""
-    path = Path(path)
-    path.mkdir(parents=True, exist_ok=True)
-    open_dir(path).close()
-
-
 def read_bytes(path: str | Path, *, limit: int = MAX_TEXT) -> bytes:
     """The regular file ``path`` (not a symlink), at most ``limit`` bytes. Reading, its folder
     may be a symlink (a run dir the user named by a link); writing, it may not."""
@@ -334,14 +324,6 @@ def append_text(path: str | Path, text: str, *, sync: bool = True) -> None:
         f.flush()
         if sync:
             os.fsync(f.fileno())
-
-
-def is_regular(path: str | Path) -> bool:
-    """``path`` is a regular file itself (a symlink to one is not)."""
-    try:
-        return stat.S_ISREG(os.lstat(path).st_mode)
-    except OSError:
-        return False
 
 
 def lexists(path: str | Path) -> bool:
