@@ -14,7 +14,7 @@ import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-from smile_marl.safe_files import UnsafeFile
+from smile_marl.safe_files import UnsafeFile, printable
 
 __all__ = ["USAGE_EXIT", "exit_on_user_error", "first_line", "one_line"]
 
@@ -26,8 +26,7 @@ def one_line(err: BaseException) -> str:
     """The error's message on one line (continuation lines joined with ' '), every other
     control character (a terminal escape from a file's name or a host's) written as its escape."""
     text = " ".join(part.strip() for part in str(err).splitlines() if part.strip())
-    text = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
-    return text or type(err).__name__
+    return printable(text, limit=None) or type(err).__name__
 
 
 def first_line(err: BaseException, *, kind: bool = False) -> str:
@@ -38,7 +37,7 @@ def first_line(err: BaseException, *, kind: bool = False) -> str:
     text = lines[0] if lines else ""
     if kind or not text:
         text = f"{type(err).__name__}: {text}" if text else type(err).__name__
-    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)[:300]
+    return printable(text, limit=None)[:300]
 
 
 @contextmanager

@@ -73,13 +73,12 @@ class UnsafeFile(OSError):
         return f"{printable(str(self.filename))!r}: {self.what}"
 
 
-def printable(text: str, *, limit: int = 200) -> str:
+def printable(text: str, *, limit: int | None = 200) -> str:
     """``text`` with every control character (newline, ESC, …) written as its escape, cut at
-    ``limit`` characters: safe in a one-line message or a log line."""
-    out = []
-    for c in text[:limit]:
-        out.append(c if c.isprintable() else repr(c)[1:-1])
-    return "".join(out) + ("…" if len(text) > limit else "")
+    ``limit`` characters (None: whole): safe in a one-line message or a log line."""
+    cut = text if limit is None else text[:limit]
+    out = "".join(c if c.isprintable() else repr(c)[1:-1] for c in cut)
+    return out + ("…" if limit is not None and len(text) > limit else "")
 
 
 def _kind(mode: int) -> str:
@@ -316,10 +315,16 @@ def write_atomic(
         d.write_atomic(path.name, data, tmp=tmp, guard=guard)
 
 
-def append_text(path: str | Path, text: str, *, sync: bool = True) -> None:
-    """Append ``text`` to the regular file ``path`` (made if missing), flushed to disk."""
+def append_text(
+    path: str | Path, text: str, *, sync: bool = True, guard: Callable[[], None] | None = None
+) -> None:
+    """Append ``text`` to the regular file ``path`` (made if missing), flushed to disk.
+    ``guard()`` runs right before the write, the append's moment of effect (a fencing check:
+    if it raises, nothing is written)."""
     path = Path(path)
     with open_dir(path.parent) as d, d.open_append(path.name) as f:
+        if guard is not None:
+            guard()
         f.write(text)
         f.flush()
         if sync:

@@ -86,17 +86,17 @@ def finish_run(
     evals: Any,
     *,
     iteration: int,
-    guard: Callable[[], None] = lambda: None,
+    guard: Callable[[], None] | None = None,
 ) -> dict[str, Any]:
     """Record the final evaluation in ``evals.jsonl`` (unless the last iteration's evaluation,
     or one recorded before a kill, was it), close the logger, draw the curve, write ``eval.json``
     (last: a run dir holding it is finished, curve included), print the result. ``guard()``
-    runs before each write (the lease check: a run taken over writes nothing)."""
+    runs right before each file takes effect (the lease check: a run taken over writes
+    nothing)."""
     last = evals.last
     if last is None or last["frames"] != result["frames"]:
         evals.record(iteration, result["frames"], result, final=True)
     logger.close()
-    guard()
     plot_learning_curve(run_dir, guard=guard)
     sf.write_atomic(run_dir / "eval.json", json.dumps(result, indent=2), guard=guard)
     print(

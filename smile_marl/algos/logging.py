@@ -49,10 +49,6 @@ METRICS = (
 )
 
 
-def _nothing() -> None:
-    return None
-
-
 def _csv_line(row: list[str]) -> str:
     out = io.StringIO(newline="")
     csv.writer(out).writerow(row)
@@ -73,14 +69,13 @@ class MetricLogger:
         run_name: str,
         config: dict[str, Any],
         resume: bool,
-        guard: Callable[[], None] = _nothing,
+        guard: Callable[[], None] | None = None,
     ) -> None:
         self.path = Path(run_dir) / "metrics.csv"
         self.backend = backend.get("backend", "csv")
         self.guard = guard
         if not resume or not sf.lexists(self.path):
-            guard()
-            sf.write_atomic(self.path, _csv_line(list(METRICS)))
+            sf.write_atomic(self.path, _csv_line(list(METRICS)), guard=guard)
         self._wandb = self._tb = None
         if self.backend in ("wandb", "tensorboard"):  # its folder: a real one of the run dir
             sub = Path(run_dir) / self.backend
@@ -108,9 +103,7 @@ class MetricLogger:
         unknown = set(row) - set(METRICS)
         if unknown:
             raise ValueError(f"unknown metric(s) {sorted(unknown)}; known: {list(METRICS)}")
-        line = _csv_line([_fmt(row.get(k)) for k in METRICS])
-        self.guard()
-        sf.append_text(self.path, line)
+        sf.append_text(self.path, _csv_line([_fmt(row.get(k)) for k in METRICS]), guard=self.guard)
         step = int(row["frames"])
         numeric = {k: float(v) for k, v in row.items() if _is_num(v) and k not in ("frames",)}
         if self._wandb is not None:
@@ -133,8 +126,7 @@ class MetricLogger:
             for r in rows[1:]
             if len(r) == len(header) and r[0].isdigit() and int(r[0]) <= last_iteration
         ]
-        self.guard()
-        _replace_lines(self.path, keep, csv_rows=True)
+        _replace_lines(self.path, keep, csv_rows=True, guard=self.guard)
 
     def close(self) -> None:
         if self._wandb is not None:
@@ -155,14 +147,21 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-def _replace_lines(path: Path, lines: list[Any], *, csv_rows: bool = False) -> None:
-    """Rewrite ``path`` with ``lines`` atomically (a temporary file renamed over it)."""
+def _replace_lines(
+    path: Path,
+    lines: list[Any],
+    *,
+    csv_rows: bool = False,
+    guard: Callable[[], None] | None = None,
+) -> None:
+    """Rewrite ``path`` with ``lines`` atomically (a temporary file renamed over it; ``guard()``
+    right before the rename)."""
     out = io.StringIO(newline="")
     if csv_rows:
         csv.writer(out).writerows(lines)
     else:
         out.writelines(lines)
-    sf.write_atomic(path, out.getvalue())
+    sf.write_atomic(path, out.getvalue(), guard=guard)
 
 
 class EvalLog:
@@ -182,7 +181,7 @@ class EvalLog:
         every: int,
         *,
         resume_from: int | None = None,
-        guard: Callable[[], None] = _nothing,
+        guard: Callable[[], None] | None = None,
     ) -> None:
         self.path = Path(run_dir) / "evals.jsonl"
         self.every = int(every)
@@ -199,8 +198,7 @@ class EvalLog:
                 if line.endswith("\n") and iteration <= resume_from:
                     kept.append(line)
                     last = rec
-            guard()
-            _replace_lines(self.path, kept)
+            _replace_lines(self.path, kept, guard=guard)
             if last is not None and last.get("final") is True and last["iteration"] == resume_from:
                 self.last = {**last, "restored": True}
 
@@ -220,9 +218,7 @@ class EvalLog:
             "std": summary["std"],
             "returns": summary["returns"],
         }
-        line = json.dumps(rec) + "\n"
-        self.guard()
-        sf.append_text(self.path, line)
+        sf.append_text(self.path, json.dumps(rec) + "\n", guard=self.guard)
         self.last = {**summary, "iteration": iteration}
 
     def final(self, frames: int, evaluate: Any) -> dict[str, Any]:
