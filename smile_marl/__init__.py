@@ -16,8 +16,8 @@ from __future__ import annotations
 from typing import Any
 
 from smile_marl.envs.registry import make, register_envs, registered_ids
+from smile_marl.version import __version__
 
-__version__ = "0.1.0"
 __all__ = ["__version__", "make", "make_torchrl_env", "registered_ids"]
 
 

@@ -13,13 +13,34 @@ import os
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 
-from smile_marl.safe_files import UnsafeFile, printable
-
-__all__ = ["USAGE_EXIT", "exit_on_user_error", "first_line", "one_line"]
+__all__ = [
+    "USAGE_EXIT", "UnsafeFile", "exit_on_user_error", "first_line", "one_line", "printable",
+]  # fmt: skip
 
 USAGE_EXIT = 2  # as argparse exits on a bad command line
 _STORAGE = (errno.ENOSPC, errno.EDQUOT, errno.EROFS)
+
+
+class UnsafeFile(OSError):
+    """A file of a shared folder that is not a regular file where one is expected (a symlink, a
+    FIFO, a device), or larger than a read's limit. Nothing was read from or written to it."""
+
+    def __init__(self, path: str | Path, what: str) -> None:
+        super().__init__(errno.EPERM, what, str(path))
+        self.what = what
+
+    def __str__(self) -> str:
+        return f"{printable(str(self.filename))!r}: {self.what}"
+
+
+def printable(text: str, *, limit: int | None = 200) -> str:
+    """``text`` with every control character (newline, ESC, …) written as its escape, cut at
+    ``limit`` characters (None: whole): safe in a one-line message or a log line."""
+    cut = text if limit is None else text[:limit]
+    out = "".join(c if c.isprintable() else repr(c)[1:-1] for c in cut)
+    return out + ("…" if limit is not None and len(text) > limit else "")
 
 
 def one_line(err: BaseException) -> str:

@@ -29,7 +29,7 @@ def test_one_line_escapes_control_characters() -> None:
 
 
 def test_a_planted_file_is_one_line(capsys, monkeypatch) -> None:
-    from smile_marl.safe_files import UnsafeFile
+    from smile_marl.runs.safe_files import UnsafeFile
 
     monkeypatch.delenv("SMILE_DEBUG", raising=False)
     with pytest.raises(SystemExit) as exit_, exit_on_user_error("smile-train"):

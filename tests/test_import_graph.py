@@ -77,3 +77,28 @@ def test_the_import_graph_has_no_cycle() -> None:
 
 def test_the_cycle_finder_finds_one() -> None:
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+#: what each layer may import of the package (besides itself): the run-dir layer sits below the
+#: learning rules and the tools that drive or read runs, and nothing there imports back up
+LAYERS = {
+    "smile_marl.errors": set(),
+    "smile_marl.version": set(),
+    "smile_marl.runs": {"smile_marl.errors", "smile_marl.version"},
+}
+
+
+def test_the_runs_layer_imports_nothing_above_it() -> None:
+    graph, _ = _graph()
+    assert "smile_marl.runs.run_dir" in graph["smile_marl.algos.train"] or any(
+        t.startswith("smile_marl.runs") for t in graph["smile_marl.algos.train"]
+    )
+    for layer, allowed in LAYERS.items():
+        for mod, targets in graph.items():
+            if mod != layer and not mod.startswith(f"{layer}."):
+                continue
+            above = {
+                t for t in targets
+                if not t.startswith(layer) and not any(t.startswith(a) for a in allowed)
+            }  # fmt: skip
+            assert above == set(), f"{mod} imports {sorted(above)}"

@@ -7,9 +7,7 @@ ValueError that names the key and the allowed values for anything wrong, before 
 The tree: ``env`` (the robot), ``doi`` (the DoI method: ``method`` and its ``kwargs``), ``algo``
 (the learning rule's own group: ``loss``, ``eval``, ``checkpoint_every`` and the rule's keys;
 for the on-policy rules the collector, PPO, the optimiser, ``predictor_lr`` and ``model``, the
-critic choice included), ``logger``, and the top-level run keys. Keys that moved, in configs
-and overrides written before they did, are read at their new place (:data:`MOVED_KEYS`:
-``doi.critic`` is ``algo.model.critic``, ``doi.predictor_lr`` is ``algo.predictor_lr``).
+critic choice included), ``logger``, and the top-level run keys.
 """
 
 from __future__ import annotations
@@ -22,11 +20,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from smile_marl.runs.legacy import MOVED
+
 __all__ = [
     "COLLECTORS",
     "CONFIG_DIR",
     "LOGGERS",
-    "MOVED_KEYS",
     "SEED_MAX",
     "CollectorSettings",
     "TrainSettings",
@@ -35,8 +34,6 @@ __all__ = [
     "get_int",
     "get_setting",
     "get_widths",
-    "moved_overrides",
-    "with_moved_keys",
 ]
 
 # The Hydra config tree ships inside the package (package data), so that a wheel trains; the
@@ -301,51 +298,6 @@ def _has(cfg: Any, key: str) -> bool:
     return True
 
 
-# -- keys that moved ------------------------------------------------------------------------------
-MOVED_KEYS: dict[str, str] = {
-    "doi.critic": "algo.model.critic",  # the critic is the learning rule's model, not the method's
-    "doi.predictor_lr": "algo.predictor_lr",  # an optimiser setting of the on-policy rules
-}
-
-
-def with_moved_keys(cfg: Any) -> Any:
-    """``cfg`` (a DictConfig or nested dict: a composed config, or a run dir's ``config.yaml``)
-    with every key of :data:`MOVED_KEYS` at its new place, as plain data; ``cfg`` itself when it
-    holds none (a config written since). An old key's value wins over the new key's default."""
-    plain = _plain(cfg)
-    if not isinstance(plain, dict) or not any(_has(plain, old) for old in MOVED_KEYS):
-        return cfg
-    import copy
-
-    out = copy.deepcopy(plain)
-    for old, new in MOVED_KEYS.items():
-        if not _has(out, old):
-            continue
-        *head, last = old.split(".")
-        parent = out
-        for part in head:
-            parent = parent[part]
-        value = parent.pop(last)
-        *head, last = new.split(".")
-        node = out
-        for part in head:
-            node = node.setdefault(part, {})
-        node[last] = value
-    return out
-
-
-def moved_overrides(overrides: list[str] | tuple[str, ...]) -> list[str]:
-    """Command-line overrides with the keys of :data:`MOVED_KEYS` renamed
-    (``doi.critic=centralized`` → ``algo.model.critic=centralized``), so that commands and
-    methods files written before the move compose to the same run."""
-    out = []
-    for item in overrides:
-        prefix = item[: len(item) - len(item.lstrip("+~"))]
-        key, sep, value = item[len(prefix) :].partition("=")
-        out.append(f"{prefix}{MOVED_KEYS.get(key, key)}{sep}{value}")
-    return out
-
-
 def _partition(cfg: Any, view: str) -> Any:
     """``env.partition``: ``joints`` (also for configs from before it), a MaMuJoCo name, or a
     list of groups of joint names (checked by the env)."""
@@ -405,7 +357,6 @@ def derive(cfg: Any) -> RunSettings:
     import smile_marl
     from smile_marl import coordination
 
-    cfg = with_moved_keys(cfg)
     env_id = _choice(cfg, "env.id", smile_marl.registered_ids())
     method = _choice(cfg, "doi.method", sorted(coordination.METHODS))
     device = _choice(cfg, "device", DEVICES)
@@ -569,7 +520,7 @@ def check_known_keys(cfg: Any, *, free: tuple[str, ...] = ()) -> None:
     """A ValueError for the first setting no config group defines (``+algo.learning_rate=1``),
     with the close matches; the subtrees in :data:`FREE_KEYS` and ``free`` are checked by their
     owners."""
-    plain = _plain(with_moved_keys(cfg))  # a config group of yours that says doi.critic
+    plain = _plain(cfg)
     if not isinstance(plain, dict):
         return
     rule = plain.get("algo", {}).get("loss") if isinstance(plain.get("algo"), dict) else None
@@ -592,6 +543,8 @@ def check_known_keys(cfg: Any, *, free: tuple[str, ...] = ()) -> None:
         hint = f"; did you mean {' or '.join(close)}?" if close else ""
         if not close and siblings:
             hint = f"; {section.rstrip('.') or 'the top level'} has {siblings}"
+        if key in MOVED:  # smile_marl 0.1's place of a key
+            hint = f"; since smile_marl 0.2 it is {MOVED[key]}"
         raise ValueError(f"config {key}: unknown setting{hint}")
 
 

@@ -22,7 +22,7 @@ run. It knows no learning rule: PPO/A2C/REINFORCE (:mod:`.on_policy`), CEM (:mod
 
 A checkpoint is ``{"iteration", "frames", "elapsed", <component name>: its state_dict(), …,
 "env_id", "method", "config", <metadata>}``, written atomically
-(:func:`~smile_marl.algos.checkpoint.save_checkpoint`, safe to load). A component is anything
+(:func:`~smile_marl.runs.checkpoint.save_checkpoint`, safe to load). A component is anything
 with ``state_dict()`` and ``load_state_dict(state)`` (a module, an optimiser, a collector) whose
 state is tensors, numpy arrays and plain containers; :class:`TorchRNG`, :class:`NumpyGlobalRNG`,
 :class:`PythonRNG`, :class:`NumpyGenerator`, :class:`TorchGenerator` and :class:`StateHooks`
@@ -42,7 +42,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from smile_marl.errors import first_line
-from smile_marl.safe_files import printable
+from smile_marl.runs.safe_files import printable
 
 __all__ = [
     "NumpyGenerator",
@@ -138,7 +138,7 @@ _COUNTERS = ("iteration", "frames", "elapsed")
 
 
 class RunSkeleton:
-    """One run in its opened run dir (:class:`~smile_marl.algos.run_dir.OpenedRun`).
+    """One run in its opened run dir (:class:`~smile_marl.runs.run_dir.OpenedRun`).
 
     Made once everything the rule trains is built: on a resume it loads every component from
     the run's checkpoint and takes up its counters; on a fresh run it writes the first
@@ -146,7 +146,7 @@ class RunSkeleton:
     logger (``config.yaml`` and provenance first) and ``evals.jsonl``.
 
     Args:
-        opened: the run dir, opened by :func:`~smile_marl.algos.run_dir.open_run`.
+        opened: the run dir, opened by :func:`~smile_marl.runs.run_dir.open_run`.
         s: the run's :class:`~smile_marl.algos.config.TrainSettings`.
         components: name → component (see the module), checkpointed under its name; ``None``
             for one this run has not.
@@ -159,8 +159,8 @@ class RunSkeleton:
         iteration, frames, elapsed: iterations done, frames collected, seconds spent (the
             checkpoint's counters).
         resumed: this run took up a checkpoint.
-        logger, evals: the run's :class:`~smile_marl.algos.logging.MetricLogger` and
-            :class:`~smile_marl.algos.logging.EvalLog`.
+        logger, evals: the run's :class:`~smile_marl.runs.metrics.MetricLogger` and
+            :class:`~smile_marl.runs.metrics.EvalLog`.
     """
 
     def __init__(
@@ -172,7 +172,7 @@ class RunSkeleton:
         evaluate: Callable[[int], dict[str, Any]],
         metadata: Mapping[str, Any] | None = None,
     ) -> None:
-        from smile_marl.algos.logging import EvalLog
+        from smile_marl.runs.metrics import EvalLog
 
         clash = set(components) & {*_COUNTERS, "env_id", "method", "config", *(metadata or {})}
         if clash:
@@ -208,9 +208,8 @@ class RunSkeleton:
                 "version that started it, or start afresh with overwrite=true)"
             )
         where = f"checkpoint {printable(str(self.opened.checkpoint_path))!r}"
-        # CEM's checkpoints before the skeleton counted generations
         counters = {
-            "iteration": ck.get("iteration", ck.get("generation")),
+            "iteration": ck.get("iteration"),
             "frames": ck.get("frames"),
             "elapsed": ck.get("elapsed"),
         }
@@ -238,7 +237,7 @@ class RunSkeleton:
 
     def checkpoint(self) -> None:
         """Save every component's state and the counters, atomically."""
-        from smile_marl.algos.checkpoint import save_checkpoint
+        from smile_marl.runs.checkpoint import save_checkpoint
 
         self.opened.lock.check()  # a run taken over by another host writes nothing more
         state: dict[str, Any] = {
@@ -269,14 +268,14 @@ class RunSkeleton:
         iterations: int,
     ) -> float | None:
         """Close one iteration that took the run to ``frames`` in ``seconds``: evaluate if one
-        is due (:meth:`~smile_marl.algos.logging.EvalLog.due`; ``last``: the run's last
+        is due (:meth:`~smile_marl.runs.metrics.EvalLog.due`; ``last``: the run's last
         iteration, whose evaluation is the final one), log ``row`` (metrics of
-        :data:`~smile_marl.algos.logging.METRICS`; the skeleton adds ``iteration``,
+        :data:`~smile_marl.runs.metrics.METRICS`; the skeleton adds ``iteration``,
         ``frames``, ``time`` and ``eval/return_mean``), print progress (``iterations``: the
         run's expected total, ``last_return``: the latest training return) and checkpoint
         every ``checkpoint_every`` iterations and at the last. Returns the evaluation's mean,
         if one ran."""
-        from smile_marl.algos import logging as metric_log
+        from smile_marl.runs import metrics as metric_log
 
         s = self.s
         self.opened.lock.check()  # before this iteration's rows (see checkpoint)
@@ -300,7 +299,7 @@ class RunSkeleton:
     def finish(self) -> dict[str, Any]:
         """End the run: the final evaluation (the last iteration's, if it ran at these frames),
         ``eval.json``, the logger closed, ``learning_curve.png``; returns the final summary."""
-        from smile_marl.algos.episodes import finish_run
+        from smile_marl.runs.results import finish_run
 
         if self.s.progress:
             sys.stderr.write("\n")

@@ -26,12 +26,12 @@ def run(cfg: Any) -> dict[str, Any]:
     """Train with the composed config ``cfg``; returns the final evaluation summary.
 
     Every config error is a ValueError raised before any work starts; the run dir is then
-    opened for this process alone (:func:`smile_marl.algos.run_dir.open_run`: lock, no
+    opened for this process alone (:func:`smile_marl.runs.run_dir.open_run`: lock, no
     overwriting, a resume checked against the saved run) and released at the end."""
     from smile_marl.algos.config import check_known_keys, derive
     from smile_marl.algos.rules import get_rule, rule_names
-    from smile_marl.algos.run_dir import open_run
     from smile_marl.plugins import load_plugins
+    from smile_marl.runs.run_dir import open_run
 
     load_plugins(cfg.get("plugins") if hasattr(cfg, "get") else None)  # before any name is checked
     rule = get_rule(_loss_name(cfg))
@@ -78,15 +78,9 @@ def main() -> None:
         )
     import hydra
 
-    from smile_marl.algos.config import moved_overrides
     from smile_marl.errors import exit_on_user_error
 
     args = sys.argv[1:]
-    moved = moved_overrides(args)
-    for before, now in zip(args, moved):
-        if before != now:  # an override written before its key moved
-            sys.stderr.write(f"smile-train: {before} is now {now} (read as such)\n")
-    sys.argv[1:] = args = moved
     if not any(a.startswith("-") for a in args):  # a plain run (not --help, --cfg, -m, …)
         with exit_on_user_error("smile-train"):
             _compose_or_say_why([a for a in args if _composed_here(a)])
@@ -126,8 +120,8 @@ def _compose_or_say_why(overrides: list[str]) -> None:
 
 
 def _hydra_run(cfg: Any) -> None:
-    from smile_marl.algos.lease import LEASE_LOST_EXIT, LeaseLost
     from smile_marl.errors import exit_on_user_error, one_line
+    from smile_marl.runs.lease import LEASE_LOST_EXIT, LeaseLost
 
     try:
         with exit_on_user_error("smile-train"):

@@ -126,11 +126,11 @@ def load_trained(
             the policy the config builds.
     """
     from smile_marl.algos.build import build_modules, make_batched_env, observation_norm
-    from smile_marl.algos.checkpoint import load_checkpoint
     from smile_marl.algos.config import derive
     from smile_marl.algos.rules import get_rule, rule_names
-    from smile_marl.algos.run_dir import read_config
     from smile_marl.plugins import load_plugins
+    from smile_marl.runs.checkpoint import load_checkpoint
+    from smile_marl.runs.run_dir import read_config
 
     run_dir = Path(run_dir)
     if not run_dir.is_dir():

@@ -24,7 +24,7 @@ checkpoint) or ``unreadable``.
 :func:`run_grid` runs what is not done, ``jobs`` at a time, each a ``smile-train`` process with
 its output in ``<root>/<name>.log``; an interrupted grid (Ctrl-C, a killed machine) loses at most
 the iterations since each run's last checkpoint, and the next ``run_grid`` resumes it. Before it
-starts a run the grid takes the run dir's lock (:mod:`smile_marl.algos.run_dir`) and hands it to
+starts a run the grid takes the run dir's lock (:mod:`smile_marl.runs.run_dir`) and hands it to
 the trainer, so a run another live process holds is skipped (``running elsewhere``) and two grids
 on one root never run one run twice. Each trainer dies with its grid (a parent-death signal), so
 a grid killed by SIGKILL leaves no orphan writing its run dir.
@@ -63,14 +63,15 @@ __all__ = [
     "start_run",
 ]
 
-from smile_marl import safe_files as sf
-from smile_marl.algos import run_dir as rd
-from smile_marl.algos.config import CONFIG_DIR, moved_overrides, with_moved_keys
-from smile_marl.algos.lease import LEASE_LOST_EXIT, release_token
+from smile_marl import runs as rd
+from smile_marl.algos.config import CONFIG_DIR
 from smile_marl.cpus import available_cpus
 from smile_marl.experiments.names import check_name
 from smile_marl.experiments.runners import Announcement, live_runners, request_stop
-from smile_marl.processes import python_command
+from smile_marl.runs import safe_files as sf
+from smile_marl.runs.lease import LEASE_LOST_EXIT, release_token
+from smile_marl.runs.legacy import COMMAND, legacy_reason, upgrade_config
+from smile_marl.runs.processes import python_command
 
 DEFAULT_METHODS = CONFIG_DIR / "grid" / "methods.yml"
 DEFAULT_GRID = CONFIG_DIR / "grid" / "paper.yml"
@@ -133,7 +134,8 @@ class RunSpec:
         budget), ``other config`` (settings that differ from what the methods file asks for now;
         see :meth:`config_changes`), ``no checkpoint`` (run files but nothing to resume from) or
         ``unreadable`` (its ``eval.json`` or ``config.yaml`` cannot be read, or the run dir is
-        not a folder of its own: a symlink is never followed)."""
+        not a folder of its own: a symlink is never followed) or ``smile_marl 0.1`` (a partial
+        run written by 0.1: ``smile-upgrade`` it first)."""
         if self.unsafe() is not None:
             return "unreadable"
         ev = self.run_dir / "eval.json"
@@ -155,6 +157,9 @@ class RunSpec:
                 return "unreadable"  # (a checkpoint alone carries its config: a resume checks it)
             if self._saved_frames() not in (None, self.frames):
                 return "other budget"
+            saved = _saved_config(self.run_dir)
+            if saved is not None and legacy_reason(saved) is not None:
+                return "smile_marl 0.1"  # a resume would refuse it until it is upgraded
             return "other config" if self.config_changes() else "partial"
         if rd.run_files(self.run_dir):
             return "no checkpoint"
@@ -177,7 +182,7 @@ class RunSpec:
         return [
             *python_command("smile_marl.algos.train"),  # never a smile_marl/ of the cwd
             f"env={self.env}",
-            *moved_overrides(self.overrides),  # a methods file from before a key moved
+            *self.overrides,
             f"seed={self.seed}",
             f"total_frames={self.frames}",
             f"run_dir={self.run_dir}",
@@ -215,7 +220,8 @@ def config_changes(
     saved = _saved_config(run_dir)
     if saved is None:
         return {}
-    saved = with_moved_keys(saved)  # saved before a key moved: compared at its new place
+    if legacy_reason(saved) is not None:  # a finished 0.1 run: compared as 0.2 reads it
+        saved = upgrade_config(saved)
     have = _flatten({k: saved.get(k, {}) for k in _COMPARED})
     want = _composed(env, tuple(overrides))
     changes = {k: (have[k], want[k]) for k in sorted(want.keys() & have.keys())}
@@ -248,7 +254,7 @@ def _composed(env: str, overrides: tuple[str, ...]) -> dict[str, Any]:
     from omegaconf import OmegaConf
 
     with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
-        cfg = compose("config", overrides=[f"env={env}", *moved_overrides(overrides)])
+        cfg = compose("config", overrides=[f"env={env}", *overrides])
     return _flatten({k: OmegaConf.to_container(cfg[k], resolve=True) for k in _COMPARED})
 
 
@@ -441,7 +447,7 @@ def plan(grid: Grid, methods: dict[str, dict[str, Any]]) -> list[RunSpec]:
     return runs
 
 
-LEFT_ALONE = ("other budget", "other config", "no checkpoint", "unreadable")
+LEFT_ALONE = ("other budget", "other config", "no checkpoint", "unreadable", "smile_marl 0.1")
 
 
 def _why_left_alone(spec: RunSpec, state: str) -> str:
@@ -452,6 +458,8 @@ def _why_left_alone(spec: RunSpec, state: str) -> str:
         return f"its run dir holds a run with other settings: {changes}"
     if state == "no checkpoint":
         return f"its run dir holds {', '.join(rd.run_files(spec.run_dir))} but no checkpoint"
+    if state == "smile_marl 0.1":
+        return f"a partial run of smile_marl 0.1: resume it after {COMMAND} {spec.run_dir}"
     return spec.unsafe() or "its eval.json or config.yaml cannot be read"
 
 

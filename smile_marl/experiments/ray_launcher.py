@@ -27,9 +27,9 @@ import signal
 import time
 from typing import Any
 
-from smile_marl.algos.lease import LEASE_LOST_EXIT, lease_timeout
 from smile_marl.experiments.grid import RunSpec, start_run
 from smile_marl.experiments.runners import Announcement
+from smile_marl.runs.lease import LEASE_LOST_EXIT, lease_timeout
 
 __all__ = ["TrainerKilled", "run_grid_ray"]
 
@@ -82,7 +82,7 @@ def run_grid_ray(
     None for a local Ray started for the call. ``max_retries``: retries of a task whose worker
     died or whose trainer was killed. ``lock_wait``: how long a task waits for a run dir held
     elsewhere (a retry after a node died waits for the dead node's lease to expire; default: the
-    lease timeout + 30 s, see :mod:`smile_marl.algos.lease`). Ctrl-C cancels the tasks (their runs
+    lease timeout + 30 s, see :mod:`smile_marl.runs.lease`). Ctrl-C cancels the tasks (their runs
     resume next time).
     """
     import ray

@@ -48,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from smile_marl import safe_files as sf
+from smile_marl.runs import safe_files as sf
 
 __all__ = [
     "RunResult",

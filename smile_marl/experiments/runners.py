@@ -2,11 +2,11 @@
 
 A running grid (``smile-grid run``, either launcher) announces itself in each root it runs runs
 under: ``<root>/.runner.<host>.<pid>`` holds its host, the kernel's boot id, its pid and the
-process's start time (:class:`~smile_marl.processes.ProcessId`), a random token, its launcher,
+process's start time (:class:`~smile_marl.runs.processes.ProcessId`), a random token, its launcher,
 start date and a heartbeat renewed every :data:`BEAT` seconds. A runner is **live** if, on this
 host, its process provably runs (same boot, pid and start time: a reused pid is not it); on
 another host, if its heartbeat is younger than its timeout (the lease timeout,
-:func:`~smile_marl.algos.lease.lease_timeout`: a runner whose host died stops counting then).
+:func:`~smile_marl.runs.lease.lease_timeout`: a runner whose host died stops counting then).
 A runner file of this host whose process is provably gone is stale and removed.
 
 :func:`request_stop` (``smile-grid stop``) reaches every live runner, on any host: it writes
@@ -15,7 +15,7 @@ A runner file of this host whose process is provably gone is stale and removed.
 a runner on this host asked to stop ``now`` also gets SIGTERM at once, but only if its process
 is proven to be the grid that wrote the file (pid > 1, start time and command line matching):
 a runner file names a process, it never makes one a target. Every file here is read and written
-through :mod:`smile_marl.safe_files` (no symlink followed, regular files only, bounded reads).
+through :mod:`smile_marl.runs.safe_files` (no symlink followed, regular files only, bounded reads).
 """
 
 from __future__ import annotations
@@ -31,9 +31,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from smile_marl import safe_files as sf
-from smile_marl.algos.lease import lease_timeout
-from smile_marl.processes import ProcessId
+from smile_marl.runs import safe_files as sf
+from smile_marl.runs.lease import lease_timeout
+from smile_marl.runs.processes import ProcessId
 
 __all__ = ["BEAT", "Announcement", "Runner", "live_runners", "request_stop"]
 

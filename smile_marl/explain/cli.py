@@ -219,7 +219,7 @@ def _choose_gl() -> None:
             env = {**os.environ, "MUJOCO_GL": backend, _GL_FLAG: "1"}
             if backend == "osmesa":
                 env.setdefault("PYOPENGL_PLATFORM", "osmesa")
-            from smile_marl.processes import python_command
+            from smile_marl.runs.processes import python_command
 
             argv = python_command("smile_marl.explain", *sys.argv[1:])  # never the cwd's code
             os.execve(sys.executable, argv, env)

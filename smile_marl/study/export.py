@@ -30,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
-from smile_marl import safe_files as sf
-from smile_marl.algos.episodes import read_final
+from smile_marl.runs import safe_files as sf
+from smile_marl.runs.results import read_final
 from smile_marl.study.records import read_record
 
 __all__ = ["GRAPH_METHODS", "derive_results", "export", "export_run", "registered_commit"]
@@ -104,7 +104,7 @@ def export_run(
 ) -> Path | None:
     """Export the finished run in ``run_dir`` into ``out``; returns the JSON's path, or None for
     a run that is not finished yet. A ValueError names what is wrong with a finished one."""
-    from smile_marl.algos.run_dir import read_config
+    from smile_marl.runs.run_dir import read_config
 
     run_dir, out = Path(run_dir), Path(out)
     name = run_dir.name

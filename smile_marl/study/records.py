@@ -13,7 +13,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from smile_marl import safe_files as sf
+from smile_marl.runs import safe_files as sf
 
 __all__ = ["MAX_RECORD", "read_record"]
 

@@ -12,15 +12,13 @@ renames or removes it, before a run silently loses its exact resume or its fast 
 * ``EnvBase._post_step_mdp_hooks``: the fused path runs only when no such hook is set.
 * ``Transform._step``: :class:`~smile_marl.torchrl.normalization.NormalizedEnv` applies its
   ``RunningNorm`` to the fused path's output (the override point of a ``Transform``).
-* ``tensordict._reductions._make_td``: rebuilds a TensorDict from a format-1 checkpoint
-  (``python -m smile_marl.algos.checkpoint upgrade``; :func:`tensordict_rebuilder`).
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["collector_carrier", "tensordict_rebuilder"]
+__all__ = ["collector_carrier"]
 
 
 def collector_carrier(collector: Any) -> Any:
@@ -33,11 +31,3 @@ def collector_carrier(collector: Any) -> Any:
             "resume needs it: use the torchrl version pinned in setup.cfg"
         )
     return carrier
-
-
-def tensordict_rebuilder() -> Any:
-    """The function a pickled TensorDict is rebuilt with (for the format-1 upgrade's
-    allow-list)."""
-    from tensordict._reductions import _make_td
-
-    return _make_td

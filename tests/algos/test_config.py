@@ -1,66 +1,17 @@
-"""The config tree: each rule's group holds its own keys; keys that moved are read at their new
-place, from commands, methods files and run dirs written before they moved."""
+"""The config tree: each rule's group holds its own keys; a key at smile_marl 0.1's place is
+refused, naming its 0.2 place."""
 
 from __future__ import annotations
 
-import copy
 import subprocess
 import sys
 
 import pytest
 from omegaconf import OmegaConf
 
-from smile_marl.algos.config import (
-    MOVED_KEYS,
-    OnPolicySettings,
-    RunSettings,
-    check_known_keys,
-    derive,
-    moved_overrides,
-    with_moved_keys,
-)
-from smile_marl.algos.run_dir import resume_changes
+from smile_marl.algos.config import RunSettings, check_known_keys, derive
 
 pytestmark = pytest.mark.torchrl
-
-
-def test_moved_overrides_rename_only_the_moved_keys() -> None:
-    assert moved_overrides(["doi.critic=centralized", "+doi.predictor_lr=0.01", "doi=none",
-                            "doi.kwargs.tau=0.5", "--cfg", "job"]) == [
-        "algo.model.critic=centralized", "+algo.predictor_lr=0.01", "doi=none",
-        "doi.kwargs.tau=0.5", "--cfg", "job"]  # fmt: skip
-    assert set(MOVED_KEYS) == {"doi.critic", "doi.predictor_lr"}
-
-
-def test_a_saved_config_with_the_old_keys_reads_them_at_their_new_place() -> None:
-    old = {"doi": {"method": "podt", "critic": "centralized", "predictor_lr": 0.01, "kwargs": {}},
-           "algo": {"lr": 3e-4, "model": {"critic": "decentralized", "hidden": [64]}}}  # fmt: skip
-    new = with_moved_keys(old)
-    assert new["algo"]["model"]["critic"] == "centralized"  # the run's own value wins
-    assert new["algo"]["predictor_lr"] == 0.01
-    assert "critic" not in new["doi"] and "predictor_lr" not in new["doi"]
-    assert old["doi"]["critic"] == "centralized"  # the input is left alone
-    fresh = {"doi": {"method": "none"}, "algo": {"model": {"critic": "decentralized"}}}
-    assert with_moved_keys(fresh) is fresh
-
-
-def test_derive_reads_an_old_run_dirs_critic(tiny_cfg) -> None:
-    cfg = OmegaConf.to_container(tiny_cfg("doi=none"), resolve=True)
-    assert isinstance(derive(cfg), OnPolicySettings) and derive(cfg).critic == "decentralized"
-    cfg["doi"]["critic"] = "centralized"  # as config.yaml said before the key moved
-    cfg["doi"]["predictor_lr"] = 0.02
-    s = derive(cfg)
-    assert (s.critic, s.predictor_lr) == ("centralized", 0.02)
-
-
-def test_a_resume_compares_an_old_run_at_the_new_keys(tiny_cfg) -> None:
-    new = OmegaConf.to_container(tiny_cfg("doi=apodt"), resolve=True)
-    old = OmegaConf.to_container(tiny_cfg("doi=apodt"), resolve=True)
-    old["doi"]["critic"] = old["algo"]["model"].pop("critic")
-    old["doi"]["predictor_lr"] = old["algo"].pop("predictor_lr")
-    assert resume_changes(old, new) == {}
-    old["doi"]["critic"] = "decentralized"
-    assert resume_changes(old, new) == {"algo.model.critic": ("decentralized", "centralized")}
 
 
 def test_the_critic_is_the_models_and_apodt_sets_its_tuned_one(tiny_cfg) -> None:
@@ -97,31 +48,23 @@ def test_an_on_policy_rule_needs_its_groups_settings(tiny_cfg, tmp_path) -> None
     assert not (tmp_path / "r").exists()
 
 
-def test_smile_train_reads_an_old_override_and_says_so(tmp_path) -> None:
+def test_smile_train_refuses_a_key_at_its_0_1_place_naming_the_new_one(tmp_path) -> None:
     out = subprocess.run(
-        [sys.executable, "-m", "smile_marl.algos.train", "doi=none", "doi.critic=centralized",
-         "--cfg", "job"],
+        [sys.executable, "-m", "smile_marl.algos.train", "doi=none", "+doi.critic=centralized",
+         f"run_dir={tmp_path / 'run'}"],
         capture_output=True, text=True, cwd=tmp_path, timeout=120,
     )  # fmt: skip
-    assert out.returncode == 0, out.stderr[-2000:]
-    assert "doi.critic=centralized is now algo.model.critic=centralized" in out.stderr
-    composed = OmegaConf.create(out.stdout)
-    assert composed.algo.model.critic == "centralized" and "critic" not in composed.doi
+    assert out.returncode == 2, out.stderr[-2000:]
+    assert out.stderr.strip().splitlines() == [
+        "smile-train: config doi.critic: unknown setting; since smile_marl 0.2 it is "
+        "algo.model.critic"
+    ]
+    assert not (tmp_path / "run").exists()
 
 
-def test_a_cem_run_saved_with_ppos_unread_keys_resumes(tiny_cfg) -> None:
-    new = OmegaConf.to_container(tiny_cfg("algo=cem", "env.view=robot", "doi=none"), resolve=True)
-    old = OmegaConf.to_container(tiny_cfg("env.view=robot", "doi=none"), resolve=True)
-    old["algo"].update(copy.deepcopy(new["algo"]))  # cem.yaml: ppo.yaml's keys, then its own
-    assert "num_envs" in old["algo"] and "num_envs" not in new["algo"]
-    assert resume_changes(old, new) == {}
-    old["algo"]["cem"]["population"] = 99  # a key CEM reads still counts
-    assert resume_changes(old, new) == {"algo.cem.population": (99, 16)}
-
-
-def test_a_doi_group_of_yours_that_names_the_critic_is_read_at_the_new_key(tiny_cfg) -> None:
+def test_a_doi_group_that_names_the_critic_is_refused(tiny_cfg) -> None:
     cfg = tiny_cfg("doi=none")
     OmegaConf.set_struct(cfg, False)
-    cfg.doi.critic = "centralized"  # a plugin's doi/<method>.yaml written before the move
-    check_known_keys(cfg)  # not an unknown setting
-    assert derive(cfg).critic == "centralized"
+    cfg.doi.critic = "centralized"  # a plugin's doi/<method>.yaml written for 0.1
+    with pytest.raises(ValueError, match=r"config doi\.critic: .* it is algo\.model\.critic$"):
+        check_known_keys(cfg)

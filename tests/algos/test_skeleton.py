@@ -9,10 +9,7 @@ import random
 import numpy as np
 import pytest
 
-from smile_marl.algos.checkpoint import load_checkpoint
 from smile_marl.algos.config import derive
-from smile_marl.algos.logging import METRICS
-from smile_marl.algos.run_dir import open_run
 from smile_marl.algos.skeleton import (
     NumpyGenerator,
     NumpyGlobalRNG,
@@ -23,6 +20,9 @@ from smile_marl.algos.skeleton import (
     TorchRNG,
     seed_run,
 )
+from smile_marl.runs.checkpoint import load_checkpoint
+from smile_marl.runs.metrics import METRICS
+from smile_marl.runs.run_dir import open_run
 
 pytestmark = pytest.mark.torchrl
 

@@ -13,10 +13,10 @@ from pathlib import Path
 
 import pytest
 
-from smile_marl.algos import logging as metric_log
 from smile_marl.algos import train
-from smile_marl.algos.checkpoint import load_checkpoint, save_checkpoint
-from smile_marl.algos.logging import METRICS
+from smile_marl.runs import metrics as metric_log
+from smile_marl.runs.checkpoint import load_checkpoint, save_checkpoint
+from smile_marl.runs.metrics import METRICS
 
 pytestmark = pytest.mark.torchrl
 
@@ -249,12 +249,18 @@ def test_cem_baseline_and_exact_resume(tiny_cfg, tmp_path, monkeypatch) -> None:
     with pytest.raises(KeyboardInterrupt):
         train.run(_cem_cfg(tiny_cfg, tmp_path / "cut"))
     monkeypatch.setattr(cem, "_episodes", real)
-    # the same cut, as CEM wrote it before the run skeleton (it counted "generation"s)
+    # the same cut, as smile_marl 0.1's CEM wrote it (it counted "generation"s): refused by the
+    # resume in one line naming smile-upgrade, which brings it to the same run
     shutil.copytree(tmp_path / "cut", tmp_path / "legacy")
     ck = load_checkpoint(tmp_path / "legacy" / "checkpoint.pt")
     assert ck["iteration"] == 2
     ck["generation"] = ck.pop("iteration")
     save_checkpoint(ck, tmp_path / "legacy" / "checkpoint.pt")
+    with pytest.raises(ValueError, match=r"smile_marl 0\.1 \(checkpoint\.pt: CEM's generation"):
+        train.run(_cem_cfg(tiny_cfg, tmp_path / "legacy", resume="true"))
+    from smile_marl.runs.upgrade import upgrade_run
+
+    assert upgrade_run(tmp_path / "legacy") == ["checkpoint.pt"]
     strip = lambda rs: [(r["frames"], r["charts/episodic_return"]) for r in rs]  # noqa: E731
     for name in ("cut", "legacy"):
         resumed = train.run(_cem_cfg(tiny_cfg, tmp_path / name, resume="true"))

@@ -17,7 +17,7 @@ import pytest
 
 pytest.importorskip("torchrl")
 
-from smile_marl.algos import run_dir as rd
+from smile_marl import runs as rd
 from smile_marl.experiments import grid as G
 
 TINY = [
@@ -321,7 +321,7 @@ def test_failed_run_is_reported(tmp_path: Path) -> None:
     assert "config algo.minibatch_size" in (tmp_path / "r" / "hopper__broken__0.log").read_text()
 
 
-_HOLD = "import sys, time; from smile_marl.algos import run_dir as rd; rd.lock(sys.argv[1]); \
+_HOLD = "import sys, time; from smile_marl import runs as rd; rd.lock(sys.argv[1]); \
 print('held', flush=True); time.sleep(60)"
 
 
@@ -537,7 +537,7 @@ def test_a_crafted_checkpoint_in_the_grid_root_fails_its_run_and_runs_nothing(
 ) -> None:
     """The grid resumes a partial run with resume=true: the trainer's safe load refuses the
     planted payload, the run fails with the reason in its log, and the payload never runs."""
-    from tests.algos.test_checkpoint import plant_payload
+    from tests.runs.test_checkpoint import plant_payload
 
     gfile, mfile = _files(tmp_path, methods=("ippo",))
     runs = G.plan(G.load_grid(gfile), G.load_methods(mfile))
@@ -553,24 +553,19 @@ def test_a_crafted_checkpoint_in_the_grid_root_fails_its_run_and_runs_nothing(
     assert not marker.exists()
 
 
-def test_a_run_saved_and_a_methods_file_written_before_a_key_moved_still_match(
+def test_a_run_dir_of_smile_marl_0_1_is_compared_as_upgraded_and_resumed_only_after(
     tmp_path: Path,
 ) -> None:
-    """``doi.critic`` moved to ``algo.model.critic``: a run dir that says ``doi.critic`` and a
-    methods file that asks for it (the study's, frozen at registration) compare at the new key,
-    and the run's command asks smile-train for the new key."""
+    """A 0.1 run dir says ``doi.critic``: a finished one compares at 0.2's key (its result
+    stands), a partial one is left alone naming ``smile-upgrade`` (a resume would refuse it)."""
     from omegaconf import OmegaConf
 
     mfile = tmp_path / "methods.yml"
-    mfile.write_text("mappo:\n  overrides: [doi=none, doi.critic=centralized]\n")
+    mfile.write_text("mappo:\n  overrides: [doi=none, algo.model.critic=centralized]\n")
     gfile = tmp_path / "grid.yml"
     gfile.write_text(f"root: {tmp_path / 'runs'}\nframes: 512\nenvs: [hopper]\n"
                      "methods: [mappo]\nseeds: [0]\n")  # fmt: skip
     (run,) = G.plan(G.load_grid(gfile), G.load_methods(mfile))
-    cmd = run.command(resume=False)
-    assert "algo.model.critic=centralized" in cmd and "doi.critic=centralized" not in cmd
-    want = G._composed("hopper", tuple(run.overrides))
-    assert want["algo.model.critic"] == "centralized"
     saved = {"env": {"name": "hopper"}, "doi": {"method": "none", "critic": "centralized",
              "kwargs": {}}, "algo": {}, "seed": 0, "total_frames": 512}  # fmt: skip
     run.run_dir.mkdir(parents=True)
@@ -579,3 +574,8 @@ def test_a_run_saved_and_a_methods_file_written_before_a_key_moved_still_match(
     saved["doi"]["critic"] = "decentralized"
     (run.run_dir / "config.yaml").write_text(OmegaConf.to_yaml(saved))
     assert run.config_changes() == {"algo.model.critic": ("decentralized", "centralized")}
+    saved["doi"]["critic"] = "centralized"
+    (run.run_dir / "config.yaml").write_text(OmegaConf.to_yaml(saved))
+    (run.run_dir / "checkpoint.pt").write_bytes(b"")  # a partial run
+    assert run.state() == "smile_marl 0.1" and run.state() in G.LEFT_ALONE
+    assert f"smile-upgrade {run.run_dir}" in G._why_left_alone(run, run.state())

@@ -17,10 +17,10 @@ from pathlib import Path
 
 import pytest
 
-from smile_marl.algos import run_dir as rd
+from smile_marl import runs as rd
 from smile_marl.experiments import grid as G
 from smile_marl.experiments import runners as R
-from smile_marl.processes import ProcessId
+from smile_marl.runs.processes import ProcessId
 from tests.hostile import digest, plant_victim
 
 BOMB = (

@@ -18,7 +18,7 @@ import pytest
 ray = pytest.importorskip("ray")
 pytest.importorskip("torchrl")
 
-from smile_marl.algos import run_dir as rd  # noqa: E402
+from smile_marl import runs as rd  # noqa: E402
 from smile_marl.experiments import grid as G  # noqa: E402
 from smile_marl.experiments.ray_launcher import run_grid_ray  # noqa: E402
 

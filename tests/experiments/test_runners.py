@@ -16,9 +16,9 @@ from pathlib import Path
 
 import pytest
 
-from smile_marl.algos import lease as L
 from smile_marl.experiments import grid as G
 from smile_marl.experiments import runners as R
+from smile_marl.runs import lease as L
 
 
 def _remote_runner(root: Path, *, age: float, pid: int = 777) -> Path:
@@ -105,15 +105,15 @@ def test_a_stop_now_written_by_another_host_stops_the_grid_for_a_resume(tmp_path
 def test_a_run_leased_by_another_host_is_skipped_shown_and_taken_over_once_expired(
     tmp_path: Path,
 ) -> None:
-    from tests.algos.test_lease import _foreign
     from tests.experiments.test_grid import _files
+    from tests.runs.helpers import plant_foreign_lease
 
     gfile, mfile = _files(tmp_path, methods=("ippo",))
     grid = G.load_grid(gfile)
     runs = [r for r in G.plan(grid, G.load_methods(mfile)) if r.seed == 0]
     [spec] = runs
     spec.run_dir.mkdir(parents=True)
-    _foreign(spec.run_dir, age=2.0)
+    plant_foreign_lease(spec.run_dir, age=2.0)
     status = subprocess.run(
         [sys.executable, "-m", "smile_marl.experiments", "status", "--grid", str(gfile),
          "--methods-file", str(mfile)], capture_output=True, text=True, check=True,
@@ -123,7 +123,7 @@ def test_a_run_leased_by_another_host_is_skipped_shown_and_taken_over_once_expir
     assert G.run_grid(runs, threads=1, log=said.append) == {spec.name: "running elsewhere"}
     assert any("running elsewhere: pid 4242 on host node-b" in s for s in said), said
     assert not (spec.run_dir / "config.yaml").exists()  # nothing written
-    _foreign(spec.run_dir, age=400.0)  # node-b died
+    plant_foreign_lease(spec.run_dir, age=400.0)  # node-b died
     said.clear()
     assert G.run_grid(runs, threads=1, log=said.append) == {spec.name: "done"}
     assert any("lease  hopper__ippo__0: taken over from pid 4242 on host node-b" in s

@@ -13,10 +13,10 @@ pytest.importorskip("torchrl")
 
 from hydra import compose, initialize_config_dir
 
-from smile_marl.algos import run_dir as rd
+from smile_marl import runs as rd
 from smile_marl.algos import train
 from smile_marl.study import export as E
-from tests.algos.conftest import TINY
+from tests.tiny import TINY
 
 
 @pytest.fixture(scope="module")

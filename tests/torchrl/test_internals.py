@@ -11,7 +11,7 @@ from torchrl.envs import EnvBase
 from torchrl.envs.transforms import Transform
 
 import smile_marl
-from smile_marl.torchrl.internals import collector_carrier, tensordict_rebuilder
+from smile_marl.torchrl.internals import collector_carrier
 
 
 def test_the_collector_carries_the_step_in_flight() -> None:
@@ -48,19 +48,3 @@ def test_torchrl_env_and_transform_hooks() -> None:
     env = smile_marl.make_torchrl_env("smile/HopperJoints-v0", num_envs=1, seed=0, nthread=1)
     assert isinstance(env, EnvBase) and env._post_step_mdp_hooks is None
     assert callable(Transform._step)
-
-
-def test_the_tensordict_rebuilder_is_what_torch_save_pickles_a_tensordict_with() -> None:
-    """A format-1 checkpoint holds TensorDicts as torch.save wrote them: by this function, which
-    the upgrade's allow-list admits (and a weights-only load with it rebuilds them)."""
-    import io
-
-    td = TensorDict({"x": torch.arange(3.0)}, batch_size=[3])
-    buf = io.BytesIO()
-    torch.save({"t": td}, buf)
-    rebuild = tensordict_rebuilder()
-    assert rebuild.__name__.encode() in buf.getvalue()
-    buf.seek(0)
-    with torch.serialization.safe_globals([TensorDict, rebuild]):
-        again = torch.load(buf, weights_only=True)["t"]
-    assert torch.equal(again["x"], td["x"]) and again.batch_size == td.batch_size

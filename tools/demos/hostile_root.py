@@ -4,8 +4,8 @@ file outside the root, by SHA-256) and the process a file names are untouched.
 
     .venv/bin/python tools/demos/hostile_root.py [--keep]      (about 5 minutes on 2 cores)
 
-The tests in tests/test_safe_files.py, tests/experiments/test_hostile_root.py and
-tests/algos/test_hostile_run_dir.py assert the same outcomes; this is the demonstration a
+The tests in tests/runs/test_safe_files.py, tests/experiments/test_hostile_root.py and
+tests/runs/test_hostile_run_dir.py assert the same outcomes; this is the demonstration a
 person reads. "Another host" writes its lease file as that host's trainer would.
 """
 

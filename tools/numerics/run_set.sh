@@ -17,7 +17,7 @@ run() { name=$1; shift; case " $* " in *" algo=cem "*|*" algo=ddpg "*) op="";; *
 run apodt_hc doi=apodt
 run podt_hopper doi=podt env=hopper
 run attention_walker doi=attention env=walker2d
-run mappo_swimmer doi=none doi.critic=centralized env=swimmer
+run mappo_swimmer doi=none algo.model.critic=centralized env=swimmer
 run physical_hc doi=physical
 run full_hopper doi=full env=hopper
 run apodt_running doi=apodt doi.kwargs.target=running doi.kwargs.support=podt doi.kwargs.tau=0.5

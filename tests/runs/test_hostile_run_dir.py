@@ -19,14 +19,13 @@ from pathlib import Path
 import pytest
 import torch
 
-from smile_marl.algos import lease as L
-from smile_marl.algos import run_dir as rd
+from smile_marl import runs as rd
 from smile_marl.algos import skeleton, train
 from smile_marl.errors import one_line
-from tests.algos.conftest import TINY
-from tests.algos.helpers import lease_lost_line
-from tests.algos.test_run_dir import _cmd, _rows, _snapshot
+from smile_marl.runs import lease as L
 from tests.hostile import digest, plant_victim
+from tests.runs.helpers import lease_lost_line, metric_rows, snapshot, train_cmd
+from tests.tiny import TINY
 
 pytestmark = pytest.mark.torchrl
 
@@ -80,7 +79,7 @@ def test_symlinks_planted_where_a_run_writes_redirect_nothing(tiny_cfg, tmp_path
 def test_a_resume_never_appends_through_a_planted_symlink(
     finished, tiny_cfg, tmp_path, victim
 ) -> None:
-    from smile_marl.safe_files import UnsafeFile
+    from smile_marl.runs.safe_files import UnsafeFile
 
     sha = digest(victim)
     run_dir = _copy(finished, tmp_path / "run")
@@ -136,7 +135,7 @@ def test_fifos_where_a_run_reads_neither_hang_nor_block(tiny_cfg, tmp_path) -> N
 # -- fencing ------------------------------------------------------------------------------------
 def _start(run_dir: Path, *args: str, timeout: str = "120") -> subprocess.Popen:
     return subprocess.Popen(
-        [*_cmd(), *TINY, "env=hopper", "doi=none", f"run_dir={run_dir}", *args],
+        [*train_cmd(), *TINY, "env=hopper", "doi=none", f"run_dir={run_dir}", *args],
         cwd=run_dir.parent, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
         env={**os.environ, L.TIMEOUT_ENV: timeout},
     )  # fmt: skip
@@ -144,7 +143,7 @@ def _start(run_dir: Path, *args: str, timeout: str = "120") -> subprocess.Popen:
 
 def _until_rows(proc: subprocess.Popen, run_dir: Path, n: int) -> None:
     deadline = time.time() + 180
-    while not (run_dir / "metrics.csv").exists() or len(_rows(run_dir)) < n:
+    while not (run_dir / "metrics.csv").exists() or len(metric_rows(run_dir)) < n:
         assert proc.poll() is None, proc.stderr.read()[-2000:]
         assert time.time() < deadline
         time.sleep(0.05)
@@ -168,7 +167,7 @@ def test_a_deleted_lock_file_does_not_evict_a_live_writer(tmp_path: Path) -> Non
 
 
 def test_a_paused_writer_taken_over_writes_nothing_when_it_resumes(tmp_path: Path) -> None:
-    from tests.algos.test_lease import _foreign
+    from tests.runs.helpers import plant_foreign_lease
 
     run_dir = tmp_path / "run"
     proc = _start(run_dir, "total_frames=40960", "algo.eval.every=512", timeout="4")
@@ -176,9 +175,11 @@ def test_a_paused_writer_taken_over_writes_nothing_when_it_resumes(tmp_path: Pat
         _until_rows(proc, run_dir, 3)
         os.kill(proc.pid, signal.SIGSTOP)  # paused (mid-evaluation, often: one per iteration)
         time.sleep(0.2)
-        before = _snapshot(run_dir)
-        _foreign(run_dir, age=0.0, timeout=4.0, token="nodeb")  # another host took it over
-        after_takeover = _snapshot(run_dir)
+        before = snapshot(run_dir)
+        plant_foreign_lease(
+            run_dir, age=0.0, timeout=4.0, token="nodeb"
+        )  # another host took it over
+        after_takeover = snapshot(run_dir)
         os.kill(proc.pid, signal.SIGCONT)
         _, err = proc.communicate(timeout=120)
     finally:
@@ -186,7 +187,7 @@ def test_a_paused_writer_taken_over_writes_nothing_when_it_resumes(tmp_path: Pat
             proc.kill()
     assert "taken over by pid 4242 on host node-b" in lease_lost_line(proc.returncode, err)
     # a temporary file caught mid-write at the pause is removed, never renamed into place
-    now = {k: v for k, v in _snapshot(run_dir).items() if not k.endswith(".tmp")}
+    now = {k: v for k, v in snapshot(run_dir).items() if not k.endswith(".tmp")}
     then = {k: v for k, v in after_takeover.items() if not k.endswith(".tmp")}
     assert now == then, sorted(k for k in now.keys() | then.keys() if now.get(k) != then.get(k))
     assert not list(run_dir.glob("*.tmp"))
@@ -238,7 +239,7 @@ def _finals(run_dir: Path) -> list[dict]:
 
 
 def test_a_kill_before_eval_json_finishes_once_on_resume(tiny_cfg, tmp_path, monkeypatch) -> None:
-    from smile_marl.algos import episodes
+    from smile_marl.runs import results as episodes
 
     def killed(run_dir: Path, **_: object) -> None:
         raise KeyboardInterrupt  # as a kill right before the curve and eval.json
@@ -301,9 +302,9 @@ def test_an_odd_checkpoint_is_one_error_and_nothing_is_written(
     raw = torch.load(run_dir / "checkpoint.pt", weights_only=True)
     ODD[case](raw)
     torch.save(raw, run_dir / "checkpoint.pt")
-    before = _snapshot(run_dir)
+    before = snapshot(run_dir)
     with pytest.raises(ValueError) as err:
         train.run(tiny_cfg("env=hopper", "doi=none", "resume=true"))
     assert str(err.value).startswith(f"checkpoint {str(run_dir / 'checkpoint.pt')!r}"), err.value
     assert "\n" not in one_line(err.value)
-    assert _snapshot(run_dir) == before
+    assert snapshot(run_dir) == before

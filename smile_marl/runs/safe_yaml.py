@@ -5,7 +5,7 @@ a 1.5 KB "billion laughs" document is a tree of 10⁹ nodes to anything that wal
 ``config.yaml`` is written by smile_marl (OmegaConf's YAML: no anchors, no aliases, a few
 levels deep), so :func:`load_plain_yaml` reads only that shape: it refuses aliases, more than
 :data:`MAX_DEPTH` nested levels or :data:`MAX_NODES` scalars and collections, before anything is
-constructed. The size is bounded by whoever read the text (:mod:`smile_marl.safe_files`).
+constructed. The size is bounded by whoever read the text (:mod:`smile_marl.runs.safe_files`).
 """
 
 from __future__ import annotations

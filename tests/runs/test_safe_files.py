@@ -1,4 +1,4 @@
-"""smile_marl.safe_files and smile_marl.processes: what a hostile co-user's files cannot do.
+"""smile_marl.runs.safe_files and .processes: what a hostile co-user's files cannot do.
 
 Each test plants what a co-user with write access to the folder could (a symlink to a victim
 file, a FIFO, a huge file, a record naming someone else's process) and checks the victim by its
@@ -15,8 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from smile_marl import safe_files as sf
-from smile_marl.processes import ProcessId, python_command, start_time
+from smile_marl.runs import safe_files as sf
+from smile_marl.runs.processes import ProcessId, python_command, start_time
 from tests.hostile import digest, plant_victim
 
 

@@ -7,7 +7,6 @@ two processes on one run dir, a changed config on resume, a fresh run into a use
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import signal
@@ -19,36 +18,25 @@ from pathlib import Path
 
 import pytest
 
-from smile_marl.algos import run_dir as rd
+from smile_marl import runs as rd
 from smile_marl.algos import train
-from smile_marl.algos.checkpoint import load_checkpoint
-from tests.algos.conftest import TINY
-from tests.algos.test_checkpoint import plant_payload
+from smile_marl.runs.checkpoint import load_checkpoint
+from tests.runs.helpers import metric_rows, snapshot, train_cmd
+from tests.runs.test_checkpoint import plant_payload
+from tests.tiny import TINY
 
 pytestmark = pytest.mark.torchrl
-
-SKIP = {"time", "charts/SPS", "time/collect", "time/update"}  # wall-clock columns
-
-
-def _cmd() -> list[str]:
-    exe = Path(sys.executable).with_name("smile-train")
-    return [str(exe)] if exe.exists() else [sys.executable, "-m", "smile_marl.algos.train"]
 
 
 def _train(*args: str, cwd: Path, env: dict | None = None, timeout: int = 600):
     return subprocess.run(
-        [*_cmd(), *TINY, *args],
+        [*train_cmd(), *TINY, *args],
         cwd=cwd,
         capture_output=True,
         text=True,
         timeout=timeout,
         env={**os.environ, **(env or {})},
     )
-
-
-def _rows(run_dir: Path) -> list[dict[str, str]]:
-    with open(run_dir / "metrics.csv", newline="") as f:
-        return [{k: v for k, v in r.items() if k not in SKIP} for r in csv.DictReader(f)]
 
 
 def _one_line_exit_2(out: subprocess.CompletedProcess, *needles: str) -> str:
@@ -58,14 +46,6 @@ def _one_line_exit_2(out: subprocess.CompletedProcess, *needles: str) -> str:
     for n in needles:
         assert n in lines[0], (n, lines[0])
     return lines[0]
-
-
-def _snapshot(run_dir: Path) -> dict[str, bytes]:
-    return {
-        str(p.relative_to(run_dir)): p.read_bytes()
-        for p in sorted(run_dir.rglob("*"))
-        if p.is_file() and p.name != rd.LOCK_FILE
-    }
 
 
 @pytest.fixture(scope="module")
@@ -92,11 +72,11 @@ def test_a_crafted_checkpoint_never_runs_on_resume(finished: Path, tmp_path: Pat
     run_dir, marker = _copy(finished, tmp_path / "run"), tmp_path / "pwned"
     (run_dir / "eval.json").unlink()  # a partial run, as the grid would resume it
     plant_payload(run_dir / "checkpoint.pt", marker)
-    before = _snapshot(run_dir)
+    before = snapshot(run_dir)
     out = _train("env=hopper", f"run_dir={run_dir}", "resume=true", cwd=tmp_path)
     _one_line_exit_2(out, "checkpoint.pt", "refused by the safe load", "exec")
     assert not marker.exists()
-    assert _snapshot(run_dir) == before  # refused before anything changed
+    assert snapshot(run_dir) == before  # refused before anything changed
 
 
 def test_a_crafted_checkpoint_never_runs_in_smile_explain(finished: Path, tmp_path: Path) -> None:
@@ -142,21 +122,21 @@ def test_a_fresh_run_into_a_used_run_dir_is_refused_or_moves_it_aside(
 ) -> None:
     run_dir = _copy(finished, tmp_path / "run")
     (run_dir / "checkpoint.pt").unlink()  # no checkpoint: the case that used to be replaced
-    before = _snapshot(run_dir)
+    before = snapshot(run_dir)
     out = _train("env=hopper", f"run_dir={run_dir}", cwd=tmp_path)
     line = _one_line_exit_2(out, "already holds a run", "metrics.csv", "eval.json")
     assert "resume=true" in line and "overwrite=true" in line
-    assert _snapshot(run_dir) == before
+    assert snapshot(run_dir) == before
 
     out = _train("env=hopper", f"run_dir={run_dir}", "overwrite=true", cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
     (moved,) = (run_dir / "replaced").iterdir()
     assert {k: v for k, v in before.items()} == {
         str(Path(k).relative_to(f"replaced/{moved.name}")): v
-        for k, v in _snapshot(run_dir).items()
+        for k, v in snapshot(run_dir).items()
         if k.startswith("replaced/")
     }
-    assert len(_rows(run_dir)) == 3 and (run_dir / "eval.json").exists()
+    assert len(metric_rows(run_dir)) == 3 and (run_dir / "eval.json").exists()
 
 
 # -- 3. one writer -----------------------------------------------------------------------------
@@ -166,11 +146,14 @@ def test_two_processes_on_one_run_dir(tmp_path: Path) -> None:
     run_dir = tmp_path / "run"
     args = ("env=hopper", "doi=none", f"run_dir={run_dir}", "total_frames=40960")
     first = subprocess.Popen(
-        [*_cmd(), *TINY, *args], cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+        [*train_cmd(), *TINY, *args],
+        cwd=tmp_path,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
     )
     try:
         deadline = time.time() + 120
-        while not (run_dir / "metrics.csv").exists() or len(_rows(run_dir)) < 1:
+        while not (run_dir / "metrics.csv").exists() or len(metric_rows(run_dir)) < 1:
             assert first.poll() is None and time.time() < deadline
             time.sleep(0.1)
         out = _train(*args, "resume=true", cwd=tmp_path)
@@ -184,7 +167,7 @@ def test_two_processes_on_one_run_dir(tmp_path: Path) -> None:
     assert rd.holder(run_dir) is None  # the kernel dropped the lock with the process
     out = _train(*args, "resume=true", cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
-    its = [int(r["iteration"]) for r in _rows(run_dir)]
+    its = [int(r["iteration"]) for r in metric_rows(run_dir)]
     assert its == list(range(1, 81))  # 40960 / 512 iterations, each once
 
 
@@ -192,7 +175,7 @@ def test_two_processes_on_one_run_dir(tmp_path: Path) -> None:
 def test_resume_refuses_changed_settings_and_non_booleans(finished: Path, tmp_path: Path) -> None:
     run_dir = _copy(finished, tmp_path / "run")
     (run_dir / "eval.json").unlink()
-    before = _snapshot(run_dir)
+    before = snapshot(run_dir)
     out = _train(
         "env=hopper", f"run_dir={run_dir}", "resume=true", "algo.frames_per_batch=256",
         "algo.lr=0.001", cwd=tmp_path,
@@ -204,7 +187,7 @@ def test_resume_refuses_changed_settings_and_non_booleans(finished: Path, tmp_pa
     _one_line_exit_2(out, "config resume: expected a boolean", "write resume=false")
     out = _train("env=hopper", f"run_dir={run_dir}", "resume='false'", cwd=tmp_path)
     _one_line_exit_2(out, "config resume: expected a boolean")
-    assert _snapshot(run_dir) == before
+    assert snapshot(run_dir) == before
 
 
 def test_resume_may_extend_total_frames_and_change_neutral_keys(
@@ -217,7 +200,7 @@ def test_resume_may_extend_total_frames_and_change_neutral_keys(
         "progress=false", "logger=csv", cwd=tmp_path,
     )  # fmt: skip
     assert out.returncode == 0, out.stderr[-2000:]
-    assert [int(r["frames"]) for r in _rows(run_dir)] == [512, 1024, 1536, 2048, 2560]
+    assert [int(r["frames"]) for r in metric_rows(run_dir)] == [512, 1024, 1536, 2048, 2560]
     assert json.loads((run_dir / "eval.json").read_text())["frames"] == 2560
     (moved,) = (run_dir / "replaced").iterdir()
     assert (moved / "eval.json").read_bytes() == old_eval  # the 1536-frame result is kept
@@ -234,7 +217,7 @@ def test_resume_may_extend_total_frames_and_change_neutral_keys(
 
 def test_a_swapped_checkpoint_is_refused(finished: Path, tmp_path: Path) -> None:
     """config.yaml and checkpoint.pt must describe the same run."""
-    from smile_marl.algos.checkpoint import save_checkpoint
+    from smile_marl.runs.checkpoint import save_checkpoint
 
     run_dir = _copy(finished, tmp_path / "run")
     (run_dir / "eval.json").unlink()
@@ -293,7 +276,7 @@ def test_sigkill_during_a_checkpoint_write_then_resume(tmp_path: Path) -> None:
                  f"run_dir={tmp_path / 'whole'}", cwd=tmp_path)  # fmt: skip
     assert out.returncode == 0, out.stderr[-2000:]
     whole = tmp_path / "whole"
-    assert _rows(cut) == _rows(whole)
+    assert metric_rows(cut) == metric_rows(whole)
     assert (cut / "eval.json").read_text() == (whole / "eval.json").read_text()
     assert (cut / "evals.jsonl").read_text() == (whole / "evals.jsonl").read_text()
 
@@ -346,7 +329,7 @@ def test_periodic_evaluation_logs_and_changes_no_training_number(tiny_cfg, tmp_p
     plain = train.run(tiny_cfg("env=hopper", run_dir=tmp_path / "plain"))
     every = train.run(tiny_cfg("env=hopper", "algo.eval.every=1000", run_dir=tmp_path / "every"))
     assert every == plain  # the final evaluation is the same, to the last digit
-    a, b = _rows(tmp_path / "plain"), _rows(tmp_path / "every")
+    a, b = metric_rows(tmp_path / "plain"), metric_rows(tmp_path / "every")
     assert [r["eval/return_mean"] for r in a] == ["", "", ""]
     assert [r["eval/return_mean"] != "" for r in b] == [False, True, True]  # 1024 and the end
     strip = lambda rows: [{k: v for k, v in r.items() if k != "eval/return_mean"} for r in rows]  # noqa: E731

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 
-from smile_marl.algos import checkpoint as C
+from smile_marl.runs import checkpoint as C
 
 pytestmark = pytest.mark.torchrl
 
@@ -93,10 +93,7 @@ def test_a_crafted_pickle_is_refused_and_never_runs(tmp_path: Path) -> None:
     msg = str(err.value)
     assert "\n" not in msg and str(path) in msg and "refused by the safe load" in msg
     assert "exec" in msg
-    with pytest.raises(ValueError, match="not convertible"):
-        C.upgrade(path)  # the converter's allow-list does not hold exec either
-    assert not marker.exists()
-    assert path.exists() and not path.with_name("checkpoint.pt.v1").exists()
+    assert not marker.exists() and path.exists()
 
 
 def test_garbage_and_foreign_files(tmp_path: Path) -> None:
@@ -114,8 +111,9 @@ def test_garbage_and_foreign_files(tmp_path: Path) -> None:
         C.save_checkpoint({"a": np.array([object()])}, tmp_path / "x.pt")
 
 
-def test_old_checkpoints_are_refused_with_the_upgrade_command_and_convert(tmp_path: Path) -> None:
-    """Format 1 (before this format): numpy arrays, numpy scalars and TensorDicts pickled."""
+def test_format_1_checkpoints_are_refused_naming_the_converter_of_0_1(tmp_path: Path) -> None:
+    """Format 1 (before 0.1.0): numpy arrays, numpy scalars and TensorDicts pickled; never read,
+    the message names 0.1's converter."""
     from tensordict import TensorDict
 
     state = _state()
@@ -123,37 +121,17 @@ def test_old_checkpoints_are_refused_with_the_upgrade_command_and_convert(tmp_pa
         "iteration": 3,
         "engine": {"rows": state["arrays"]["float64"], "steps": state["arrays"]["int64"]},
         "scaler": {"mean": state["scalar"], "returns": np.zeros(4)},
-        "numpy_rng": state["mt19937"],
         "carrier": TensorDict({"a": torch.arange(4)}, batch_size=[4]),
     }
     path = tmp_path / "checkpoint.pt"
     torch.save(old, path)
+    before = path.read_bytes()
     with pytest.raises(ValueError) as err:
         C.load_checkpoint(path)
-    assert "format 1" in str(err.value)
-    assert f"python -m smile_marl.algos.checkpoint upgrade {path}" in str(err.value)
-
-    kept = C.upgrade(path)
-    assert kept == tmp_path / "checkpoint.pt.v1" and kept.read_bytes()  # the old file is kept
-    back = C.load_checkpoint(path)
-    assert back["iteration"] == 3
-    assert back["engine"]["rows"].tobytes() == old["engine"]["rows"].tobytes()
-    assert back["scaler"]["mean"] == old["scaler"]["mean"]
-    assert back["numpy_rng"][1].tobytes() == old["numpy_rng"][1].tobytes()
-    assert (back["carrier"] == old["carrier"]).all()
-    with pytest.raises(ValueError, match="already exists"):
-        C.upgrade(path)
-
-
-def test_upgrade_command_line(tmp_path: Path, capsys) -> None:
-    path = tmp_path / "checkpoint.pt"
-    torch.save({"iteration": 1, "x": np.ones(2)}, path)
-    C.main(["upgrade", str(path)])
-    assert "converted" in capsys.readouterr().out
-    with pytest.raises(SystemExit) as exit_:
-        C.main(["upgrade", str(path)])  # now of the new format: a one-line refusal
-    assert exit_.value.code == 2
-    assert "already" in capsys.readouterr().err
+    msg = str(err.value)
+    assert "\n" not in msg and "format 1" in msg and "smile-marl==0.1.*" in msg
+    assert f"python -m smile_marl.algos.checkpoint upgrade {path}" in msg
+    assert path.read_bytes() == before
 
 
 def test_a_plain_pickle_payload_is_refused_in_one_line_without_torchs_warning(

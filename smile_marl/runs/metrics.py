@@ -19,7 +19,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from smile_marl import safe_files as sf
+from smile_marl.runs import safe_files as sf
 
 __all__ = ["METRICS", "EvalLog", "MetricLogger", "print_progress"]
 
@@ -59,7 +59,7 @@ class MetricLogger:
     """Writes one row per iteration to ``run_dir/metrics.csv`` and to the configured backend.
 
     ``guard()`` runs right before each row is written (the run's lease check,
-    :meth:`~smile_marl.algos.run_dir.RunLock.check`: a writer taken over writes no row)."""
+    :meth:`~smile_marl.runs.run_dir.RunLock.check`: a writer taken over writes no row)."""
 
     def __init__(
         self,

@@ -11,16 +11,13 @@ safe load:
 * a numpy scalar → the Python number it holds (``float(np.float64)`` is exact);
 * a ``TensorDict`` → ``{"__tensordict__": {"batch_size": [...], "fields": {key: ...}}}``.
 
-Every checkpoint carries ``"format": FORMAT``. Checkpoints of format 1 (smile_marl before the safe
-format: pickled numpy arrays and TensorDicts) are refused by :func:`load_checkpoint`;
-``python -m smile_marl.algos.checkpoint upgrade PATH`` converts one, reading it with a restricted
-allow-list (numpy's array and scalar reconstructors, TensorDict's) rather than a full unpickler,
-and keeps the old file beside it as ``<name>.v1``.
+Every checkpoint carries ``"format": FORMAT``. Checkpoints of format 1 (older than smile_marl
+0.1.0: pickled numpy arrays and TensorDicts) are refused by :func:`load_checkpoint`, naming the
+0.1 command that converts them.
 """
 
 from __future__ import annotations
 
-import argparse
 import os
 import warnings
 from collections.abc import Callable
@@ -29,13 +26,14 @@ from typing import Any
 
 import numpy as np
 
-from smile_marl import safe_files as sf
 from smile_marl.errors import first_line
+from smile_marl.runs import safe_files as sf
 
-__all__ = ["FORMAT", "decode", "encode", "load_checkpoint", "save_checkpoint", "upgrade"]
+__all__ = ["FORMAT", "decode", "encode", "load_checkpoint", "save_checkpoint"]
 
 FORMAT = "smile_marl.checkpoint/2"
 _ND, _TD = "__ndarray__", "__tensordict__"
+_V1_MARKERS = ("numpy", "tensordict", "_codecs")  # the globals format-1 checkpoints hold
 
 
 def encode(obj: Any) -> Any:
@@ -136,11 +134,12 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
             raw = torch.load(f, map_location="cpu", weights_only=True)
     except Exception as err:  # noqa: BLE001 - every unreadable file is the same user error
         why = _why(err)
-        if _looks_v1(why):
+        if "Unsupported global" in why and any(f"GLOBAL {m}" in why for m in _V1_MARKERS):
             raise ValueError(
-                f"checkpoint {str(path)!r}: an old smile_marl checkpoint (format 1: pickled "
-                f"objects); not loaded, since unpickling can run code. If you trust it, convert "
-                f"it: python -m smile_marl.algos.checkpoint upgrade {path}"
+                f"checkpoint {str(path)!r}: a checkpoint of format 1 (older than smile_marl "
+                "0.1.0: pickled objects), not loaded, since unpickling can run code; if you "
+                "trust it, convert it with smile_marl 0.1 (pip install 'smile-marl==0.1.*'; "
+                f"python -m smile_marl.algos.checkpoint upgrade {path})"
             ) from None
         raise ValueError(f"checkpoint {str(path)!r}: refused by the safe load ({why})") from None
     if not isinstance(raw, dict) or raw.get("format") != FORMAT:
@@ -168,79 +167,3 @@ def _why(err: Exception) -> str:
         if not ln.startswith("Weights only load failed"):
             return ln[:200]
     return (lines[0] if lines else type(err).__name__)[:200]
-
-
-# The globals that format-1 checkpoints hold, and nothing else: numpy's array and scalar
-# reconstructors and dtype, TensorDict's reduction. None of them calls code chosen by the file.
-_V1_NUMPY = ("_reconstruct", "scalar")
-_V1_MARKERS = ("numpy", "tensordict", "_codecs")
-
-
-def _looks_v1(why: str) -> bool:
-    return "Unsupported global" in why and any(f"GLOBAL {m}" in why for m in _V1_MARKERS)
-
-
-def _v1_allowlist() -> list[Any]:
-    import codecs
-
-    from tensordict import TensorDict
-
-    from smile_marl.torchrl.internals import tensordict_rebuilder
-
-    try:
-        from numpy._core import multiarray
-    except ImportError:  # pragma: no cover - numpy < 2
-        from numpy.core import multiarray  # type: ignore[no-redef]
-    allowed: list[Any] = [getattr(multiarray, name) for name in _V1_NUMPY]
-    allowed += [np.ndarray, np.dtype, codecs.encode, TensorDict, tensordict_rebuilder()]
-    allowed += [type(np.dtype(c)) for c in "?bBhHiIlLqQefdgFDG"]  # numpy's dtype classes
-    return allowed
-
-
-def upgrade(path: str | Path) -> Path:
-    """Convert a format-1 checkpoint at ``path`` to this format; the old file is kept as
-    ``<path>.v1``. Returns the kept file. A ValueError if ``path`` is not a format-1 checkpoint
-    or holds anything outside the allow-list."""
-    import torch
-
-    path = Path(path)
-    kept = path.with_name(path.name + ".v1")
-    if sf.lexists(kept):
-        raise ValueError(
-            f"checkpoint {str(path)!r}: {kept.name} already exists; move it away first"
-        )
-    try:
-        with torch.serialization.safe_globals(_v1_allowlist()), warnings.catch_warnings():
-            warnings.filterwarnings("ignore", message="Detected pickle protocol")
-            raw = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # noqa: BLE001
-        raise ValueError(f"checkpoint {str(path)!r}: not convertible ({_why(err)})") from None
-    if not isinstance(raw, dict):
-        raise ValueError(f"checkpoint {str(path)!r}: not a smile_marl checkpoint")
-    if raw.get("format") == FORMAT:
-        raise ValueError(f"checkpoint {str(path)!r}: already of format {FORMAT!r}")
-    os.replace(path, kept)
-    save_checkpoint(raw, path)
-    return kept
-
-
-def main(argv: list[str] | None = None) -> None:
-    """``python -m smile_marl.algos.checkpoint upgrade PATH [PATH …]``."""
-    from smile_marl.errors import exit_on_user_error
-
-    ap = argparse.ArgumentParser(
-        prog="python -m smile_marl.algos.checkpoint",
-        description="Convert old (format 1) smile_marl checkpoints to the safe format.",
-    )
-    sub = ap.add_subparsers(dest="command", required=True)
-    up = sub.add_parser("upgrade", help="convert checkpoints of format 1 in place (old kept .v1)")
-    up.add_argument("paths", nargs="+", help="checkpoint files")
-    args = ap.parse_args(argv)
-    with exit_on_user_error("smile_marl.algos.checkpoint"):
-        for p in args.paths:
-            kept = upgrade(p)
-            print(f"{p}: converted to {FORMAT}; the old file is {kept}")
-
-
-if __name__ == "__main__":
-    main()

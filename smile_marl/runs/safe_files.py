@@ -21,7 +21,8 @@ file as "absent or unreadable" keeps doing so) whose message names the file and 
 :func:`printable` escapes what an untrusted string (a host name, a key, a path) may carry into a
 message or a log line: newlines, terminal escapes and other control characters.
 
-Only the standard library is used: the env half may import it.
+Only the standard library is used (and :mod:`smile_marl.errors`, where :class:`UnsafeFile` and
+:func:`printable` live, so that the command-line tools' error handling needs nothing above it).
 """
 
 from __future__ import annotations
@@ -33,6 +34,8 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
+
+from smile_marl.errors import UnsafeFile, printable
 
 __all__ = [
     "MAX_TEXT",
@@ -59,26 +62,6 @@ _KIND = {
     stat.S_IFDIR: "a folder",
     stat.S_IFLNK: "a symbolic link",
 }
-
-
-class UnsafeFile(OSError):
-    """A file of a shared folder that is not a regular file where one is expected (a symlink, a
-    FIFO, a device), or larger than a read's limit. Nothing was read from or written to it."""
-
-    def __init__(self, path: str | Path, what: str) -> None:
-        super().__init__(errno.EPERM, what, str(path))
-        self.what = what
-
-    def __str__(self) -> str:
-        return f"{printable(str(self.filename))!r}: {self.what}"
-
-
-def printable(text: str, *, limit: int | None = 200) -> str:
-    """``text`` with every control character (newline, ESC, …) written as its escape, cut at
-    ``limit`` characters (None: whole): safe in a one-line message or a log line."""
-    cut = text if limit is None else text[:limit]
-    out = "".join(c if c.isprintable() else repr(c)[1:-1] for c in cut)
-    return out + ("…" if limit is not None and len(text) > limit else "")
 
 
 def _kind(mode: int) -> str:

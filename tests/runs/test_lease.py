@@ -17,17 +17,9 @@ from pathlib import Path
 
 import pytest
 
-from smile_marl.algos import lease as L
-from smile_marl.algos import run_dir as rd
-
-
-def _foreign(run_dir: Path, *, age: float, timeout: float = 120.0, token: str = "f0reign") -> dict:
-    info = {
-        "host": "node-b", "pid": 4242, "role": "smile-train", "since": "2026-12-16T10:00:00",
-        "token": token, "timeout": timeout, "beat": time.time() - age,
-    }  # fmt: skip
-    (run_dir / L.LEASE_FILE).write_text(json.dumps(info) + "\n")
-    return info
+from smile_marl import runs as rd
+from smile_marl.runs import lease as L
+from tests.runs.helpers import plant_foreign_lease
 
 
 def test_a_lease_records_its_writer_beats_and_goes_with_its_release(tmp_path: Path) -> None:
@@ -62,7 +54,7 @@ def test_the_heartbeat_thread_renews_the_lease(tmp_path: Path, monkeypatch) -> N
 def test_a_live_lease_of_another_host_refuses_every_writer_and_changes_nothing(
     tmp_path: Path,
 ) -> None:
-    _foreign(tmp_path, age=5.0)
+    plant_foreign_lease(tmp_path, age=5.0)
     before = (tmp_path / L.LEASE_FILE).read_bytes()
     with pytest.raises(ValueError) as err:
         rd.lock(tmp_path, wait=0.1)
@@ -84,7 +76,7 @@ def test_a_live_lease_of_another_host_refuses_every_writer_and_changes_nothing(
 def test_an_expired_lease_of_another_host_is_taken_over_and_kept_aside(
     tmp_path: Path, capsys
 ) -> None:
-    old = _foreign(tmp_path, age=121.0)
+    old = plant_foreign_lease(tmp_path, age=121.0)
     assert rd.holder(tmp_path) is None  # expired: nobody writes it
     held = rd.lock(tmp_path)
     try:
@@ -101,7 +93,7 @@ def test_an_expired_lease_of_another_host_is_taken_over_and_kept_aside(
 def test_a_lease_of_this_host_whose_process_is_gone_is_taken_over_at_once(tmp_path: Path) -> None:
     child = subprocess.run(
         [sys.executable, "-c",
-         "import sys; from smile_marl.algos import run_dir as rd; "
+         "import sys; from smile_marl import runs as rd; "
          "h = rd.lock(sys.argv[1]); print(h.lease.token); import os; os._exit(0)", str(tmp_path)],
         capture_output=True, text=True, check=True,
     )  # fmt: skip
@@ -117,7 +109,7 @@ def test_a_lease_of_this_host_whose_process_is_gone_is_taken_over_at_once(tmp_pa
 def test_a_writer_whose_lease_was_taken_over_writes_nothing_more(tmp_path: Path) -> None:
     held = rd.lock(tmp_path)
     try:
-        _foreign(tmp_path, age=0.0, token="newowner")  # node-b took it (we were paused)
+        plant_foreign_lease(tmp_path, age=0.0, token="newowner")  # node-b took it (we paused)
         with pytest.raises(L.LeaseLost) as err:
             held.check()
         assert "taken over by pid 4242 on host node-b" in str(err.value)
@@ -137,7 +129,8 @@ def test_a_lease_handed_down_is_taken_up_by_the_child(tmp_path: Path) -> None:
     token = claim.lease.token
     child = subprocess.Popen(
         [sys.executable, "-c",
-         "import sys, json; from smile_marl.algos import run_dir as rd, lease as L; "
+         "import sys, json; from smile_marl import runs as rd; "
+         "from smile_marl.runs import lease as L; "
          "h = rd.lock(sys.argv[1], wait=0.1); i = L.read_lease(sys.argv[1]); "
          "print(json.dumps([h.lease.token, i.role, i.pid, h.lease.took_over is None])); "
          "h.release()", str(tmp_path)],
@@ -165,29 +158,28 @@ def test_a_trainer_taken_over_mid_run_stops_before_its_next_write(tmp_path: Path
     """smile-train whose lease another host took (it was paused past the timeout) exits with
     LEASE_LOST_EXIT and one line, and writes no row, checkpoint or eval.json after noticing."""
     pytest.importorskip("torchrl")
-    from tests.algos.conftest import TINY
-    from tests.algos.helpers import lease_lost_line
-    from tests.algos.test_run_dir import _cmd, _rows
+    from tests.runs.helpers import lease_lost_line, metric_rows, train_cmd
+    from tests.tiny import TINY
 
     run_dir = tmp_path / "run"
     args = ("env=hopper", "doi=none", f"run_dir={run_dir}", "total_frames=40960")
     proc = subprocess.Popen(
-        [*_cmd(), *TINY, *args], cwd=tmp_path, stdout=subprocess.DEVNULL,
+        [*train_cmd(), *TINY, *args], cwd=tmp_path, stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE, text=True, env={**os.environ, L.TIMEOUT_ENV: "4"},
     )  # fmt: skip
     try:
         deadline = time.time() + 120
-        while not (run_dir / "metrics.csv").exists() or len(_rows(run_dir)) < 2:
+        while not (run_dir / "metrics.csv").exists() or len(metric_rows(run_dir)) < 2:
             assert proc.poll() is None and time.time() < deadline
             time.sleep(0.05)
-        _foreign(run_dir, age=0.0, timeout=4.0, token="nodeb")
-        rows_then = len(_rows(run_dir))
+        plant_foreign_lease(run_dir, age=0.0, timeout=4.0, token="nodeb")
+        rows_then = len(metric_rows(run_dir))
         _, err = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
             proc.kill()
     line = lease_lost_line(proc.returncode, err)
     assert "lease was taken over by pid 4242 on host node-b" in line
-    assert len(_rows(run_dir)) <= rows_then + 1  # at most the row in flight at the swap
+    assert len(metric_rows(run_dir)) <= rows_then + 1  # at most the row in flight at the swap
     assert not (run_dir / "eval.json").exists()
     assert L.read_lease(run_dir).token == "nodeb"  # the new owner's lease is left as it was

@@ -1,6 +1,6 @@
 """A run dir's lease: who writes it, on which host, and whether that writer is still alive.
 
-The run dir's ``flock`` (:mod:`smile_marl.algos.run_dir`) is exact on one host: the kernel drops
+The run dir's ``flock`` (:mod:`smile_marl.runs.run_dir`) is exact on one host: the kernel drops
 it when its process dies. Across hosts sharing a run dir over network storage it is not enough
 (some file systems do not share ``flock`` between clients; a host that dies holds nothing the
 others can see die). The lease covers that case:
@@ -15,7 +15,7 @@ others can see die). The lease covers that case:
   timeout) is **taken over** by the next writer, which moves it to
   ``.smile-train.lease.expired-<token>`` (kept, as a record) and writes its own. A lease of this
   host is taken over at once if its process is not provably alive (the lease names its boot id
-  and start time, :class:`~smile_marl.processes.ProcessId`); one whose process runs refuses
+  and start time, :class:`~smile_marl.runs.processes.ProcessId`); one whose process runs refuses
   every other writer, even one that got the ``flock`` (the lock file was deleted, and a new one
   made). A file in the lease's place that is not a lease (malformed, or not a regular file) is
   nobody's: it is moved aside as ``.smile-train.lease.malformed-<random>`` and the lease taken.
@@ -37,8 +37,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from smile_marl import safe_files as sf
-from smile_marl.processes import ProcessId
+from smile_marl.runs import safe_files as sf
+from smile_marl.runs.processes import ProcessId
 
 __all__ = [
     "DEFAULT_TIMEOUT",
