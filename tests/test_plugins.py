@@ -103,7 +103,9 @@ def test_a_plugin_learning_rule_trains_resumes_and_checks_its_own_settings(
     assert "env.view: expected robot with algo=random_search" in joints.stderr
     changed = _train(*robot, "total_frames=4000", "resume=true", f"run_dir={run_dir}", "plugins=[]",
                      cwd=tmp_path, plugin=False)  # fmt: skip
-    assert changed.returncode == 2 and "algo.loss: expected one of" in changed.stderr
+    assert (
+        changed.returncode == 2 and "algo.loss: no learning rule 'random_search'" in changed.stderr
+    )
 
 
 def test_without_the_plugin_its_names_are_unknown_in_one_line(tmp_path: Path) -> None:

@@ -15,7 +15,8 @@ trained through ``smile-train`` with no file of smile_marl edited (docs/training
   policy on running-normalised states), whole robot, in the batched simulator: ``directions``
   perturbations ``δ_k``, one episode each of ``θ ± ν·δ_k``, and
   ``θ ← θ + α / (directions · σ_R) · Σ_k (R⁺_k − R⁻_k) δ_k``. Its settings come from its own
-  config group (``algo.random_search.*``); it trains in smile_marl's run skeleton
+  config group (``algo.random_search.*``), declared by its schema ``RandomSearchConfig``
+  (defaults, bounds, did-you-mean); it trains in smile_marl's run skeleton
   (:class:`~smile_marl.algos.skeleton.RunSkeleton`: the run dir smile-train opened, its
   config, ``metrics.csv``, checkpoints with resume, ``evals.jsonl``, ``eval.json``).
 """
@@ -25,17 +26,18 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import torch
 
 from smile_marl import coordination
-from smile_marl.algos.config import get_int, get_setting
 from smile_marl.algos.episodes import batched_env, play_episodes, summary
 from smile_marl.algos.evaluation import EVAL_SEED_OFFSET
+from smile_marl.algos.rule_configs import RuleConfig
 from smile_marl.algos.rules import LearningRule, register_rule
+from smile_marl.algos.schema import setting
 from smile_marl.algos.skeleton import NumpyGenerator, RunSkeleton, StateHooks, seed_run
 
 
@@ -83,25 +85,23 @@ coordination.register("learned_static", LearnedStatic)
 
 
 # -- a learning rule ---------------------------------------------------------------------------
-@dataclass(frozen=True)
+@dataclass(kw_only=True)
 class RandomSearchSettings:
-    directions: int
-    step_size: float
-    noise: float
+    """``algo.random_search``: ARS V2's settings, each with its default and bounds."""
+
+    directions: int = setting(8, low=1, doc="perturbations per iteration, each played + and -")
+    step_size: float = setting(0.02, low=0.0, open_low=True, doc="α")
+    noise: float = setting(0.03, low=0.0, open_low=True, doc="ν")
 
 
-def random_search_settings(cfg: Any) -> RandomSearchSettings:
-    def num(key: str) -> float:
-        v = get_setting(cfg, f"algo.random_search.{key}")
-        if not isinstance(v, (int, float)) or isinstance(v, bool) or not v > 0:
-            raise ValueError(f"config algo.random_search.{key}: expected a number > 0, got {v!r}")
-        return float(v)
+@dataclass(kw_only=True)
+class RandomSearchConfig(RuleConfig):
+    """The rule's config group (stored as ``algo/schema/random_search``): its own keys under
+    ``random_search``, and every rule's (``eval``, ``checkpoint_every``)."""
 
-    return RandomSearchSettings(
-        directions=get_int(cfg, "algo.random_search.directions", minimum=1),
-        step_size=num("step_size"),
-        noise=num("noise"),
-    )
+    loss: str = "random_search"
+    checkpoint_every: int = setting(1, low=1, doc="iterations between checkpoints")
+    random_search: RandomSearchSettings = field(default_factory=RandomSearchSettings)
 
 
 class _Norm:
@@ -195,10 +195,8 @@ def run_random_search(opened: Any, s: Any, c: RandomSearchSettings) -> dict[str,
 
 
 def _prepare(cfg: Any, s: Any) -> Callable[[Any], dict[str, Any]]:
-    c = random_search_settings(cfg)  # its own config group, checked before the run dir opens
-    if not math.isfinite(c.step_size):
-        raise ValueError("config algo.random_search.step_size: expected a finite number")
-    return lambda opened: run_random_search(opened, s, c)
+    # s.algo: the rule's group, checked against RandomSearchConfig before the run dir opens
+    return lambda opened: run_random_search(opened, s, s.algo.random_search)
 
 
 register_rule(
@@ -208,5 +206,6 @@ register_rule(
         views=("robot",),
         description="a linear policy for the whole robot",
         acting_policy=False,
+        schema=RandomSearchConfig,
     )
 )

@@ -16,48 +16,15 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from smile_marl.algos.episodes import batched_env, play_episodes, summary
 from smile_marl.algos.evaluation import EVAL_SEED_OFFSET
+from smile_marl.algos.rule_configs import CEMSettings
 
-__all__ = ["CEMSettings", "run_cem"]
-
-
-@dataclass(frozen=True)
-class CEMSettings:
-    population: int
-    elite_fraction: float
-    init_std: float
-    extra_std: float
-
-    @property
-    def elites(self) -> int:
-        return max(1, round(self.population * self.elite_fraction))
-
-
-def cem_settings(cfg: Any) -> CEMSettings:
-    """``algo.cem.*``, validated before any work starts; a ValueError names the key."""
-    from smile_marl.algos.config import get_int, get_setting
-
-    def num(key: str, low: float, high: float = math.inf) -> float:
-        v = get_setting(cfg, f"algo.cem.{key}")
-        if not isinstance(v, (int, float)) or isinstance(v, bool) or not low <= v <= high:
-            raise ValueError(
-                f"config algo.cem.{key}: expected a number in [{low}, {high}], got {v!r}"
-            )
-        return float(v)
-
-    pop = get_int(cfg, "algo.cem.population", minimum=2)
-    return CEMSettings(
-        population=pop,
-        elite_fraction=num("elite_fraction", 1.0 / pop, 1.0),
-        init_std=num("init_std", 1e-6),
-        extra_std=num("extra_std", 0.0),
-    )
+__all__ = ["run_cem"]
 
 
 class _Policy:

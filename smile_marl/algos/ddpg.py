@@ -21,55 +21,13 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-__all__ = ["DDPGLearner", "DDPGSettings", "run_ddpg"]
+from smile_marl.algos.rule_configs import DDPGSettings
 
-
-@dataclass(frozen=True)
-class DDPGSettings:
-    num_envs: int
-    buffer_size: int
-    batch_size: int
-    learning_starts: int
-    actor_lr: float
-    critic_lr: float
-    polyak_tau: float
-    exploration_noise: float
-    hidden: tuple[int, ...]
-    log_every: int
-
-
-def ddpg_settings(cfg: Any) -> DDPGSettings:
-    """``algo.ddpg.*``, validated before any work starts; a ValueError names the key."""
-    from smile_marl.algos.config import get_int, get_setting, get_widths
-
-    def integer(key: str, low: int) -> int:
-        return get_int(cfg, f"algo.ddpg.{key}", minimum=low)
-
-    def num(key: str, low: float, high: float) -> float:
-        v = get_setting(cfg, f"algo.ddpg.{key}")
-        if not isinstance(v, (int, float)) or isinstance(v, bool) or not low < v <= high:
-            raise ValueError(
-                f"config algo.ddpg.{key}: expected a number in ({low}, {high}], got {v!r}"
-            )
-        return float(v)
-
-    return DDPGSettings(
-        num_envs=integer("num_envs", 1),
-        buffer_size=integer("buffer_size", 1),
-        batch_size=integer("batch_size", 1),
-        learning_starts=integer("learning_starts", 0),
-        actor_lr=num("actor_lr", 0.0, 1.0),
-        critic_lr=num("critic_lr", 0.0, 1.0),
-        polyak_tau=num("polyak_tau", 0.0, 1.0),
-        exploration_noise=num("exploration_noise", -1e-12, 10.0),
-        hidden=get_widths(cfg, "algo.ddpg.hidden"),
-        log_every=integer("log_every", 1),
-    )
+__all__ = ["DDPGLearner", "run_ddpg"]
 
 
 def _mlp(in_dim: int, out_dim: int, hidden: tuple[int, ...]) -> Any:

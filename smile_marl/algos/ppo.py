@@ -19,7 +19,6 @@ one coordination module.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,9 +32,10 @@ from torchrl.objectives.multiagent import IPPOLoss, MAPPOLoss
 
 from smile_marl import coordination
 from smile_marl.algos.config import TrainSettings
+from smile_marl.algos.rules import get_rule
 from smile_marl.coordination.nets import AgentMLP
 
-__all__ = ["ON_POLICY_LOSSES", "PPOModules", "build_ppo"]
+__all__ = ["PPOModules", "a2c_loss", "build_ppo", "ppo_loss", "reinforce_loss"]
 
 _ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
 
@@ -185,12 +185,10 @@ def build_ppo(
             CentralValue(state_dim, n_agents, s), in_keys=["state"], out_keys=[(G, "state_value")]
         )
         loss_cls = MAPPOLoss
-    if s.loss not in ON_POLICY_LOSSES:
-        raise ValueError(
-            f"config algo.loss: {s.loss!r} is not an on-policy loss; expected one of "
-            f"{sorted(ON_POLICY_LOSSES)}"
-        )
-    loss = ON_POLICY_LOSSES[s.loss](policy, critic, loss_cls, s)
+    rule = get_rule(s.loss)
+    if rule.build_loss is None:
+        raise ValueError(f"config algo.loss: {s.loss!r} is not a loss of the on-policy loop")
+    loss = rule.build_loss(policy, critic, loss_cls, s)
     loss.set_keys(
         reward=(G, "reward"),
         action=(G, "action"),
@@ -207,8 +205,8 @@ def build_ppo(
     )
 
 
-# -- the on-policy losses, by algo.loss -----------------------------------------------------------
-def _ppo_loss(policy: Any, critic: Any, ppo_cls: type, s: TrainSettings) -> Any:
+# -- the shipped on-policy losses (registered in smile_marl.algos.rules) ----------------------
+def ppo_loss(policy: Any, critic: Any, ppo_cls: type, s: TrainSettings) -> Any:
     """PPO's clipped objective: ``IPPOLoss`` (a critic per agent) or ``MAPPOLoss`` (central)."""
     return ppo_cls(
         policy,
@@ -221,7 +219,7 @@ def _ppo_loss(policy: Any, critic: Any, ppo_cls: type, s: TrainSettings) -> Any:
     )
 
 
-def _a2c_loss(policy: Any, critic: Any, ppo_cls: type, s: TrainSettings) -> Any:
+def a2c_loss(policy: Any, critic: Any, ppo_cls: type, s: TrainSettings) -> Any:
     """The paper's actor-critic baseline (TorchRL's ``A2CLoss``)."""
     return A2CLoss(
         policy,
@@ -233,17 +231,6 @@ def _a2c_loss(policy: Any, critic: Any, ppo_cls: type, s: TrainSettings) -> Any:
     )
 
 
-def _reinforce_loss(policy: Any, critic: Any, ppo_cls: type, s: TrainSettings) -> Any:
+def reinforce_loss(policy: Any, critic: Any, ppo_cls: type, s: TrainSettings) -> Any:
     """REINFORCE with a learned baseline: advantages from GAE with ``lmbda = 1``."""
     return ReinforceLoss(policy, critic, loss_critic_type="l2")
-
-
-#: ``algo.loss`` → ``build(policy, critic, ppo_cls, settings)``, a TorchRL ``LossModule`` whose
-#: keys :func:`build_ppo` then sets to the agent group's (``ppo_cls``: ``IPPOLoss`` or
-#: ``MAPPOLoss``, by the critic); :func:`smile_marl.algos.rules.register_on_policy_loss` adds
-#: one.
-ON_POLICY_LOSSES: dict[str, Callable[[Any, Any, type, TrainSettings], Any]] = {
-    "ppo": _ppo_loss,
-    "a2c": _a2c_loss,
-    "reinforce": _reinforce_loss,
-}

@@ -15,19 +15,40 @@ name           what                                                      views
 ``ddpg``       DDPG, :mod:`.ddpg`                                         robot
 =============  ========================================================  ================
 
-Add your own with :func:`register_rule` (and a config group ``configs/algo/<name>.yaml`` that
-sets ``algo.loss: <name>``)::
+Each rule declares the schema of its config group (:mod:`smile_marl.algos.rule_configs`, a
+dataclass of :mod:`smile_marl.algos.schema`): :func:`register_rule` stores it with Hydra's
+ConfigStore as ``algo/schema/<name>``, so that a group ``configs/algo/<name>.yaml`` of yours
+starts from it (``defaults: [schema/<name>@_here_, _self_]``) and sets only what differs, and
+``smile-train`` checks ``algo.*`` against it (keys, types, bounds, did-you-mean). Add your own::
 
+    from dataclasses import dataclass, field
+    from smile_marl.algos.rule_configs import RuleConfig
     from smile_marl.algos.rules import LearningRule, register_rule
+    from smile_marl.algos.schema import setting
 
-    register_rule(LearningRule("my_rule", prepare=my_prepare, views=("joints",)))
+    @dataclass(kw_only=True)
+    class MySettings:
+        step_size: float = setting(0.02, low=0.0, open_low=True)
+
+    @dataclass(kw_only=True)
+    class MyConfig(RuleConfig):
+        loss: str = "my_rule"
+        my_rule: MySettings = field(default_factory=MySettings)
+
+    register_rule(LearningRule("my_rule", prepare=my_prepare, schema=MyConfig))
+
+A loss for the on-policy loop (collection, GAE, minibatches, the DoI hooks) is
+:func:`register_on_policy_loss`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
+
+from smile_marl.algos.rule_configs import CEMConfig, DDPGConfig, OnPolicyConfig, RuleConfig
+from smile_marl.algos.schema import store
 
 __all__ = ["LearningRule", "get_rule", "register_on_policy_loss", "register_rule", "rule_names"]
 
@@ -45,6 +66,11 @@ class LearningRule:
         description: a few words for messages (``"a baseline for the whole robot"``).
         acting_policy: its checkpoint holds the TorchRL policy that
             :func:`~smile_marl.algos.trained.load_trained` and ``smile-explain`` read.
+        schema: the dataclass of its config group (a
+            :class:`~smile_marl.algos.rule_configs.RuleConfig`); ``s.algo`` is its instance.
+        build_loss: for a rule of the on-policy loop (its schema an
+            :class:`~smile_marl.algos.rule_configs.OnPolicyConfig`): ``build(policy, critic,
+            ppo_cls, settings)`` → the TorchRL ``LossModule``.
     """
 
     name: str
@@ -52,6 +78,13 @@ class LearningRule:
     views: tuple[str, ...] = ("joints", "robot")
     description: str = ""
     acting_policy: bool = True
+    schema: type = RuleConfig
+    build_loss: Callable[[Any, Any, type, Any], Any] | None = None
+
+    @property
+    def on_policy(self) -> bool:
+        """It trains in the on-policy loop (its group is an ``OnPolicyConfig``)."""
+        return issubclass(self.schema, OnPolicyConfig)
 
 
 _RULES: dict[str, LearningRule] = {}
@@ -74,6 +107,20 @@ def register_rule(rule: LearningRule, *, replace: bool = False) -> None:
         raise ValueError(
             f"learning rule {rule.name!r} is already registered; pass replace=True to replace it"
         )
+    if not (isinstance(rule.schema, type) and issubclass(rule.schema, RuleConfig)):
+        raise ValueError(
+            f"learning rule {rule.name!r}: schema must be a RuleConfig dataclass, got "
+            f"{rule.schema!r}"
+        )
+    if rule.on_policy and not callable(rule.build_loss):
+        raise ValueError(
+            f"learning rule {rule.name!r}: an on-policy rule needs build_loss, got "
+            f"{rule.build_loss!r}"
+        )
+    if "loss" in {f.name for f in fields(rule.schema)}:
+        store("algo", rule.name, rule.schema, loss=rule.name)
+    else:  # pragma: no cover - every RuleConfig has loss
+        store("algo", rule.name, rule.schema)
     _RULES[rule.name] = rule
 
 
@@ -93,50 +140,64 @@ def rule_names() -> list[str]:
 
 
 def register_on_policy_loss(
-    name: str, build: Callable[[Any, Any, type, Any], Any], *, replace: bool = False
+    name: str,
+    build: Callable[[Any, Any, type, Any], Any],
+    *,
+    schema: type = OnPolicyConfig,
+    replace: bool = False,
 ) -> None:
     """A TorchRL loss trained by the on-policy loop (collection, GAE, minibatch updates, the DoI
     hooks, checkpoints) as ``algo.loss=<name>``. ``build(policy, critic, ppo_cls, settings)``
     returns the ``LossModule`` (``ppo_cls``: ``IPPOLoss`` or ``MAPPOLoss``, by the critic);
-    its keys are then set to the agent group's, and GAE is its value estimator."""
-    from smile_marl.algos.ppo import ON_POLICY_LOSSES
-
+    its keys are then set to the agent group's, and GAE is its value estimator. Its group is
+    ``schema`` (an :class:`~smile_marl.algos.rule_configs.OnPolicyConfig`, stored as
+    ``algo/schema/<name>``)."""
     if not callable(build):
         raise ValueError(f"on-policy loss {name!r}: build must be callable, got {build!r}")
-    register_rule(LearningRule(name, _on_policy, description="TorchRL's loss"), replace=replace)
-    ON_POLICY_LOSSES[name] = build
+    if not (isinstance(schema, type) and issubclass(schema, OnPolicyConfig)):
+        raise ValueError(f"on-policy loss {name!r}: schema must be an OnPolicyConfig dataclass")
+    rule = LearningRule(
+        name, _on_policy, description="TorchRL's loss", schema=schema, build_loss=build
+    )
+    register_rule(rule, replace=replace)
 
 
 # -- the built-in rules --------------------------------------------------------------------------
 def _on_policy(cfg: Any, s: Any) -> Callable[[Any], dict[str, Any]]:
     from smile_marl.algos.on_policy import run_on_policy
 
-    if not s.on_policy:
-        raise ValueError(
-            f"config algo: algo.loss={s.loss} trains in the on-policy loop, whose settings "
-            "(algo.num_envs, algo.frames_per_batch, algo.lr, algo.model, …) the composed algo "
-            "group lacks; start the group from ppo.yaml (defaults: [ppo, _self_])"
-        )
-
     return lambda opened: run_on_policy(opened, s)
 
 
 def _cem(cfg: Any, s: Any) -> Callable[[Any], dict[str, Any]]:
-    from smile_marl.algos.cem import cem_settings, run_cem
+    from smile_marl.algos.cem import run_cem
 
-    c = cem_settings(cfg)
-    return lambda opened: run_cem(opened, s, c)
+    return lambda opened: run_cem(opened, s, s.algo.cem)
 
 
 def _ddpg(cfg: Any, s: Any) -> Callable[[Any], dict[str, Any]]:
-    from smile_marl.algos.ddpg import ddpg_settings, run_ddpg
+    from smile_marl.algos.ddpg import run_ddpg
 
-    d = ddpg_settings(cfg)
-    return lambda opened: run_ddpg(opened, s, d)
+    return lambda opened: run_ddpg(opened, s, s.algo.ddpg)
+
+
+def _torchrl_loss(name: str) -> Callable[[Any, Any, type, Any], Any]:
+    """The builder of a shipped on-policy loss (:mod:`smile_marl.algos.ppo`), imported when a
+    run builds it (torch is not imported to register it)."""
+
+    def build(policy: Any, critic: Any, ppo_cls: type, s: Any) -> Any:
+        from smile_marl.algos import ppo
+
+        return getattr(ppo, f"{name}_loss")(policy, critic, ppo_cls, s)
+
+    build.__name__ = f"{name}_loss"
+    return build
 
 
 for _name in ("ppo", "a2c", "reinforce"):
-    register_rule(LearningRule(_name, _on_policy, description="TorchRL's loss"))
+    register_on_policy_loss(_name, _torchrl_loss(_name))
 _WHOLE_ROBOT = "a baseline for the whole robot"
-register_rule(LearningRule("cem", _cem, ("robot",), _WHOLE_ROBOT, acting_policy=False))
-register_rule(LearningRule("ddpg", _ddpg, ("robot",), _WHOLE_ROBOT, acting_policy=False))
+register_rule(LearningRule("cem", _cem, ("robot",), _WHOLE_ROBOT, acting_policy=False,
+                           schema=CEMConfig))  # fmt: skip
+register_rule(LearningRule("ddpg", _ddpg, ("robot",), _WHOLE_ROBOT, acting_policy=False,
+                           schema=DDPGConfig))  # fmt: skip

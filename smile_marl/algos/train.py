@@ -25,26 +25,19 @@ __all__ = ["CONFIG_DIR", "main", "run"]
 def run(cfg: Any) -> dict[str, Any]:
     """Train with the composed config ``cfg``; returns the final evaluation summary.
 
-    Every config error is a ValueError raised before any work starts; the run dir is then
-    opened for this process alone (:func:`smile_marl.runs.run_dir.open_run`: lock, no
-    overwriting, a resume checked against the saved run) and released at the end."""
-    from smile_marl.algos.config import check_known_keys, derive
-    from smile_marl.algos.rules import get_rule, rule_names
+    Every config error is a ValueError raised before any work starts (the config checked
+    against its schemas by :func:`~smile_marl.algos.config.derive`, then the rule's
+    ``prepare``); the run dir is then opened for this process alone
+    (:func:`smile_marl.runs.run_dir.open_run`: lock, no overwriting, a resume checked against
+    the saved run) and released at the end."""
+    from smile_marl.algos.config import derive
+    from smile_marl.algos.rules import get_rule
     from smile_marl.plugins import load_plugins
     from smile_marl.runs.run_dir import open_run
 
     load_plugins(cfg.get("plugins") if hasattr(cfg, "get") else None)  # before any name is checked
-    rule = get_rule(_loss_name(cfg))
-    # the rules' own groups (algo.<rule>.*) are checked by their prepare(), as CEM's is
-    check_known_keys(cfg, free=tuple(f"algo.{name}" for name in rule_names()))
     s = derive(cfg)
-    if s.view not in rule.views:
-        views = " or ".join(rule.views)
-        raise ValueError(
-            f"config env.view: expected {views} with algo={s.loss} ({rule.description}), "
-            f"got {s.view!r}"
-        )
-    start = rule.prepare(cfg, s)  # its own settings validated before the run dir opens
+    start = get_rule(s.loss).prepare(cfg, s)  # anything else it checks, before the run dir opens
     opened = open_run(cfg, s)
     try:
         if opened.completed is not None:  # finished, but a kill left its curve out: redrawn
@@ -59,16 +52,6 @@ def run(cfg: Any) -> dict[str, Any]:
         opened.lock.release()
 
 
-def _loss_name(cfg: Any) -> Any:
-    """``algo.loss`` as written (configs from before it existed trained with PPO)."""
-    from smile_marl.algos.config import get_setting
-
-    try:
-        return get_setting(cfg, "algo.loss")
-    except ValueError:
-        return "ppo"
-
-
 def main() -> None:
     """The ``smile-train`` console script (Hydra: ``smile-train key=value …``, ``--help``)."""
     if not CONFIG_DIR.is_dir():
@@ -78,45 +61,16 @@ def main() -> None:
         )
     import hydra
 
+    from smile_marl.algos.overrides import check_command_line, load_named_plugins
     from smile_marl.errors import exit_on_user_error
 
     args = sys.argv[1:]
-    if not any(a.startswith("-") for a in args):  # a plain run (not --help, --cfg, -m, …)
-        with exit_on_user_error("smile-train"):
-            _compose_or_say_why([a for a in args if _composed_here(a)])
+    with exit_on_user_error("smile-train"):
+        if not any(a.startswith("-") for a in args):  # a plain run (not --help, --cfg, -m, …)
+            check_command_line(args)
+        else:
+            load_named_plugins([a for a in args if a.lstrip("+").startswith("plugins=")])
     hydra.main(config_path=str(CONFIG_DIR), config_name="config", version_base=None)(_hydra_run)()
-
-
-def _composed_here(arg: str) -> bool:
-    """Overrides that the early composition takes: all but Hydra's own, except its search path
-    (your config folders: ``hydra.searchpath=[file:///path/to/configs]``)."""
-    key = arg.lstrip("+~")
-    return not key.startswith("hydra.") or key.startswith("hydra.searchpath=")
-
-
-def _compose_or_say_why(overrides: list[str]) -> None:
-    """Compose the config as Hydra will, so that its errors (an unknown group option, a key
-    without ``+``, an override it cannot parse) are one line like ours, not Hydra's report."""
-    from hydra import compose, initialize_config_dir
-    from hydra.errors import HydraException
-
-    try:
-        with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
-            compose("config", overrides=overrides)
-    except HydraException as err:
-        lines = [ln.strip() for ln in str(err).splitlines() if ln.strip()]
-        if "Config search path:" in lines:  # an unknown option: keep the options, not the path
-            lines = lines[: lines.index("Config search path:")]
-        parts: list[str] = []
-        for ln in (ln for ln in lines if not ln.startswith("See https://")):
-            if parts and parts[-1].endswith(":"):  # a list under a heading: one item per line
-                parts[-1] += f" {ln}"
-            elif parts and ": " in parts[-1] and parts[-1].split(": ")[0].startswith("Available"):
-                parts[-1] += f", {ln}"
-            else:
-                parts.append(ln.rstrip("."))
-        text = "; ".join(parts).replace("In 'config': ", "")
-        raise ValueError(f"config: {text}") from None
 
 
 def _hydra_run(cfg: Any) -> None:

@@ -130,7 +130,8 @@ def load_trained(
     from smile_marl.algos.rules import get_rule, rule_names
     from smile_marl.plugins import load_plugins
     from smile_marl.runs.checkpoint import load_checkpoint
-    from smile_marl.runs.run_dir import read_config
+    from smile_marl.runs.legacy import COMMAND, legacy_reason
+    from smile_marl.runs.run_config import read_config
 
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
@@ -148,8 +149,14 @@ def load_trained(
         )
     load_plugins(plugins, where="plugins")
     saved = read_config(config_path)
+    legacy = legacy_reason(saved)
+    if legacy is not None:
+        raise ValueError(
+            f"run config {str(config_path)!r}: written by smile_marl 0.1 ({legacy}); bring the "
+            f"run dir to 0.2's settings with: {COMMAND} {run_dir}"
+        )
     try:
-        s = derive(_with_defaults(saved))
+        s = derive(saved)  # an absent key is at its schema's default
         get_rule(s.loss)
     except ValueError as err:
         if str(err).startswith("run config "):
@@ -226,31 +233,3 @@ def _frames(ck: dict[str, Any], path: Path) -> int:
     if not isinstance(frames, int) or isinstance(frames, bool) or frames < 0:
         raise ValueError(f"checkpoint {str(path)!r}: frames must be a whole number >= 0")
     return frames
-
-
-def _with_defaults(saved: dict[str, Any]) -> Any:
-    """The saved config (plain data) on top of today's defaults for its env, doi and algo groups,
-    so a run written before a key existed (e.g. ``env.view``) still loads with that key's
-    default. The saved values hold no interpolation (:func:`read_config` refuses them)."""
-    from hydra import compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-    from omegaconf import OmegaConf
-
-    from smile_marl.algos.config import CONFIG_DIR
-
-    if GlobalHydra.instance().is_initialized() or not CONFIG_DIR.is_dir():
-        return saved
-    names = (saved["env"].get("name"), saved["doi"].get("method"), saved["algo"].get("loss", "ppo"))
-    if not all(isinstance(n, str) and n.isidentifier() for n in names):
-        return saved  # derive() names what is wrong
-    env_name, method, algo = names  # the algo group is named after its loss
-    try:
-        with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
-            base = compose("config", overrides=[f"env={env_name}", f"doi={method}", f"algo={algo}"])
-        OmegaConf.set_struct(base, False)
-        # The method's kwargs stay the run's own: a kwarg it lacks takes the module's dataclass
-        # default, which is what the run trained with (the YAML defaults may have moved since).
-        base.doi.kwargs = {}
-        return OmegaConf.merge(base, saved)
-    except Exception:  # noqa: BLE001 - an unknown group is reported by derive() itself
-        return saved

@@ -3,7 +3,8 @@
 defaults:
   - env: halfcheetah      # halfcheetah hopper walker2d swimmer ant humanoid many_swimmer
   - algo: ppo             # collector, loss, optimiser, model (critic included), evaluation
-  - doi: apodt            # none full physical attention podt apodt (after algo: apodt sets its critic)
+  - doi: apodt            # none full physical attention podt apodt
+  - optional doi_algo: ${doi}_${algo}  # what a DoI method sets in a rule's group (apodt_ppo: its critic)
   - logger: csv           # wandb tensorboard csv none (metrics.csv is always written)
   - collector: local      # local | ray (collection on Ray workers: PPO, A2C, REINFORCE)
   - override hydra/job_logging: disabled    # no train.log in the working folder

@@ -62,7 +62,10 @@ def _put(d: dict[str, Any], key: str, value: Any) -> None:
 
 def legacy_reason(saved: dict[str, Any]) -> str | None:
     """What marks ``saved`` (a run's resolved config, plain data) as written by 0.1, in a few
-    words; None for a config of 0.2."""
+    words; None for a config of 0.2, or for what is not a run's config (no ``env``, ``doi`` and
+    ``algo`` sections: the reader names what it lacks)."""
+    if not all(isinstance(saved.get(s), dict) for s in ("env", "doi", "algo")):
+        return None
     moved = [old for old in MOVED if _has(saved, old)]
     if moved:
         return f"{', '.join(moved)} (now {', '.join(MOVED[k] for k in moved)})"

@@ -104,7 +104,7 @@ def export_run(
 ) -> Path | None:
     """Export the finished run in ``run_dir`` into ``out``; returns the JSON's path, or None for
     a run that is not finished yet. A ValueError names what is wrong with a finished one."""
-    from smile_marl.runs.run_dir import read_config
+    from smile_marl.runs.run_config import read_config
 
     run_dir, out = Path(run_dir), Path(out)
     name = run_dir.name

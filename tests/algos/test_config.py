@@ -9,7 +9,8 @@ import sys
 import pytest
 from omegaconf import OmegaConf
 
-from smile_marl.algos.config import RunSettings, check_known_keys, derive
+from smile_marl.algos.config import RunSettings, check_sections, derive
+from smile_marl.algos.rule_configs import CEMConfig, DDPGConfig
 
 pytestmark = pytest.mark.torchrl
 
@@ -29,22 +30,24 @@ def test_the_critic_is_the_models_and_apodt_sets_its_tuned_one(tiny_cfg) -> None
 def test_cem_and_ddpg_groups_hold_their_own_keys_only(tiny_cfg, rule: str, own: str) -> None:
     cfg = tiny_cfg(f"algo={rule}", "env.view=robot", "doi=none")
     assert set(cfg.algo) == {"loss", "eval", "checkpoint_every", own}
+    assert OmegaConf.get_type(cfg.algo) is {"cem": CEMConfig, "ddpg": DDPGConfig}[rule]
     s = derive(cfg)
     assert not s.on_policy and type(s) is RunSettings and not hasattr(s, "lr")
-    OmegaConf.set_struct(cfg, False)
-    cfg.algo.lr = 1.0  # what `+algo.lr=1` adds
+    assert isinstance(s.algo, {"cem": CEMConfig, "ddpg": DDPGConfig}[rule])
+    plain = OmegaConf.to_container(cfg, resolve=True)
+    plain["algo"]["lr"] = 1.0  # what a group of yours that says lr: 1 adds
     with pytest.raises(ValueError, match=r"config algo\.lr: unknown setting"):
-        check_known_keys(cfg, free=(f"algo.{own}",))
+        check_sections(plain)
 
 
 def test_an_on_policy_rule_needs_its_groups_settings(tiny_cfg, tmp_path) -> None:
     from smile_marl.algos import train
 
     cfg = tiny_cfg("algo=cem", "env.view=robot", "doi=none", run_dir=tmp_path / "r")
-    OmegaConf.set_struct(cfg, False)
-    cfg.algo.loss = "ppo"  # PPO, named in a group that has none of its settings
-    with pytest.raises(ValueError, match=r"config algo: algo\.loss=ppo trains in the on-policy"):
-        train.run(cfg)
+    plain = OmegaConf.to_container(cfg, resolve=True)
+    plain["algo"]["loss"] = "ppo"  # PPO, named in a group that has none of its settings
+    with pytest.raises(ValueError, match=r"config algo\.cem: unknown setting; algo has"):
+        train.run(OmegaConf.create(plain))
     assert not (tmp_path / "r").exists()
 
 
@@ -63,8 +66,7 @@ def test_smile_train_refuses_a_key_at_its_0_1_place_naming_the_new_one(tmp_path)
 
 
 def test_a_doi_group_that_names_the_critic_is_refused(tiny_cfg) -> None:
-    cfg = tiny_cfg("doi=none")
-    OmegaConf.set_struct(cfg, False)
-    cfg.doi.critic = "centralized"  # a plugin's doi/<method>.yaml written for 0.1
+    plain = OmegaConf.to_container(tiny_cfg("doi=none"), resolve=True)
+    plain["doi"]["critic"] = "centralized"  # a plugin's doi/<method>.yaml written for 0.1
     with pytest.raises(ValueError, match=r"config doi\.critic: .* it is algo\.model\.critic$"):
-        check_known_keys(cfg)
+        check_sections(plain)

@@ -38,37 +38,50 @@ def test_bad_registrations_are_refused_and_change_nothing() -> None:
 def test_a_registered_rule_trains_through_smile_train_in_its_own_run_dir(
     tiny_cfg, tmp_path: Path
 ) -> None:
+    """A rule with a schema of its own and no config file: ``algo=schema/<name>`` composes its
+    group from the schema alone, and ``s.algo`` is the schema's instance."""
+    from dataclasses import dataclass
+
+    from smile_marl.algos.rule_configs import RuleConfig
+    from smile_marl.algos.schema import setting
+
+    @dataclass(kw_only=True)
+    class ConstantConfig(RuleConfig):
+        value: float = setting(1.0, low=0.0)
+
     seen: dict = {}
 
     def prepare(cfg, s):
-        if cfg.algo.get("lr") is None:
-            raise ValueError("config algo.lr: missing")
+        assert isinstance(s.algo, ConstantConfig)
         seen["prepared_before_the_dir_opened"] = not (tmp_path / "run").exists()
 
         def start(opened):
             seen["run_dir"] = opened.run_dir
             opened.write_config()  # config.yaml and provenance.jsonl, as every rule does
             (opened.run_dir / "eval.json").write_text(json.dumps({"mean": 1.0}))
-            return {"mean": 1.0, "rule": s.loss}
+            return {"mean": s.algo.value, "rule": s.loss}
 
         return start
 
-    register_rule(LearningRule("constant", prepare, views=("joints",)))
+    register_rule(LearningRule("constant", prepare, views=("joints",), schema=ConstantConfig))
     try:
-        summary = train.run(tiny_cfg("algo.loss=constant"))
+        with pytest.raises(ValueError, match=r"config algo\.value: expected a number >= 0"):
+            train.run(tiny_cfg("algo=schema/constant", "algo.value=-1"))
+        summary = train.run(tiny_cfg("algo=schema/constant"))
         assert summary == {"mean": 1.0, "rule": "constant"}
         assert seen == {"prepared_before_the_dir_opened": True, "run_dir": tmp_path / "run"}
         assert (tmp_path / "run" / "config.yaml").exists()
         with pytest.raises(ValueError, match="already holds a run"):  # the skeleton's checks
-            train.run(tiny_cfg("algo.loss=constant"))
+            train.run(tiny_cfg("algo=schema/constant"))
         with pytest.raises(ValueError, match=r"env\.view: expected joints with algo=constant"):
-            train.run(tiny_cfg("algo.loss=constant", "env.view=robot", "doi=none",
+            train.run(tiny_cfg("algo=schema/constant", "env.view=robot", "doi=none",
                                run_dir=tmp_path / "robot"))  # fmt: skip
         assert not (tmp_path / "robot").exists()  # refused before the dir was made
+        cfg = tiny_cfg("algo=schema/constant", run_dir=tmp_path / "gone")
     finally:
         rules._RULES.pop("constant")
     with pytest.raises(ValueError, match=r"algo\.loss: expected one of"):
-        train.run(tiny_cfg("algo.loss=constant", run_dir=tmp_path / "gone"))
+        train.run(cfg)
 
 
 def test_minibatch_update_is_one_iterations_update(tiny_cfg) -> None:
@@ -118,7 +131,6 @@ def test_minibatch_update_is_one_iterations_update(tiny_cfg) -> None:
 
 def test_an_on_policy_loss_of_ones_own_trains_in_the_on_policy_loop(tiny_cfg, tmp_path) -> None:
     """register_on_policy_loss: a TorchRL loss of the user's, with the whole on-policy loop."""
-    from smile_marl.algos import ppo
     from smile_marl.algos.rules import register_on_policy_loss
 
     built = []
@@ -140,4 +152,3 @@ def test_an_on_policy_loss_of_ones_own_trains_in_the_on_policy_loop(tiny_cfg, tm
             register_on_policy_loss("other", None)  # type: ignore[arg-type]
     finally:
         rules._RULES.pop("ppo_wide_clip", None)
-        ppo.ON_POLICY_LOSSES.pop("ppo_wide_clip", None)

@@ -158,7 +158,14 @@ def test_module_entry_point(tmp_path) -> None:
         ("algo.frames_per_batch=4095", "a multiple of algo.num_envs"),
         ("doi.kwargs.top_k=99", r"top_k must be an int in \[0, 5\]"),
         ("device=tpu", r"config device: expected one of \['auto', 'cpu', 'cuda'\]"),
-        ("algo.learning_rate=1", "To append to your config use +algo.learning_rate=1"),
+        (
+            "algo.learning_rate=1",
+            r"config algo\.learning_rate: unknown setting; did you mean algo\.lr\?",
+        ),
+        ("+algo.epoch=3", r"config algo\.epoch: unknown setting; did you mean algo\.epochs\?"),
+        ("algo.model.critic=central", r"algo\.model\.critic: expected one of \['decentralized'"),
+        ("doi.kwargs.tua=0.3", r"doi\.kwargs\.tua: unknown setting of doi=apodt; did you mean"),
+        ("env.kwargs.foo=1", "To append to your config use +env.kwargs.foo=1"),
         ("seed=[1", "no viable alternative"),
     ],
 )

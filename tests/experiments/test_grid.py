@@ -474,7 +474,7 @@ def test_shipped_grids_compose(grid_file: str, methods_file: str) -> None:
     an override fails here, not hours into a grid)."""
     from hydra import compose, initialize_config_dir
 
-    from smile_marl.algos.config import check_known_keys, derive
+    from smile_marl.algos.config import derive
     from smile_marl.algos.train import CONFIG_DIR
 
     repo = CONFIG_DIR / "grid"
@@ -490,8 +490,7 @@ def test_shipped_grids_compose(grid_file: str, methods_file: str) -> None:
             cmd = r.command(resume=False)
             overrides = cmd[cmd.index("smile_marl.algos.train") + 1 :]
             cfg = compose("config", overrides=overrides)
-            check_known_keys(cfg)
-            s = derive(cfg)
+            s = derive(cfg)  # every section checked against its schema
             assert s.total_frames == r.frames
 
 

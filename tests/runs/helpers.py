@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -44,7 +45,9 @@ def plant_foreign_lease(
         "host": "node-b", "pid": 4242, "role": "smile-train", "since": "2026-12-16T10:00:00",
         "token": token, "timeout": timeout, "beat": time.time() - age,
     }  # fmt: skip
-    (run_dir / LEASE_FILE).write_text(json.dumps(info) + "\n")
+    tmp = run_dir / f"{LEASE_FILE}.planting"
+    tmp.write_text(json.dumps(info) + "\n")
+    os.replace(tmp, run_dir / LEASE_FILE)  # at once, as a writer's lease is: never half-read
     return info
 
 

@@ -1,10 +1,10 @@
 # A2C (the paper's "AC" baseline): TorchRL's A2CLoss, one gradient step per short batch.
-# Starts from ppo.yaml; only what differs is set here (CleanRL/SB3-style A2C on MuJoCo).
+# Starts from the on-policy schema (PPO's defaults, smile_marl.algos.rule_configs.OnPolicyConfig);
+# only what differs is set here (CleanRL/SB3-style A2C on MuJoCo).
 defaults:
-  - ppo
+  - schema/a2c@_here_
   - _self_
 
-loss: a2c
 num_envs: 16
 frames_per_batch: 128     # 8 steps x 16 robots per update
 epochs: 1

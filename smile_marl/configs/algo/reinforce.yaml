@@ -1,10 +1,10 @@
 # REINFORCE with a learned value baseline: TorchRL's ReinforceLoss, one gradient step per batch.
-# Starts from ppo.yaml; only what differs is set here.
+# Starts from the on-policy schema (PPO's defaults, smile_marl.algos.rule_configs.OnPolicyConfig);
+# only what differs is set here.
 defaults:
-  - ppo
+  - schema/reinforce@_here_
   - _self_
 
-loss: reinforce
 num_envs: 16
 frames_per_batch: 2048    # 128 steps x 16 robots per update
 epochs: 1

@@ -1,0 +1,7 @@
+# @package _global_
+# A-PODT with the on-policy rule ppo: MAPPO's centralised critic on the robot state, A-PODT's tuned
+# setting (configs/doi/apodt.yaml says why). config.yaml picks this file for doi=apodt algo=ppo
+# (the optional doi_algo group: <doi>_<algo>); the coordination graph then serves the actors only.
+algo:
+  model:
+    critic: centralized
