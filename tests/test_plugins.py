@@ -61,6 +61,15 @@ def test_a_plugin_doi_method_with_an_auxiliary_loss_trains_through_smile_train(
 
     saved = yaml.safe_load((runs[0.0] / "config.yaml").read_text())
     assert saved["plugins"] == [str(PLUGIN)] and saved["doi"]["method"] == "learned_static"
+    import csv
+
+    # the method's own metric: a column after the shared ones, a value every iteration
+    for sparsity, run_dir in runs.items():
+        rows = list(csv.DictReader(open(run_dir / "metrics.csv")))
+        assert list(rows[0])[-1] == "doi/learned_static/sparsity_loss"
+        values = [float(r["doi/learned_static/sparsity_loss"]) for r in rows]
+        assert len(values) == 2 and (all(v == 0.0 for v in values) if sparsity == 0.0 else
+                                     all(v > 0.0 for v in values))  # fmt: skip
 
     # the run loads back only with its plugin named: a run dir never imports code by itself
     from smile_marl import coordination
@@ -90,6 +99,8 @@ def test_a_plugin_learning_rule_trains_resumes_and_checks_its_own_settings(
     rows = (run_dir / "metrics.csv").read_text().splitlines()
     first = len(rows)
     assert first >= 3 and json.loads((run_dir / "eval.json").read_text())["frames"] >= 2000
+    assert rows[0].endswith(",random_search/step_norm")  # the rule's own metric, every row
+    assert all(float(r.rsplit(",", 1)[1]) > 0 for r in rows[1:])
     out = _train(*robot, "total_frames=4000", "resume=true", f"run_dir={run_dir}", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     assert len((run_dir / "metrics.csv").read_text().splitlines()) > first  # it went on

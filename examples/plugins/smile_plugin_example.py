@@ -56,7 +56,8 @@ class LearnedStaticConfig(coordination.CoordinationConfig):
 
 class LearnedStatic(coordination.CoordinationModule):
     config_cls = LearnedStaticConfig
-    graph_kind = "learned"
+    graph_kind = "static"  # learned, the same for every state
+    metrics = ("doi/learned_static/sparsity_loss",)  # its own column of metrics.csv
 
     def __init__(self, config: LearnedStaticConfig) -> None:
         super().__init__(config)
@@ -79,6 +80,10 @@ class LearnedStatic(coordination.CoordinationModule):
         w = self.weights()
         entropy = -(w * torch.log(w.clamp_min(1e-12))).sum(-1).mean()
         return self.config.sparsity * entropy
+
+    def metric_values(self) -> dict[str, float]:
+        with torch.no_grad():  # the penalty at the end of the iteration's update
+            return {"doi/learned_static/sparsity_loss": float(self.auxiliary_loss(None))}
 
 
 coordination.register("learned_static", LearnedStatic)
@@ -178,14 +183,16 @@ def run_random_search(opened: Any, s: Any, c: RandomSearchSettings) -> dict[str,
         plus, minus = returns[: c.directions], returns[c.directions :]
         sigma = float(returns.std()) or 1.0
         step = np.einsum("k,kas->as", plus - minus, delta)
-        policy.theta = theta + c.step_size / (c.directions * sigma) * step
+        update = c.step_size / (c.directions * sigma) * step
+        policy.theta = theta + update
         frames = run.frames + int(lengths.sum())
         dt = time.perf_counter() - t0
         run.end_iteration(
             {"charts/episodic_return": float(returns.mean()),
              "charts/episodic_length": float(lengths.mean()),
              "charts/episodes": len(returns), "charts/SPS": lengths.sum() / dt,
-             "time/collect": dt, "time/update": 0.0},
+             "time/collect": dt, "time/update": 0.0,
+             "random_search/step_norm": float(np.linalg.norm(update))},
             frames=frames, seconds=dt, last=frames >= s.total_frames, sps=lengths.sum() / dt,
             last_return=float(returns.mean()),
             iterations=math.ceil(s.total_frames / max(1.0, frames / (run.iteration + 1))),
@@ -207,5 +214,6 @@ register_rule(
         description="a linear policy for the whole robot",
         acting_policy=False,
         schema=RandomSearchConfig,
+        metrics=("random_search/step_norm",),  # its own column of metrics.csv
     )
 )

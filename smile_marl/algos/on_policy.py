@@ -295,6 +295,7 @@ def run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
                 "doi/alignment_loss": float(np.mean(stats["al"])) if stats["al"] else None,
                 "time/collect": t_collect,
                 "time/update": t_update,
+                **coord.metric_values(),  # the method's own (doi/<method>/…)
             },
             frames=run.frames + batch.numel(),
             seconds=seconds,

@@ -49,6 +49,7 @@ from typing import Any
 
 from smile_marl.algos.rule_configs import CEMConfig, DDPGConfig, OnPolicyConfig, RuleConfig
 from smile_marl.algos.schema import store
+from smile_marl.runs.metrics import check_metric_names
 
 __all__ = ["LearningRule", "get_rule", "register_on_policy_loss", "register_rule", "rule_names"]
 
@@ -71,6 +72,8 @@ class LearningRule:
         build_loss: for a rule of the on-policy loop (its schema an
             :class:`~smile_marl.algos.rule_configs.OnPolicyConfig`): ``build(policy, critic,
             ppo_cls, settings)`` → the TorchRL ``LossModule``.
+        metrics: the rule's own metrics, ``<name>/<metric>``, columns of ``metrics.csv`` after
+            the shared ones (its rows may hold them).
     """
 
     name: str
@@ -80,6 +83,7 @@ class LearningRule:
     acting_policy: bool = True
     schema: type = RuleConfig
     build_loss: Callable[[Any, Any, type, Any], Any] | None = None
+    metrics: tuple[str, ...] = ()
 
     @property
     def on_policy(self) -> bool:
@@ -112,6 +116,7 @@ def register_rule(rule: LearningRule, *, replace: bool = False) -> None:
             f"learning rule {rule.name!r}: schema must be a RuleConfig dataclass, got "
             f"{rule.schema!r}"
         )
+    check_metric_names(rule.metrics, namespace=f"{rule.name}/", who=f"learning rule {rule.name!r}")
     if rule.on_policy and not callable(rule.build_loss):
         raise ValueError(
             f"learning rule {rule.name!r}: an on-policy rule needs build_loss, got "

@@ -51,6 +51,8 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
+from smile_marl.runs.metrics import check_metric_names
+
 __all__ = [
     "METHODS",
     "CoordinationConfig",
@@ -113,14 +115,19 @@ class CoordinationModule(TensorDictModuleBase):
     to the policy loss before the backward pass; :meth:`after_backward` runs between the backward
     pass and the optimiser step (A-PODT's eq. 5) and may return a statistic
     (``doi/alignment_loss``). Per batch, after the update: :meth:`after_update` (PODT's running
-    DoI). :attr:`graph_kind` tells ``smile-explain`` what kind of graph it draws.
+    DoI); :meth:`metric_values` gives the values of its own :attr:`metrics`. :attr:`graph_kind`
+    tells ``smile-explain`` what kind of graph it draws.
     """
 
     config_cls: ClassVar[type[CoordinationConfig]] = CoordinationConfig
-    #: ``"learned"`` (a function of the state), ``"running"`` (a running estimate, fixed during a
-    #: rollout), ``"fixed"`` (set by the robot or the method) or ``"none"`` (no coordination:
-    #: each agent sees itself; the only method a whole-robot, single-agent run takes)
+    #: ``"learned"`` (a function of the state), ``"static"`` (learned, the same for every
+    #: state), ``"running"`` (a running estimate, fixed during a rollout), ``"fixed"`` (set by the
+    #: robot or the method) or ``"none"`` (no coordination: each agent sees itself; the only
+    #: method a whole-robot, single-agent run takes)
     graph_kind: ClassVar[str] = "learned"
+    #: the method's own metrics, ``doi/<its registered name>/<metric>``, logged from
+    #: :meth:`metric_values` as columns of ``metrics.csv``
+    metrics: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, config: CoordinationConfig) -> None:
         super().__init__()
@@ -253,6 +260,11 @@ class CoordinationModule(TensorDictModuleBase):
     def after_update(self, td: TensorDictBase) -> None:
         """Called with the whole batch once the policy update of an iteration is done."""
 
+    def metric_values(self) -> dict[str, float]:
+        """The method's own metrics for this iteration's ``metrics.csv`` row (after
+        :meth:`after_update`): values of the names it declares in :attr:`metrics`."""
+        return {}
+
     def extra_repr(self) -> str:
         fields = ", ".join(
             f"{f.name}={getattr(self.config, f.name)!r}"
@@ -263,6 +275,7 @@ class CoordinationModule(TensorDictModuleBase):
 
 
 METHODS: dict[str, type[CoordinationModule]] = {}
+GRAPH_KINDS = ("learned", "static", "running", "fixed", "none")
 
 
 def register(name: str, module_cls: type[CoordinationModule], *, overwrite: bool = False) -> None:
@@ -273,6 +286,12 @@ def register(name: str, module_cls: type[CoordinationModule], *, overwrite: bool
         raise ValueError(f"{module_cls!r} is not a CoordinationModule subclass")
     if name in METHODS and not overwrite and METHODS[name] is not module_cls:
         raise ValueError(f"method {name!r} is already registered; pass overwrite=True to replace")
+    if module_cls.graph_kind not in GRAPH_KINDS:
+        raise ValueError(
+            f"method {name!r}: graph_kind must be one of {list(GRAPH_KINDS)}, got "
+            f"{module_cls.graph_kind!r}"
+        )
+    check_metric_names(module_cls.metrics, namespace=f"doi/{name}/", who=f"method {name!r}")
     METHODS[name] = module_cls
 
 

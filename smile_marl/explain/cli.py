@@ -119,6 +119,11 @@ def explain(
                 f"doi={run.method}: the DoI is a running estimate per training batch, fixed "
                 "during a rollout: the graph is the same in every posture"
             )
+        elif kind == "static":
+            notes.append(
+                f"doi={run.method}: the DoI is learned but the same for every state: the graph "
+                "is the same in every posture"
+            )
         info = {
             "run_dir": str(Path(run_dir)),
             "checkpoint": str(run.checkpoint_path),

@@ -5,6 +5,11 @@ Metric names follow CleanRL's namespaces: ``charts/episodic_return``, ``charts/e
 ``losses/entropy``, ``losses/approx_kl``, ``losses/clipfrac``, ``losses/explained_variance``,
 ``doi/row_entropy``, ``doi/off_diagonal_mass``, ``doi/links``, ``doi/prediction_error`` (PODT),
 ``doi/alignment_loss`` (A-PODT). Every row also has ``iteration``, ``frames`` and ``time``.
+
+A learning rule or a DoI method of yours adds metrics of its own, in its own namespace: a rule's
+``<rule>/<name>`` (``random_search/step_norm``), a method's ``doi/<method>/<name>``; they are
+declared when it registers (``LearningRule(metrics=…)``, ``CoordinationModule.metrics``) and
+become columns after :data:`METRICS` (:func:`check_metric_names`).
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ import io
 import json
 import math
 import os
+import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -21,7 +27,7 @@ from typing import Any
 
 from smile_marl.runs import safe_files as sf
 
-__all__ = ["METRICS", "EvalLog", "MetricLogger", "print_progress"]
+__all__ = ["METRICS", "EvalLog", "MetricLogger", "check_metric_names", "print_progress"]
 
 METRICS = (
     "iteration",
@@ -49,6 +55,26 @@ METRICS = (
 )
 
 
+_NAME = re.compile(r"[A-Za-z0-9_]+(/[A-Za-z0-9_]+)*")
+
+
+def check_metric_names(names: Any, *, namespace: str, who: str) -> tuple[str, ...]:
+    """``names`` (metrics a rule or DoI method adds) as a tuple, each under ``namespace``
+    (``random_search/``, ``doi/learned_static/``) and none of :data:`METRICS`; a ValueError
+    naming ``who`` otherwise."""
+    if isinstance(names, str) or not all(isinstance(n, str) for n in names):
+        raise ValueError(f"{who}: metrics must be a tuple of names, got {names!r}")
+    for name in names:
+        if not name.startswith(namespace) or not _NAME.fullmatch(name) or name in METRICS:
+            raise ValueError(
+                f"{who}: metric {name!r} must be named {namespace}<name> (letters, digits, _ "
+                "and /), in its own namespace"
+            )
+    if len(set(names)) != len(names):
+        raise ValueError(f"{who}: metrics {list(names)} name one twice")
+    return tuple(names)
+
+
 def _csv_line(row: list[str]) -> str:
     out = io.StringIO(newline="")
     csv.writer(out).writerow(row)
@@ -58,6 +84,8 @@ def _csv_line(row: list[str]) -> str:
 class MetricLogger:
     """Writes one row per iteration to ``run_dir/metrics.csv`` and to the configured backend.
 
+    The columns are :data:`METRICS`, then ``extra`` (the run's rule's and DoI method's own,
+    :func:`check_metric_names`); a resume keeps the file's columns and refuses other ones.
     ``guard()`` runs right before each row is written (the run's lease check,
     :meth:`~smile_marl.runs.run_dir.RunLock.check`: a writer taken over writes no row)."""
 
@@ -70,12 +98,24 @@ class MetricLogger:
         config: dict[str, Any],
         resume: bool,
         guard: Callable[[], None] | None = None,
+        extra: tuple[str, ...] = (),
     ) -> None:
         self.path = Path(run_dir) / "metrics.csv"
         self.backend = backend.get("backend", "csv")
         self.guard = guard
+        self.columns = (*METRICS, *extra)
         if not resume or not sf.lexists(self.path):
-            sf.write_atomic(self.path, _csv_line(list(METRICS)), guard=guard)
+            sf.write_atomic(self.path, _csv_line(list(self.columns)), guard=guard)
+        else:
+            text = sf.read_text(self.path)
+            header = next(csv.reader(io.StringIO(text, newline="")), [])
+            if tuple(header) != self.columns:
+                added = sorted(set(self.columns) ^ set(header))
+                raise ValueError(
+                    f"metrics file {sf.printable(str(self.path))!r}: its columns differ from "
+                    f"this run's ({added}): a resume logs the metrics the run started with (the "
+                    "same rule, method and plugins)"
+                )
         self._wandb = self._tb = None
         if self.backend in ("wandb", "tensorboard"):  # its folder: a real one of the run dir
             sub = Path(run_dir) / self.backend
@@ -100,10 +140,14 @@ class MetricLogger:
             self._tb = SummaryWriter(log_dir=str(Path(run_dir) / "tensorboard"))
 
     def log(self, row: dict[str, Any]) -> None:
-        unknown = set(row) - set(METRICS)
+        unknown = set(row) - set(self.columns)
         if unknown:
-            raise ValueError(f"unknown metric(s) {sorted(unknown)}; known: {list(METRICS)}")
-        sf.append_text(self.path, _csv_line([_fmt(row.get(k)) for k in METRICS]), guard=self.guard)
+            raise ValueError(
+                f"unknown metric(s) {sorted(unknown)}; known: {list(self.columns)} (a rule or DoI "
+                "method declares its own when it registers: metrics=(...))"
+            )
+        line = _csv_line([_fmt(row.get(k)) for k in self.columns])
+        sf.append_text(self.path, line, guard=self.guard)
         step = int(row["frames"])
         numeric = {k: float(v) for k, v in row.items() if _is_num(v) and k not in ("frames",)}
         if self._wandb is not None:

@@ -124,17 +124,18 @@ class OpenedRun:
         else:
             record_provenance(self.run_dir, event="resume", frames=self.checkpoint["frames"])
 
-    def open_logger(self, s: Any, *, resume_from: int | None) -> Any:
+    def open_logger(self, s: Any, *, resume_from: int | None, extra: tuple[str, ...] = ()) -> Any:
         """After the first checkpoint: :meth:`write_config`, then the run's
-        :class:`~smile_marl.runs.metrics.MetricLogger` (on a resume, its rows after iteration
-        ``resume_from`` dropped). A run dir holding a config or metrics thus always holds a
-        checkpoint, and a checkpoint alone (a kill in between) resumes: it carries the config."""
+        :class:`~smile_marl.runs.metrics.MetricLogger` with the ``extra`` metrics of its rule
+        and DoI method (on a resume, its rows after iteration ``resume_from`` dropped). A run
+        dir holding a config or metrics thus always holds a checkpoint, and a checkpoint alone
+        (a kill in between) resumes: it carries the config."""
         from smile_marl.runs.metrics import MetricLogger
 
         self.write_config()
         logger = MetricLogger(
             self.run_dir, s.logger, run_name=self.run_dir.name, config=self.resolved,
-            resume=s.resume, guard=self.lock.check,
+            resume=s.resume, guard=self.lock.check, extra=extra,
         )  # fmt: skip
         if resume_from is not None:
             logger.truncate(resume_from)
