@@ -279,7 +279,9 @@ GRAPH_KINDS = ("learned", "static", "running", "fixed", "none")
 
 
 def register(name: str, module_cls: type[CoordinationModule], *, overwrite: bool = False) -> None:
-    """Register a coordination method as ``name``; its config is ``module_cls.config_cls``."""
+    """Register a coordination method as ``name``; its config is ``module_cls.config_cls``, the
+    schema ``doi.kwargs`` is checked against (the fields the robot does not give), and
+    ``doi=schema/<name>`` selects it in ``smile-train`` with that dataclass's defaults."""
     if not isinstance(name, str) or not name:
         raise ValueError(f"method name must be a non-empty string, got {name!r}")
     if not (isinstance(module_cls, type) and issubclass(module_cls, CoordinationModule)):
@@ -293,6 +295,18 @@ def register(name: str, module_cls: type[CoordinationModule], *, overwrite: bool
         )
     check_metric_names(module_cls.metrics, namespace=f"doi/{name}/", who=f"method {name!r}")
     METHODS[name] = module_cls
+    _store_group(name)
+
+
+def _store_group(name: str) -> None:
+    """``doi=schema/<name>`` for ``smile-train``: the method with its config dataclass's
+    defaults (a DoI method of yours needs no config file), stored with Hydra's ConfigStore
+    where Hydra is installed (the train extra)."""
+    try:
+        from hydra.core.config_store import ConfigStore
+    except ImportError:  # pragma: no cover - the torch extra without the train extra
+        return
+    ConfigStore.instance().store(group="doi/schema", name=name, node={"method": name, "kwargs": {}})
 
 
 def make(

@@ -70,3 +70,30 @@ def test_a_doi_group_that_names_the_critic_is_refused(tiny_cfg) -> None:
     plain["doi"]["critic"] = "centralized"  # a plugin's doi/<method>.yaml written for 0.1
     with pytest.raises(ValueError, match=r"config doi\.critic: .* it is algo\.model\.critic$"):
         check_sections(plain)
+
+
+def test_a_method_of_yours_composes_from_its_schema_alone(tiny_cfg) -> None:
+    """coordination.register stores doi/schema/<name>: no config file, the config dataclass's
+    defaults, doi.kwargs checked against its fields."""
+    from dataclasses import dataclass
+
+    from smile_marl import coordination
+
+    @dataclass(kw_only=True)
+    class HalfConfig(coordination.IndependentConfig):
+        scale: float = 0.5
+
+    class Half(coordination.Independent):
+        config_cls = HalfConfig
+
+    coordination.register("half", Half)
+    try:
+        s = derive(tiny_cfg("doi=schema/half"))
+        assert (s.method, s.doi_kwargs) == ("half", {})
+        with pytest.raises(
+            ValueError, match=r"doi\.kwargs\.scal: .* did you mean doi\.kwargs\.scale"
+        ):
+            derive(tiny_cfg("doi=schema/half", "+doi.kwargs.scal=1"))
+        assert derive(tiny_cfg("doi=schema/half", "+doi.kwargs.scale=1")).doi_kwargs == {"scale": 1}
+    finally:
+        coordination.METHODS.pop("half")
