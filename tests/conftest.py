@@ -1,9 +1,13 @@
-"""Shared test set-up: headless rendering (EGL by default) and the ``render`` marker."""
+"""Shared test set-up: headless rendering (EGL by default), the ``render`` marker, and the two
+tiers: a test that starts a smile_marl process (a trainer, a CLI, a grid) is marked
+``integration``; the fast tier (``-m "not integration"``) fails one that forgets it."""
 
 from __future__ import annotations
 
 import functools
 import os
+import subprocess
+from pathlib import Path
 
 import pytest
 
@@ -30,3 +34,33 @@ def pytest_runtest_setup(item: pytest.Item) -> None:
             f"no OpenGL backend for MUJOCO_GL={os.environ['MUJOCO_GL']} ({_gl_error()}); install "
             "Debian's libegl1 libegl-mesa0 libgl1-mesa-dri (.ci/run does)"
         )
+
+
+def _ours(args: object) -> bool:
+    """``args`` of a ``subprocess`` call start one of smile_marl's processes (a console script,
+    ``python -m smile_marl…`` or code that imports it); a library's own helper process (glfw's
+    version probe, git) is not one."""
+    if isinstance(args, (str, bytes, os.PathLike)):
+        words = os.fsdecode(args).split()
+    else:
+        words = [os.fsdecode(a) for a in args]  # type: ignore[attr-defined]
+    return bool(words) and (
+        Path(words[0]).name.startswith("smile-") or any("smile_marl" in w for w in words[1:])
+    )
+
+
+@pytest.fixture(autouse=True)
+def _fast_tier_starts_no_python(request: pytest.FixtureRequest, monkeypatch) -> None:
+    if request.node.get_closest_marker("integration") is not None:
+        return
+    real = subprocess.Popen.__init__
+
+    def guarded(self, args, *a, **kw):
+        if _ours(args):
+            raise AssertionError(
+                f"{request.node.nodeid} starts a smile_marl process ({args!r}): mark it "
+                "@pytest.mark.integration (the fast tier runs in this process only)"
+            )
+        return real(self, args, *a, **kw)
+
+    monkeypatch.setattr(subprocess.Popen, "__init__", guarded)

@@ -33,12 +33,14 @@ def test_available_cpus_is_the_affinity_mask() -> None:
         assert available_cpus() <= len(os.sched_getaffinity(0)) or "OMP_NUM_THREADS" in os.environ
 
 
+@pytest.mark.integration
 @pytest.mark.skipif(shutil.which("taskset") is None, reason="needs taskset (util-linux)")
 def test_one_cpu_under_taskset_gives_one_thread() -> None:
     env = {k: v for k, v in os.environ.items() if k != "OMP_NUM_THREADS"}
     assert _probe(["taskset", "-c", "0"], env) == [1, 1]
 
 
+@pytest.mark.integration
 def test_omp_num_threads_lowers_the_default() -> None:
     assert _probe([], {**os.environ, "OMP_NUM_THREADS": "1"}) == [1, 1]
     many = {**os.environ, "OMP_NUM_THREADS": "999"}  # never more than the affinity allows

@@ -22,11 +22,13 @@ def _ruff(*args: str) -> subprocess.CompletedProcess:
     )  # fmt: skip
 
 
+@pytest.mark.integration
 def test_ruff_check_passes() -> None:
     out = _ruff("check", "--output-format=concise")
     assert out.returncode == 0, out.stdout + out.stderr
 
 
+@pytest.mark.integration
 def test_ruff_format_leaves_every_file_as_it_is() -> None:
     out = _ruff("format", "--check")
     assert out.returncode == 0, out.stdout + out.stderr

@@ -44,6 +44,7 @@ def _train(*args: str, cwd: Path, plugin: bool = True) -> subprocess.CompletedPr
     )
 
 
+@pytest.mark.integration
 @pytest.mark.slow
 def test_a_plugin_doi_method_with_an_auxiliary_loss_trains_through_smile_train(
     tmp_path: Path,
@@ -88,6 +89,7 @@ def test_a_plugin_doi_method_with_an_auxiliary_loss_trains_through_smile_train(
     assert entropy[10.0] < entropy[0.0]  # the auxiliary loss reached the backward pass
 
 
+@pytest.mark.integration
 @pytest.mark.slow
 def test_a_plugin_learning_rule_trains_resumes_and_checks_its_own_settings(
     tmp_path: Path,
@@ -119,6 +121,7 @@ def test_a_plugin_learning_rule_trains_resumes_and_checks_its_own_settings(
     )
 
 
+@pytest.mark.integration
 def test_without_the_plugin_its_names_are_unknown_in_one_line(tmp_path: Path) -> None:
     out = _train("doi=learned_static", f"run_dir={tmp_path / 'r'}", cwd=tmp_path, plugin=False)
     assert out.returncode == 2 and not (tmp_path / "r").exists()
@@ -144,6 +147,7 @@ def test_load_plugins_errors_name_the_plugin(tmp_path: Path) -> None:
     assert load_plugins(None) == [] and load_plugins([]) == []
 
 
+@pytest.mark.integration
 def test_a_py_plugin_with_ray_collection_is_one_line_not_a_hang(tmp_path: Path) -> None:
     pytest.importorskip("ray")
     out = _train("doi=none", "collector=ray", f"run_dir={tmp_path / 'r'}", cwd=tmp_path)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from smile_marl.algos.config import TrainSettings
+from smile_marl.algos.settings import TrainSettings
 
 __all__ = ["base_env", "build_modules", "make_batched_env", "make_training_env"]
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 import dataclasses
 import importlib.util
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +32,12 @@ from smile_marl.algos.run_configs import (
     doi_kwargs_fields,
 )
 from smile_marl.algos.schema import suggest, validate
+from smile_marl.algos.settings import (
+    CollectorSettings,
+    OnPolicySettings,
+    RunSettings,
+    TrainSettings,
+)
 from smile_marl.runs.legacy import MOVED
 
 __all__ = [
@@ -56,94 +62,6 @@ SECTIONS: dict[str, Any] = {
     "collector": CollectorConfig,
 }  # fmt: skip
 LOGGER_PACKAGES = {"wandb": "wandb", "tensorboard": "tensorboard"}  # backend: the module it needs
-
-
-@dataclass(frozen=True)
-class CollectorSettings:
-    """Where an on-policy run collects (``collector=``): ``local`` (the trainer's process) or
-    ``ray`` (``workers`` Ray actors of ``cpus_per_worker`` CPUs on the Ray at ``address``, None:
-    a local Ray started for the run)."""
-
-    name: str = "local"
-    workers: int = 1
-    cpus_per_worker: int = 1
-    address: str | None = None
-
-
-@dataclass(frozen=True, kw_only=True)
-class RunSettings:
-    """What every learning rule's run needs, validated: the robot, the DoI method, the budget,
-    seed, device, threads, logger, evaluation and checkpoints, and ``algo``, the rule's group
-    as its schema's instance (:class:`~smile_marl.algos.rule_configs.CEMConfig`, a plugin's:
-    ``s.algo.cem.population``)."""
-
-    env_name: str
-    env_id: str
-    view: str
-    env_kwargs: dict[str, Any]
-    max_cycles: int
-    gamma: float
-    method: str
-    loss: str
-    doi_kwargs: dict[str, Any]
-    total_frames: int
-    seed: int
-    device: str
-    threads: int
-    logger: dict[str, Any]
-    eval_episodes: int
-    eval_every: int  # frames between periodic evaluations (0: only the final one)
-    checkpoint_every: int
-    resume: bool = False
-    overwrite: bool = False
-    progress: bool = True
-    collector: CollectorSettings = CollectorSettings()
-    algo: Any = None
-
-    @property
-    def on_policy(self) -> bool:
-        """These are :class:`OnPolicySettings` (the rule's schema is the on-policy one)."""
-        return False
-
-
-@dataclass(frozen=True, kw_only=True)
-class OnPolicySettings(RunSettings):
-    """A run of the on-policy loop (PPO, A2C, REINFORCE, a plugin's loss): the run's settings
-    and :class:`~smile_marl.algos.rule_configs.OnPolicyConfig`'s, flat, with the values derived
-    from them."""
-
-    num_envs: int
-    frames_per_batch: int
-    epochs: int
-    minibatch_size: int
-    lr: float
-    anneal_lr: bool
-    max_grad_norm: float
-    clip_epsilon: float
-    entropy_coeff: float
-    critic_coeff: float
-    lmbda: float
-    normalize_advantage: bool
-    normalize_observations: bool
-    scale_rewards: bool
-    predictor_lr: float
-    hidden: tuple[int, ...]
-    activation: str
-    share_params: bool
-    init_log_std: float
-    critic: str
-    # derived
-    steps_per_batch: int = field(default=0)
-    iterations: int = field(default=0)
-    minibatches: int = field(default=0)
-
-    @property
-    def on_policy(self) -> bool:
-        return True
-
-
-#: what :func:`derive` returns for the on-policy rules (the name the trainer's modules use)
-TrainSettings = OnPolicySettings
 
 
 def _plain(value: Any) -> Any:
@@ -339,7 +257,9 @@ def derive(cfg: Any) -> RunSettings:
         progress=top.progress,
         collector=_collector(collector, rule=rule, plugins=top.plugins),
         algo=algo,
+        metrics=(*rule.metrics, *method_cls.metrics),
         **(_on_policy(algo, top.total_frames) if on_policy else {}),
+        **({"build_loss": rule.build_loss} if on_policy else {}),
     )
     if on_policy and settings.collector.workers > 1:
         workers = settings.collector.workers

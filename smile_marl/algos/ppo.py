@@ -31,8 +31,7 @@ from torchrl.objectives import A2CLoss, ReinforceLoss, ValueEstimators
 from torchrl.objectives.multiagent import IPPOLoss, MAPPOLoss
 
 from smile_marl import coordination
-from smile_marl.algos.config import TrainSettings
-from smile_marl.algos.rules import get_rule
+from smile_marl.algos.settings import TrainSettings
 from smile_marl.coordination.nets import AgentMLP
 
 __all__ = ["PPOModules", "a2c_loss", "build_ppo", "ppo_loss", "reinforce_loss"]
@@ -185,10 +184,9 @@ def build_ppo(
             CentralValue(state_dim, n_agents, s), in_keys=["state"], out_keys=[(G, "state_value")]
         )
         loss_cls = MAPPOLoss
-    rule = get_rule(s.loss)
-    if rule.build_loss is None:
+    if s.build_loss is None:
         raise ValueError(f"config algo.loss: {s.loss!r} is not a loss of the on-policy loop")
-    loss = rule.build_loss(policy, critic, loss_cls, s)
+    loss = s.build_loss(policy, critic, loss_cls, s)
     loss.set_keys(
         reward=(G, "reward"),
         action=(G, "action"),

@@ -53,7 +53,6 @@ __all__ = [
     "Stateful",
     "TorchGenerator",
     "TorchRNG",
-    "own_metrics",
     "seed_run",
 ]
 
@@ -65,16 +64,6 @@ class Stateful(Protocol):
     def state_dict(self) -> Any: ...
 
     def load_state_dict(self, state: Any) -> None: ...
-
-
-def own_metrics(s: Any) -> tuple[str, ...]:
-    """The metrics of the run's rule and DoI method beyond the shared ones (their own
-    namespaces: ``<rule>/…``, ``doi/<method>/…``), the columns after ``METRICS``."""
-    from smile_marl import coordination
-    from smile_marl.algos.rules import get_rule
-
-    method = coordination.METHODS.get(s.method)
-    return (*get_rule(s.loss).metrics, *(method.metrics if method is not None else ()))
 
 
 def seed_run(s: Any) -> None:
@@ -209,7 +198,7 @@ class RunSkeleton:
             self.checkpoint()
             opened.begin_extension()
         self.logger = opened.open_logger(
-            s, resume_from=self.iteration if self.resumed else None, extra=own_metrics(s)
+            s, resume_from=self.iteration if self.resumed else None, extra=s.metrics
         )
 
     def _load(self, ck: dict[str, Any]) -> None:

@@ -55,6 +55,7 @@ def local_ray():
     ray.shutdown()
 
 
+@pytest.mark.integration
 @pytest.mark.slow
 def test_the_batch_is_the_local_layout_with_next_normalised_as_root(tiny_cfg, local_ray) -> None:
     from smile_marl.algos.build import base_env, build_modules
@@ -86,6 +87,7 @@ def test_the_batch_is_the_local_layout_with_next_normalised_as_root(tiny_cfg, lo
         remote.close()
 
 
+@pytest.mark.integration
 @pytest.mark.slow
 def test_a_ray_run_trains_repeats_itself_and_resumes(tiny_cfg, tmp_path, local_ray) -> None:
     over = ("env=hopper", "collector=ray", "algo.eval.episodes=1")

@@ -40,6 +40,7 @@ def test_cem_and_ddpg_groups_hold_their_own_keys_only(tiny_cfg, rule: str, own: 
         check_sections(plain)
 
 
+@pytest.mark.integration
 def test_an_on_policy_rule_needs_its_groups_settings(tiny_cfg, tmp_path) -> None:
     from smile_marl.algos import train
 
@@ -51,6 +52,7 @@ def test_an_on_policy_rule_needs_its_groups_settings(tiny_cfg, tmp_path) -> None
     assert not (tmp_path / "r").exists()
 
 
+@pytest.mark.integration
 def test_smile_train_refuses_a_key_at_its_0_1_place_naming_the_new_one(tmp_path) -> None:
     out = subprocess.run(
         [sys.executable, "-m", "smile_marl.algos.train", "doi=none", "+doi.critic=centralized",

@@ -15,6 +15,7 @@ pytestmark = pytest.mark.torchrl
 REPO = Path(__file__).resolve().parents[2]
 
 
+@pytest.mark.integration
 def test_the_wheel_holds_the_configs_and_trains_from_another_folder(tmp_path: Path) -> None:
     pytest.importorskip("setuptools", minversion="70.1")  # builds wheels on its own
     wheels = tmp_path / "wheels"

@@ -31,6 +31,7 @@ def _sweep(cwd: Path) -> Path:
     return sweep
 
 
+@pytest.mark.integration
 def test_parallel_jobs_of_one_seed_get_a_run_dir_each(tmp_path) -> None:
     pytest.importorskip("hydra_plugins.hydra_joblib_launcher")
     out = _train("-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2",
@@ -47,6 +48,7 @@ def test_parallel_jobs_of_one_seed_get_a_run_dir_each(tmp_path) -> None:
     assert not (tmp_path / "runs").exists()
 
 
+@pytest.mark.integration
 def test_submitit_jobs_train_in_their_sweep_subdirs_with_their_logs(tmp_path) -> None:
     pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
     out = _train("-m", "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=10",
@@ -59,6 +61,7 @@ def test_submitit_jobs_train_in_their_sweep_subdirs_with_their_logs(tmp_path) ->
     assert len(logs) == 2 and all("final evaluation return" in p.read_text() for p in logs)
 
 
+@pytest.mark.integration
 def test_a_multirun_into_one_run_dir_clobbers_nothing(tmp_path) -> None:
     out = _train("-m", "seed=0,1", f"run_dir={tmp_path / 'one'}", cwd=tmp_path)
     assert out.returncode != 0
@@ -67,6 +70,7 @@ def test_a_multirun_into_one_run_dir_clobbers_nothing(tmp_path) -> None:
     assert saved["seed"] == 0  # the first job's run, untouched
 
 
+@pytest.mark.integration
 @pytest.mark.slow
 def test_hydras_ray_launcher_runs_each_job_in_its_sweep_subdir(tmp_path) -> None:
     """hydra-ray-launcher 1.2.2 pins cloudpickle<3 (a downgrade of what torchrl and Ray

@@ -35,6 +35,7 @@ def test_bad_registrations_are_refused_and_change_nothing() -> None:
     assert rule_names() == before and get_rule("ppo").prepare is rules._on_policy
 
 
+@pytest.mark.integration
 def test_a_registered_rule_trains_through_smile_train_in_its_own_run_dir(
     tiny_cfg, tmp_path: Path
 ) -> None:
@@ -129,6 +130,7 @@ def test_minibatch_update_is_one_iterations_update(tiny_cfg) -> None:
     assert stats == again and all(torch.equal(a, b) for a, b in zip(after, after2))
 
 
+@pytest.mark.integration
 def test_an_on_policy_loss_of_ones_own_trains_in_the_on_policy_loop(tiny_cfg, tmp_path) -> None:
     """register_on_policy_loss: a TorchRL loss of the user's, with the whole on-policy loop."""
     from smile_marl.algos.rules import register_on_policy_loss

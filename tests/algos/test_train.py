@@ -26,6 +26,7 @@ def _rows(run_dir: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("doi", ["none", "full", "physical", "attention", "podt", "apodt"])
 def test_every_method_trains_and_writes_its_run_dir(doi: str, tiny_cfg, tmp_path) -> None:
     cfg = tiny_cfg(f"doi={doi}", "env=hopper")
@@ -59,11 +60,13 @@ def test_every_method_trains_and_writes_its_run_dir(doi: str, tiny_cfg, tmp_path
     assert ev["std"] >= 0 and min(ev["returns"]) <= ev["mean"] <= max(ev["returns"])
 
 
+@pytest.mark.integration
 def test_centralized_critic_mappo(tiny_cfg) -> None:
     summary = train.run(tiny_cfg("doi=none", "algo.model.critic=centralized"))
     assert summary["method"] == "none"
 
 
+@pytest.mark.integration
 def test_apodt_with_the_matched_gradient_scale_trains(tiny_cfg, tmp_path) -> None:
     summary = train.run(tiny_cfg("doi=apodt", "doi.kwargs.scale=matched"))
     assert summary["method"] == "apodt" and math.isfinite(summary["mean"])
@@ -71,6 +74,7 @@ def test_apodt_with_the_matched_gradient_scale_trains(tiny_cfg, tmp_path) -> Non
     assert all(float(r["doi/alignment_loss"]) >= 0 for r in rows)  # eq. 5 ran, two-pass
 
 
+@pytest.mark.integration
 def test_resume_after_a_kill_equals_an_unbroken_run(tiny_cfg, tmp_path, monkeypatch) -> None:
     unbroken = train.run(tiny_cfg("doi=apodt", "env=hopper", run_dir=tmp_path / "a"))
 
@@ -104,6 +108,7 @@ def test_resume_after_a_kill_equals_an_unbroken_run(tiny_cfg, tmp_path, monkeypa
         }
 
 
+@pytest.mark.integration
 def test_refuses_to_overwrite_and_to_resume_nothing(tiny_cfg, tmp_path) -> None:
     train.run(tiny_cfg("doi=none", "total_frames=512"))
     with pytest.raises(ValueError, match=r"already holds a run \(config.yaml, metrics.csv"):
@@ -125,6 +130,7 @@ def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
     )
 
 
+@pytest.mark.integration
 def test_cli_help_and_cfg_job_from_outside_the_repository(tmp_path) -> None:
     out = _cli("--help", cwd=tmp_path)
     assert out.returncode == 0 and "doi" in out.stdout and "env" in out.stdout
@@ -133,6 +139,7 @@ def test_cli_help_and_cfg_job_from_outside_the_repository(tmp_path) -> None:
     assert "method: podt" in out.stdout and "smile/Walker2dJoints-v0" in out.stdout
 
 
+@pytest.mark.integration
 def test_module_entry_point(tmp_path) -> None:
     out = subprocess.run(
         [sys.executable, "-m", "smile_marl.algos.train", "--cfg", "job"],
@@ -144,6 +151,7 @@ def test_module_entry_point(tmp_path) -> None:
     assert out.returncode == 0 and "total_frames" in out.stdout
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize(
     ("override", "match"),
     [
@@ -182,6 +190,7 @@ def test_bad_config_is_one_clear_error_before_any_work(override: str, match: str
     assert [p.name for p in tmp_path.iterdir()] == []
 
 
+@pytest.mark.integration
 def test_single_agent_ppo_baseline_in_the_robot_view(tiny_cfg) -> None:
     summary = train.run(tiny_cfg("env=hopper", "env.view=robot", "doi=none"))
     assert summary["method"] == "ppo" and summary["view"] == "robot"
@@ -194,6 +203,7 @@ def test_robot_view_refuses_coordination(tiny_cfg) -> None:
         derive(tiny_cfg("env.view=robot", "doi=apodt"))
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("algo", ["a2c", "reinforce"])
 def test_a2c_and_reinforce_baselines(tiny_cfg, algo: str) -> None:
     """The paper's AC and REINFORCE baselines: TorchRL's losses on the single-agent robot view."""
@@ -216,6 +226,7 @@ def test_a2c_and_reinforce_baselines(tiny_cfg, algo: str) -> None:
     assert math.isfinite(float(rows[-1]["losses/policy_loss"]))
 
 
+@pytest.mark.integration
 def test_unknown_loss_is_a_config_error(tiny_cfg, tmp_path) -> None:
     with pytest.raises(ValueError, match=r"config algo\.loss: expected one of \['ppo', 'a2c'"):
         train.run(tiny_cfg("algo.loss=sac"))
@@ -235,6 +246,7 @@ def _cem_cfg(tiny_cfg, run_dir, **kw):
     )
 
 
+@pytest.mark.integration
 def test_cem_baseline_and_exact_resume(tiny_cfg, tmp_path, monkeypatch) -> None:
     from smile_marl.algos import cem
 
@@ -276,6 +288,7 @@ def test_cem_baseline_and_exact_resume(tiny_cfg, tmp_path, monkeypatch) -> None:
         assert strip(cut) == strip(rows)
 
 
+@pytest.mark.integration
 def test_cem_config_errors(tiny_cfg, tmp_path) -> None:
     with pytest.raises(ValueError, match=r"config env\.view: expected robot with algo=cem"):
         train.run(tiny_cfg("algo=cem", "doi=none", run_dir=tmp_path / "joints"))
@@ -307,6 +320,7 @@ def _ddpg_cfg(tiny_cfg, run_dir, **kw):
     )
 
 
+@pytest.mark.integration
 def test_ddpg_baseline_and_resume(tiny_cfg, tmp_path, monkeypatch) -> None:
     from smile_marl.algos import ddpg
 
@@ -338,6 +352,7 @@ def test_ddpg_baseline_and_resume(tiny_cfg, tmp_path, monkeypatch) -> None:
     assert resumed["returns"] == pytest.approx(full["returns"], rel=1e-5)
 
 
+@pytest.mark.integration
 def test_ddpg_config_errors(tiny_cfg, tmp_path) -> None:
     with pytest.raises(ValueError, match=r"config algo\.ddpg\.batch_size: expected an int >= 1"):
         train.run(_ddpg_cfg(tiny_cfg, tmp_path / "r", **{"algo.ddpg.batch_size": 0}))
@@ -346,6 +361,7 @@ def test_ddpg_config_errors(tiny_cfg, tmp_path) -> None:
     assert not (tmp_path / "r").exists()
 
 
+@pytest.mark.integration
 def test_resume_refuses_other_settings(tiny_cfg, tmp_path) -> None:
     run_dir = tmp_path / "r"
     train.run(tiny_cfg(run_dir=run_dir))
@@ -355,6 +371,7 @@ def test_resume_refuses_other_settings(tiny_cfg, tmp_path) -> None:
         train.run(tiny_cfg("resume=true", "seed=1", run_dir=run_dir))
 
 
+@pytest.mark.integration
 def test_smile_train_on_your_own_robot(tiny_cfg, tmp_path) -> None:
     """``env=custom env.xml_file=PATH``: any MJCF with a free or planar root trains."""
     from tests.envs.test_custom import TRIPOD
@@ -370,6 +387,7 @@ def test_smile_train_on_your_own_robot(tiny_cfg, tmp_path) -> None:
     assert len(rows) == 3 and all(math.isfinite(float(r["losses/policy_loss"])) for r in rows)
 
 
+@pytest.mark.integration
 def test_smile_train_with_an_observation_depth(tiny_cfg, tmp_path) -> None:
     """``+env.kwargs.obs_k=1``: the coordination modules take the wider s_i from the layout."""
     summary = train.run(tiny_cfg("+env.kwargs.obs_k=1", "doi=apodt", run_dir=tmp_path / "run"))
@@ -378,6 +396,7 @@ def test_smile_train_with_an_observation_depth(tiny_cfg, tmp_path) -> None:
     assert all(math.isfinite(float(r["doi/alignment_loss"])) for r in rows)
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize(
     ("env", "partition", "doi", "width"),
     [("halfcheetah", "2x3", "apodt", 3),

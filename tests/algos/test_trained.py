@@ -10,6 +10,7 @@ from smile_marl.algos import train
 from smile_marl.algos.trained import load_trained
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize(
     "overrides",
     [("doi=apodt",), ("doi=attention",), ("doi=none", "env.view=robot"), ("doi=podt",)],

@@ -5,7 +5,10 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
 
+
+@pytest.mark.integration
 def test_envs_import_and_run_without_the_torch_stack() -> None:
     code = (
         "import sys, smile_marl, pettingzoo\n"

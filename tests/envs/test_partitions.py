@@ -9,9 +9,6 @@ fetches (only numpy is needed to run it).
 from __future__ import annotations
 
 import importlib.util
-import subprocess
-import sys
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -32,21 +29,12 @@ OBSK = "gymnasium_robotics/envs/multiagent_mujoco/obsk.py"
 
 
 @pytest.fixture(scope="module")
-def mamujoco_obsk(tmp_path_factory):
+def mamujoco_obsk():
+    """MaMuJoCo's obsk.py, from gymnasium_robotics (the test extra installs it; no download)."""
+    pytest.importorskip("gymnasium_robotics", reason="the test extra installs gymnasium-robotics")
     spec = importlib.util.find_spec("gymnasium_robotics")
-    if spec is not None and spec.origin is not None:
-        path = Path(spec.origin).parents[1] / OBSK
-    else:
-        where = tmp_path_factory.mktemp("gymnasium_robotics")
-        pip = subprocess.run(
-            [sys.executable, "-m", "pip", "download", "-q", "--no-deps", "-d", str(where),
-             "gymnasium_robotics==1.4.2"], capture_output=True, text=True, timeout=300,
-        )  # fmt: skip
-        assert pip.returncode == 0, f"pip could not fetch gymnasium_robotics: {pip.stderr[-2000:]}"
-        (wheel,) = where.glob("*.whl")
-        with zipfile.ZipFile(wheel) as z:
-            path = where / "obsk.py"
-            path.write_bytes(z.read(OBSK))
+    assert spec is not None and spec.origin is not None
+    path = Path(spec.origin).parents[1] / OBSK
     loader = importlib.util.spec_from_file_location("mamujoco_obsk", path)
     module = importlib.util.module_from_spec(loader)
     loader.loader.exec_module(module)

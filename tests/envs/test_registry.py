@@ -77,6 +77,7 @@ def test_many_segment_swimmer_rejects_bad_n_segments(bad) -> None:
         smile_marl.make("smile/ManySegmentSwimmerJoints-v0", n_segments=bad)
 
 
+@pytest.mark.integration
 def test_the_shipped_robots_leave_no_mujoco_log_and_print_no_deprecation(tmp_path) -> None:
     import subprocess
     import sys
@@ -95,6 +96,7 @@ def test_the_shipped_robots_leave_no_mujoco_log_and_print_no_deprecation(tmp_pat
     assert list(tmp_path.iterdir()) == []  # no MUJOCO_LOG.TXT in the cwd
 
 
+@pytest.mark.integration
 def test_spec_tables_runs_as_a_module() -> None:
     import subprocess
     import sys

@@ -128,6 +128,7 @@ def test_a_method_on_some_robots_only(tmp_path: Path) -> None:
         G.load_grid(gfile)
 
 
+@pytest.mark.integration
 def test_states_skip_done_and_resume_partial(tmp_path: Path) -> None:
     gfile, mfile = _files(tmp_path)
     runs = G.plan(G.load_grid(gfile), G.load_methods(mfile))
@@ -158,6 +159,7 @@ def test_states_skip_done_and_resume_partial(tmp_path: Path) -> None:
     assert "resume=true" in partial.command(resume=True)
 
 
+@pytest.mark.integration
 def test_a_run_with_other_settings_is_left_alone(tmp_path: Path, capsys) -> None:
     """A run dir whose saved settings differ from what its method asks for now (a methods file
     edited since) is neither done nor resumed; a setting smile-train added since is no change."""
@@ -216,6 +218,7 @@ def test_a_run_with_other_settings_is_left_alone(tmp_path: Path, capsys) -> None
     assert rows[1].startswith("hopper,ppo,0,512,")
 
 
+@pytest.mark.integration
 def test_published_runs_count_as_done(tmp_path: Path) -> None:
     """A run published in the grid's results folder (and absent from its root) is not rerun,
     unless it was published with a smaller budget; a run dir of the same name takes precedence."""
@@ -236,6 +239,7 @@ def test_published_runs_count_as_done(tmp_path: Path) -> None:
     assert runs[0].state() == "partial"  # a run dir in progress is resumed, not skipped
 
 
+@pytest.mark.integration
 def test_run_kill_and_resume_in_parallel(tmp_path: Path) -> None:
     """A grid killed mid-run resumes its partial runs, skips finished ones, and completes."""
     gfile, mfile = _files(tmp_path, frames=1024)
@@ -259,6 +263,7 @@ def test_run_kill_and_resume_in_parallel(tmp_path: Path) -> None:
     assert "3 done, 0 to run" in said[0]
 
 
+@pytest.mark.integration
 def test_stop_lets_the_running_run_finish_and_starts_no_more(tmp_path: Path) -> None:
     gfile, mfile = _files(tmp_path)
     root = tmp_path / "runs"
@@ -280,6 +285,7 @@ def test_stop_lets_the_running_run_finish_and_starts_no_more(tmp_path: Path) -> 
     assert all(rd.holder(d) is None for d in root.iterdir() if d.is_dir())  # no lock held
 
 
+@pytest.mark.integration
 def test_stop_now_and_sigterm_stop_the_running_runs_for_a_resume(tmp_path: Path) -> None:
     gfile, mfile = _files(tmp_path, frames=4096)
     root = tmp_path / "runs"
@@ -299,6 +305,7 @@ def test_stop_now_and_sigterm_stop_the_running_runs_for_a_resume(tmp_path: Path)
     assert subprocess.run(["pgrep", "-s", str(proc.pid)], capture_output=True).stdout == b""
 
 
+@pytest.mark.integration
 def test_stale_runner_files_are_ignored(tmp_path: Path) -> None:
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
@@ -308,6 +315,7 @@ def test_stale_runner_files_are_ignored(tmp_path: Path) -> None:
     assert not list(tmp_path.glob(".stop.*"))
 
 
+@pytest.mark.integration
 def test_failed_run_is_reported(tmp_path: Path) -> None:
     mfile = tmp_path / "m.yaml"
     mfile.write_text("broken:\n  overrides: [algo.minibatch_size=100000]\n")
@@ -325,6 +333,7 @@ _HOLD = "import sys, time; from smile_marl import runs as rd; rd.lock(sys.argv[1
 print('held', flush=True); time.sleep(60)"
 
 
+@pytest.mark.integration
 def test_a_run_held_by_a_live_process_is_skipped(tmp_path: Path) -> None:
     gfile, mfile = _files(tmp_path)
     runs = G.plan(G.load_grid(gfile), G.load_methods(mfile))
@@ -346,6 +355,7 @@ def test_a_run_held_by_a_live_process_is_skipped(tmp_path: Path) -> None:
     assert not runs[0].running_elsewhere()  # the lock died with its holder: nothing stale
 
 
+@pytest.mark.integration
 def test_a_grid_killed_by_sigkill_leaves_no_trainer_and_its_rerun_resumes(tmp_path: Path) -> None:
     gfile, mfile = _files(tmp_path, frames=2048, methods=("ippo",))
     root = tmp_path / "runs"
@@ -365,6 +375,7 @@ def test_a_grid_killed_by_sigkill_leaves_no_trainer_and_its_rerun_resumes(tmp_pa
         assert its == list(range(1, 2048 // 128 + 1)), r.name  # every iteration once
 
 
+@pytest.mark.integration
 def test_two_grids_on_one_root_never_run_one_run_twice(tmp_path: Path) -> None:
     gfile, mfile = _files(tmp_path, frames=768)
     with _grid_cli(gfile, mfile) as a, _grid_cli(gfile, mfile) as b:
@@ -386,6 +397,7 @@ def _status(gfile: Path, mfile: Path) -> subprocess.CompletedProcess:
     )
 
 
+@pytest.mark.integration
 def test_a_run_dir_without_checkpoint_is_left_alone_and_reported(tmp_path: Path) -> None:
     gfile, mfile = _files(tmp_path, methods=("ippo",))
     runs = G.plan(G.load_grid(gfile), G.load_methods(mfile))
@@ -405,6 +417,7 @@ def test_a_run_dir_without_checkpoint_is_left_alone_and_reported(tmp_path: Path)
     assert runs[0].state() == "unreadable"
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize(
     ("text", "needle"),
     [
@@ -531,6 +544,7 @@ def test_a_grid_reads_its_named_results_table(tmp_path: Path) -> None:
         G.load_grid(gfile)
 
 
+@pytest.mark.integration
 def test_a_crafted_checkpoint_in_the_grid_root_fails_its_run_and_runs_nothing(
     tmp_path: Path,
 ) -> None:

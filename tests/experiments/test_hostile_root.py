@@ -58,6 +58,7 @@ def _stop_now(root: Path) -> subprocess.CompletedProcess:
     )  # fmt: skip
 
 
+@pytest.mark.integration
 def test_stop_now_signals_no_process_that_a_runner_file_merely_names(tmp_path, sleeper) -> None:
     root = tmp_path / "root"
     root.mkdir()
@@ -81,6 +82,7 @@ def test_stop_now_signals_no_process_that_a_runner_file_merely_names(tmp_path, s
     assert sleeper.poll() is None
 
 
+@pytest.mark.integration
 def test_fifos_and_symlinks_in_a_root_neither_hang_nor_redirect_stop(tmp_path, victim) -> None:
     root = tmp_path / "root"
     root.mkdir()

@@ -70,6 +70,7 @@ def _kill_the_worker_of(run: G.RunSpec, killed: dict, *, after_rows: int = 3) ->
         time.sleep(0.05)
 
 
+@pytest.mark.integration
 def test_a_grid_on_ray_with_a_killed_worker_equals_the_local_grid(tmp_path, local_ray) -> None:
     local = _grid(tmp_path, "local")
     assert set(G.run_grid(local, jobs=2, threads=1, log=lambda s: None).values()) == {"done"}
@@ -93,6 +94,7 @@ def test_a_grid_on_ray_with_a_killed_worker_equals_the_local_grid(tmp_path, loca
     assert run_grid_ray(runs, log=said.append) == {r.name: "done" for r in runs}
 
 
+@pytest.mark.integration
 def test_cli_refuses_launcher_options_that_do_not_go_together(tmp_path) -> None:
     grid_file = tmp_path / "g.yml"
     grid_file.write_text(f"root: {tmp_path / 'r'}\nframes: 512\nenvs: [hopper]\n"
@@ -110,6 +112,7 @@ def test_cli_refuses_launcher_options_that_do_not_go_together(tmp_path) -> None:
         run_grid_ray([], cpus_per_run=0)
 
 
+@pytest.mark.integration
 def test_smile_grid_stop_reaches_a_ray_grid_and_its_rerun_resumes(tmp_path, local_ray) -> None:
     runs = _grid(tmp_path, "ray", frames=16384)  # long enough for the stop to come first
     root = runs[0].run_dir.parent

@@ -70,6 +70,7 @@ def test_stop_reaches_a_live_runner_of_another_host_and_not_a_dead_one(tmp_path:
     assert R.live_runners(tmp_path) == []
 
 
+@pytest.mark.integration
 def test_a_runner_file_from_before_hosts_were_named_proves_nothing(tmp_path: Path) -> None:
     sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
     try:
@@ -83,6 +84,7 @@ def test_a_runner_file_from_before_hosts_were_named_proves_nothing(tmp_path: Pat
         sleeper.wait()
 
 
+@pytest.mark.integration
 @pytest.mark.torchrl
 def test_a_stop_now_written_by_another_host_stops_the_grid_for_a_resume(tmp_path: Path) -> None:
     from tests.experiments.test_grid import _files, _grid_cli, _wait_for
@@ -101,6 +103,7 @@ def test_a_stop_now_written_by_another_host_stops_the_grid_for_a_resume(tmp_path
     assert not list(root.glob(".runner.*")) and not list(root.glob(".stop.*"))
 
 
+@pytest.mark.integration
 @pytest.mark.torchrl
 def test_a_run_leased_by_another_host_is_skipped_shown_and_taken_over_once_expired(
     tmp_path: Path,

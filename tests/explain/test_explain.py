@@ -35,6 +35,7 @@ def _not_blank(path: Path) -> None:
     assert img.std() > 5.0, f"{path.name} looks blank"
 
 
+@pytest.mark.integration
 @pytest.mark.render
 def test_files_pictures_and_summary(trained, tmp_path: Path) -> None:
     run_dir = trained("halfcheetah", "apodt")
@@ -75,6 +76,7 @@ def test_mp4_where_an_encoder_is_installed(tmp_path: Path) -> None:
     assert Image.open(tmp_path / "episode.gif").n_frames == 6
 
 
+@pytest.mark.integration
 def test_overlay_marks_the_projected_joints(trained) -> None:
     """The drawn joint markers land where the schematic draws the joints."""
     run = load_trained(trained("halfcheetah", "apodt"))
@@ -98,6 +100,7 @@ def _data_at(model, tr, t):
     return data
 
 
+@pytest.mark.integration
 @pytest.mark.render
 def test_gl_projection_hits_the_robot(trained) -> None:
     """Projected joint anchors fall on robot pixels: differ from an image without the robot."""
@@ -120,6 +123,7 @@ def test_gl_projection_hits_the_robot(trained) -> None:
     assert sum(hits) >= len(hits) - 1  # a joint may be hidden behind a link
 
 
+@pytest.mark.integration
 def test_posture_labels_agree_with_contacts(trained) -> None:
     run = load_trained(trained("halfcheetah", "apodt"))
     tr = record(run, episodes=2, seed=0)
@@ -132,6 +136,7 @@ def test_posture_labels_agree_with_contacts(trained) -> None:
     assert len(labels) == len(tr) == tr.doi.shape[0]
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("env_name", ENVS)
 def test_every_robot(trained, tmp_path: Path, env_name: str) -> None:
     out = tmp_path / "out"
@@ -147,6 +152,7 @@ def test_every_robot(trained, tmp_path: Path, env_name: str) -> None:
     )
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("doi", ["none", "full", "physical", "attention", "podt"])
 def test_every_doi_method(trained, tmp_path: Path, doi: str) -> None:
     summary = explain(
@@ -165,6 +171,7 @@ def test_every_doi_method(trained, tmp_path: Path, doi: str) -> None:
         assert links["bidirectional"] > 0 and links["one_way"] == 0  # symmetric graphs
 
 
+@pytest.mark.integration
 def test_single_agent_run_has_no_graph(trained, tmp_path: Path) -> None:
     summary = explain(
         trained("halfcheetah", "none", "env.view=robot"),
@@ -178,6 +185,7 @@ def test_single_agent_run_has_no_graph(trained, tmp_path: Path) -> None:
     assert len(summary["agents"]) == 6
 
 
+@pytest.mark.integration
 def test_fallback_when_gl_fails(trained, tmp_path: Path, monkeypatch) -> None:
     def broken(*args, **kwargs):
         raise RuntimeError("no EGL display")
@@ -194,6 +202,7 @@ def test_fallback_when_gl_fails(trained, tmp_path: Path, monkeypatch) -> None:
     assert not (tmp_path / "o2").exists()
 
 
+@pytest.mark.integration
 def test_no_checkpoint(tmp_path: Path, trained) -> None:
     run_dir = tmp_path / "copy"
     shutil.copytree(trained(), run_dir)
@@ -205,6 +214,7 @@ def test_no_checkpoint(tmp_path: Path, trained) -> None:
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.integration
 def test_checkpoint_of_another_robot(trained, tmp_path: Path) -> None:
     run_dir = tmp_path / "mixed"
     shutil.copytree(trained("halfcheetah", "apodt"), run_dir)
@@ -221,6 +231,7 @@ def test_checkpoint_of_another_robot(trained, tmp_path: Path) -> None:
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.integration
 def test_unwritable_output(trained, tmp_path: Path, monkeypatch) -> None:
     blocker = tmp_path / "a_file"
     blocker.write_text("x")
@@ -238,6 +249,7 @@ def test_unwritable_output(trained, tmp_path: Path, monkeypatch) -> None:
     assert not (tmp_path / "new").exists()
 
 
+@pytest.mark.integration
 def test_failure_leaves_nothing_and_keeps_earlier_output(trained, tmp_path, monkeypatch) -> None:
     out = tmp_path / "o"
     explain(trained(), out=out, renderer="schematic", max_steps=10, **FAST)
@@ -256,6 +268,7 @@ def test_failure_leaves_nothing_and_keeps_earlier_output(trained, tmp_path, monk
     assert not [p for p in out.iterdir() if p.name.startswith(".smile-explain")]
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
@@ -273,6 +286,7 @@ def test_bad_arguments(trained, tmp_path: Path, kwargs: dict, match: str) -> Non
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.integration
 def test_console_script_from_another_folder(trained, tmp_path: Path) -> None:
     exe = Path(sys.executable).with_name("smile-explain")
     if not exe.exists():
@@ -312,6 +326,7 @@ def test_console_script_from_another_folder(trained, tmp_path: Path) -> None:
     assert res.returncode == 2 and "smile-explain: run dir" in res.stderr
 
 
+@pytest.mark.integration
 def test_a_cem_run_is_refused_plainly(tiny_cfg_cem, tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="trained with algo=cem, which keeps its own networks"):
         explain(tiny_cfg_cem, out=tmp_path / "o", **FAST)

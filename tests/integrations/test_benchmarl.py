@@ -98,6 +98,7 @@ def _venv_ready() -> bool:
     return probe.returncode == 0 and probe.stdout.strip() == BENCHMARL.split("==")[1]
 
 
+@pytest.mark.integration
 @pytest.mark.slow
 def test_benchmarl_in_its_own_venv() -> None:
     """Build (or reuse) ``.venv-benchmarl`` with BenchMARL's pins and run the tests above in it."""

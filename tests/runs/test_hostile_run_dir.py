@@ -53,6 +53,7 @@ def _copy(src: Path, dst: Path) -> Path:
 
 
 # -- writes that would follow a symlink ---------------------------------------------------------
+@pytest.mark.integration
 def test_symlinks_planted_where_a_run_writes_redirect_nothing(tiny_cfg, tmp_path, victim) -> None:
     sha = digest(victim)
     run_dir = tmp_path / "run"
@@ -76,6 +77,7 @@ def test_symlinks_planted_where_a_run_writes_redirect_nothing(tiny_cfg, tmp_path
     assert [p.name for p in run_dir.glob("*.tmp")] == ["evals.jsonl.tmp"]
 
 
+@pytest.mark.integration
 def test_a_resume_never_appends_through_a_planted_symlink(
     finished, tiny_cfg, tmp_path, victim
 ) -> None:
@@ -92,6 +94,7 @@ def test_a_resume_never_appends_through_a_planted_symlink(
     assert digest(victim) == sha and (run_dir / "metrics.csv").read_bytes() == before
 
 
+@pytest.mark.integration
 def test_a_symlinked_lock_or_replaced_folder_is_refused(tiny_cfg, tmp_path, victim) -> None:
     sha = digest(victim)
     run_dir = tmp_path / "run"
@@ -116,6 +119,7 @@ def test_a_symlinked_lock_or_replaced_folder_is_refused(tiny_cfg, tmp_path, vict
     assert sorted(os.listdir(victim.parent)) == ["authorized_keys"]
 
 
+@pytest.mark.integration
 def test_fifos_where_a_run_reads_neither_hang_nor_block(tiny_cfg, tmp_path) -> None:
     run_dir = tmp_path / "run"
     run_dir.mkdir()
@@ -149,6 +153,7 @@ def _until_rows(proc: subprocess.Popen, run_dir: Path, n: int) -> None:
         time.sleep(0.05)
 
 
+@pytest.mark.integration
 def test_a_deleted_lock_file_does_not_evict_a_live_writer(tmp_path: Path) -> None:
     run_dir = tmp_path / "run"
     proc = _start(run_dir, "total_frames=12288")
@@ -166,6 +171,7 @@ def test_a_deleted_lock_file_does_not_evict_a_live_writer(tmp_path: Path) -> Non
     assert json.loads((run_dir / "eval.json").read_text())["frames"] == 12288
 
 
+@pytest.mark.integration
 def test_a_paused_writer_taken_over_writes_nothing_when_it_resumes(tmp_path: Path) -> None:
     from tests.runs.helpers import plant_foreign_lease
 
@@ -210,6 +216,7 @@ def test_a_lease_host_name_cannot_inject_lines_or_escapes(tmp_path: Path) -> Non
 FINAL = ("eval.json", "learning_curve.png", "config.yaml")
 
 
+@pytest.mark.integration
 def test_a_failed_extension_leaves_the_finished_run_as_it_was(
     finished, tiny_cfg, tmp_path, monkeypatch
 ) -> None:
@@ -238,6 +245,7 @@ def _finals(run_dir: Path) -> list[dict]:
     return [e for e in map(json.loads, lines) if e["final"]]
 
 
+@pytest.mark.integration
 def test_a_kill_before_eval_json_finishes_once_on_resume(tiny_cfg, tmp_path, monkeypatch) -> None:
     from smile_marl.runs import results as episodes
 
@@ -257,6 +265,7 @@ def test_a_kill_before_eval_json_finishes_once_on_resume(tiny_cfg, tmp_path, mon
     assert (run_dir / "learning_curve.png").is_file()
 
 
+@pytest.mark.integration
 def test_a_finished_run_without_its_curve_is_redrawn_by_a_resume(
     finished, tiny_cfg, tmp_path
 ) -> None:
@@ -293,6 +302,7 @@ ODD = {
 }
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("case", list(ODD))
 def test_an_odd_checkpoint_is_one_error_and_nothing_is_written(
     case, finished, tiny_cfg, tmp_path

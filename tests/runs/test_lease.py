@@ -90,6 +90,7 @@ def test_an_expired_lease_of_another_host_is_taken_over_and_kept_aside(
         held.release()
 
 
+@pytest.mark.integration
 def test_a_lease_of_this_host_whose_process_is_gone_is_taken_over_at_once(tmp_path: Path) -> None:
     child = subprocess.run(
         [sys.executable, "-c",
@@ -121,6 +122,7 @@ def test_a_writer_whose_lease_was_taken_over_writes_nothing_more(tmp_path: Path)
     assert L.read_lease(tmp_path).token == "newowner"  # the release left the new owner's lease
 
 
+@pytest.mark.integration
 def test_a_lease_handed_down_is_taken_up_by_the_child(tmp_path: Path) -> None:
     claim = rd.try_lock(tmp_path, role="smile-grid")
     assert claim is not None
@@ -153,6 +155,7 @@ def test_a_bad_lease_timeout_is_one_clear_error(monkeypatch) -> None:
     assert L.lease_timeout() == 30.0
 
 
+@pytest.mark.integration
 @pytest.mark.torchrl
 def test_a_trainer_taken_over_mid_run_stops_before_its_next_write(tmp_path: Path) -> None:
     """smile-train whose lease another host took (it was paused past the timeout) exits with

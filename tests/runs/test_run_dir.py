@@ -68,6 +68,7 @@ def _copy(src: Path, dst: Path) -> Path:
 
 
 # -- 1. safe loading ---------------------------------------------------------------------------
+@pytest.mark.integration
 def test_a_crafted_checkpoint_never_runs_on_resume(finished: Path, tmp_path: Path) -> None:
     run_dir, marker = _copy(finished, tmp_path / "run"), tmp_path / "pwned"
     (run_dir / "eval.json").unlink()  # a partial run, as the grid would resume it
@@ -79,6 +80,7 @@ def test_a_crafted_checkpoint_never_runs_on_resume(finished: Path, tmp_path: Pat
     assert snapshot(run_dir) == before  # refused before anything changed
 
 
+@pytest.mark.integration
 def test_a_crafted_checkpoint_never_runs_in_smile_explain(finished: Path, tmp_path: Path) -> None:
     from smile_marl.algos.trained import load_trained
 
@@ -98,6 +100,7 @@ def test_a_crafted_checkpoint_never_runs_in_smile_explain(finished: Path, tmp_pa
     assert not marker.exists() and not (tmp_path / "x").exists()
 
 
+@pytest.mark.integration
 def test_run_dir_configs_are_plain_yaml(finished: Path, tmp_path: Path) -> None:
     from smile_marl.algos.trained import load_trained
 
@@ -117,6 +120,7 @@ def test_run_dir_configs_are_plain_yaml(finished: Path, tmp_path: Path) -> None:
 
 
 # -- 2. nothing is overwritten -----------------------------------------------------------------
+@pytest.mark.integration
 def test_a_fresh_run_into_a_used_run_dir_is_refused_or_moves_it_aside(
     finished: Path, tmp_path: Path
 ) -> None:
@@ -140,6 +144,7 @@ def test_a_fresh_run_into_a_used_run_dir_is_refused_or_moves_it_aside(
 
 
 # -- 3. one writer -----------------------------------------------------------------------------
+@pytest.mark.integration
 def test_two_processes_on_one_run_dir(tmp_path: Path) -> None:
     """A second trainer on a live run dir exits with the holder's pid; after a SIGKILL of the
     first no stale lock remains and a resume completes with one row per iteration."""
@@ -172,6 +177,7 @@ def test_two_processes_on_one_run_dir(tmp_path: Path) -> None:
 
 
 # -- 4. a resume is the same run ---------------------------------------------------------------
+@pytest.mark.integration
 def test_resume_refuses_changed_settings_and_non_booleans(finished: Path, tmp_path: Path) -> None:
     run_dir = _copy(finished, tmp_path / "run")
     (run_dir / "eval.json").unlink()
@@ -190,6 +196,7 @@ def test_resume_refuses_changed_settings_and_non_booleans(finished: Path, tmp_pa
     assert snapshot(run_dir) == before
 
 
+@pytest.mark.integration
 def test_resume_may_extend_total_frames_and_change_neutral_keys(
     finished: Path, tmp_path: Path
 ) -> None:
@@ -215,6 +222,7 @@ def test_resume_may_extend_total_frames_and_change_neutral_keys(
     assert prov[1]["commit"] == rd.source_commit()  # this checkout's commit (None outside git)
 
 
+@pytest.mark.integration
 def test_a_swapped_checkpoint_is_refused(finished: Path, tmp_path: Path) -> None:
     """config.yaml and checkpoint.pt must describe the same run."""
     from smile_marl.runs.checkpoint import save_checkpoint
@@ -257,6 +265,7 @@ _KILLER = textwrap.dedent(
 )
 
 
+@pytest.mark.integration
 def test_sigkill_during_a_checkpoint_write_then_resume(tmp_path: Path) -> None:
     args = [*TINY, "env=hopper", "algo.eval.every=1024", "total_frames=2560"]
     killed = subprocess.run(
@@ -282,6 +291,7 @@ def test_sigkill_during_a_checkpoint_write_then_resume(tmp_path: Path) -> None:
 
 
 # -- 5. user errors are one line ---------------------------------------------------------------
+@pytest.mark.integration
 @pytest.mark.parametrize(
     ("args", "needles"),
     [
@@ -298,11 +308,13 @@ def test_config_errors_are_one_line_exit_2(args, needles, tmp_path: Path) -> Non
     assert not (tmp_path / "r").exists()
 
 
+@pytest.mark.integration
 def test_smile_debug_shows_the_traceback(tmp_path: Path) -> None:
     out = _train("seed=-1", f"run_dir={tmp_path / 'r'}", cwd=tmp_path, env={"SMILE_DEBUG": "1"})
     assert out.returncode != 0 and "Traceback" in out.stderr and "config seed" in out.stderr
 
 
+@pytest.mark.integration
 def test_run_dir_that_cannot_be_made(tmp_path: Path) -> None:
     (tmp_path / "file").write_text("x")
     out = _train(f"run_dir={tmp_path / 'file' / 'run'}", cwd=tmp_path)
@@ -325,6 +337,7 @@ def test_a_logger_whose_package_is_missing(tiny_cfg, monkeypatch) -> None:
 
 
 # -- algo.eval.every ---------------------------------------------------------------------------
+@pytest.mark.integration
 def test_periodic_evaluation_logs_and_changes_no_training_number(tiny_cfg, tmp_path) -> None:
     plain = train.run(tiny_cfg("env=hopper", run_dir=tmp_path / "plain"))
     every = train.run(tiny_cfg("env=hopper", "algo.eval.every=1000", run_dir=tmp_path / "every"))
@@ -343,6 +356,7 @@ def test_periodic_evaluation_logs_and_changes_no_training_number(tiny_cfg, tmp_p
     assert final["final"] and final["returns"] == plain["returns"]
 
 
+@pytest.mark.integration
 def test_a_run_killed_before_its_config_was_written_resumes(finished: Path, tmp_path) -> None:
     """The first checkpoint comes before config.yaml and metrics.csv: a run dir holding only a
     checkpoint resumes from it (its config comes from the checkpoint)."""

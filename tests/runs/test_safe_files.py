@@ -88,6 +88,7 @@ def test_printable_escapes_newlines_and_terminal_escapes() -> None:
     assert sf.printable("x" * 300, limit=10) == "x" * 10 + "…"
 
 
+@pytest.mark.integration
 def test_a_process_is_proven_by_its_start_time_not_its_pid() -> None:
     sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
     try:
@@ -108,6 +109,7 @@ def test_a_process_is_proven_by_its_start_time_not_its_pid() -> None:
     assert me.proven_gone()
 
 
+@pytest.mark.integration
 def test_children_never_import_a_smile_marl_folder_of_the_cwd(tmp_path: Path) -> None:
     planted = tmp_path / "smile_marl"
     planted.mkdir()

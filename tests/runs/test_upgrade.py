@@ -75,6 +75,7 @@ def _cut_run(tiny_cfg, run_dir: Path, monkeypatch) -> None:
     monkeypatch.setattr(skeleton.RunSkeleton, "checkpoint", real)
 
 
+@pytest.mark.integration
 def test_a_0_1_run_dir_is_refused_then_upgraded_and_resumes_to_the_same_run(
     tiny_cfg, tmp_path, monkeypatch, capsys
 ) -> None:

@@ -305,6 +305,7 @@ def test_the_report_rewrites_the_top_level_readmes_summary_alone(tmp_path) -> No
     assert not (fresh / "results.csv").exists() and not (fresh / "README.md").exists()
 
 
+@pytest.mark.integration
 def test_the_report_needs_no_torch(tmp_path) -> None:
     """``pip install ".[study]"`` regenerates the report: torch, torchrl, tensordict and hydra
     blocked, the report of a synthetic study is the one written with them importable."""

@@ -35,6 +35,7 @@ def test_a_posture_dependent_graph_has_excess_mi_and_an_independent_one_none() -
     assert abs(ind["excess_mi"]) < 0.05 and ind["p_value"] > 0.05
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("env", ["halfcheetah", "hopper"])
 def test_graph_diagnostics_replay_the_trainers_own_evaluation(env: str, tmp_path) -> None:
     """H4's rollout is the final evaluation itself: the same returns to the last bit, one

@@ -41,6 +41,7 @@ def _out(tmp_path: Path, commit: str | None) -> Path:
     return out
 
 
+@pytest.mark.integration
 def test_export_and_derive(runs: Path, tmp_path: Path) -> None:
     commit = rd.source_commit()
     if commit is None or commit.endswith("+dirty"):
@@ -79,6 +80,7 @@ def test_export_and_derive(runs: Path, tmp_path: Path) -> None:
         E.export_run(runs / "hopper__ppo__3", out, commit=commit, frames=1536)
 
 
+@pytest.mark.integration
 def test_export_refuses_another_commit_and_short_runs(runs: Path, tmp_path: Path) -> None:
     out = _out(tmp_path, None)
     with pytest.raises(ValueError, match="not the registered"):

@@ -11,6 +11,7 @@ import smile_marl  # noqa: E402
 from smile_marl.torchrl import worker_env_makers  # noqa: E402
 
 
+@pytest.mark.integration
 @pytest.mark.slow
 def test_ray_collector_over_env_instances_and_worker_makers() -> None:
     from torchrl.collectors.distributed import RayCollector
@@ -49,6 +50,7 @@ coordination.register("fails_on_workers", FailsOnWorkers)
 """
 
 
+@pytest.mark.integration
 def test_a_worker_that_fails_ends_the_run_at_once_with_its_error(tmp_path) -> None:
     """A worker whose policy raises (here: a DoI method of a plugin, on the workers only) ends
     smile-train in one line with the worker's error, instead of a collection waiting for good."""
