@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The 1M-frame learning comparison on HalfCheetah (issue: smile-train, item 7): A-PODT, IPPO and
+# The 1M-frame learning comparison on HalfCheetah: A-PODT, IPPO and
 # single-agent PPO on the same dynamics (the robot view), seeds 0-2, one run at a time.
 # Resumable: a finished run (eval.json) is skipped, a killed run is continued with resume=true.
 # Then: python benchmarks/learning_report.py

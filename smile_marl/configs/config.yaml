@@ -11,7 +11,7 @@ defaults:
   - override hydra/hydra_logging: disabled
   - _self_
 
-total_frames: 300000      # environment steps (robots x steps): ~2 min on a 2-core CPU
+total_frames: 300000      # environment steps (robots x steps); its time on 2 cores: docs/benchmarks.md
 seed: 0
 device: auto              # auto | cpu | cuda: where updates run; collection stays on CPU
 threads: auto             # torch and simulation threads: auto = all cores; 1 per run in parallel grids

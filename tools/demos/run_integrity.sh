@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Run-dir integrity, case by case, as a user meets it (issue #17's closing evidence):
+# Run-dir integrity, case by case, as a user meets it:
 #   tools/demos/run_integrity.sh [VENV]      (VENV: a venv with .[train] installed; default .venv)
 # Every case prints the command and what it printed, with its exit status. Tiny runs, ~3 min.
 set -u

@@ -1,7 +1,7 @@
 # The once-per-robot tuning of the classic baselines (A2C, REINFORCE, CEM): each one's learning
 # rate (A2C, REINFORCE: a third of and three times the default) or population (CEM: 64 against
 # 16) on every robot, 2 seeds, at the grid's 1M frames; extended one step past each edge that
-# won (A2C lr 6e-3, REINFORCE lr 1e-2, CEM 128 candidates), and in session 7 once more on the
+# won (A2C lr 6e-3, REINFORCE lr 1e-2, CEM 128 candidates), and then once more on the
 # robots whose winner was still an edge (method_envs). The defaults' runs are the grid's own
 # seeds 0-1 (copied into this root). Read in docs/tuning/baselines/README.md; what each robot
 # adopts goes to configs/grid/methods.yml (per_env).

@@ -8,6 +8,6 @@ methods: [ppo, apodt, ippo, mappo, podt, cem, a2c, reinforce, attention, ddpg]  
 seeds: [0, 1, 2]
 extra_seeds:              # env -> method -> more seeds
   halfcheetah: {apodt: [3, 4], ppo: [3, 4], ippo: [3, 4]}
-method_frames:            # DDPG: one update per frame costs ~50x PPO's compute per frame on a
-  ddpg: 300000            # 2-core CPU (~170 frames/s); this budget, stated in the results
+method_frames:            # DDPG: one update per frame, many times PPO's compute per frame
+  ddpg: 300000            # (docs/benchmarks.md); this budget, stated in the results
 results: docs/results     # smile-grid report's output: runs published there count as done

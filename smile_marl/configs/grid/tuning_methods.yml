@@ -1,4 +1,4 @@
-# The tuning run of session 3 was made with A-PODT's defaults of then: the sparse support
+# The first tuning run was made with A-PODT's first defaults: the sparse support
 # (support=podt), tau = 0.5 and the decentralised critic, pinned here so that the file still
 # describes those runs.
 # Variants of smile-train's defaults for the tuning run (configs/grid/tuning.yml).
