@@ -360,8 +360,9 @@ class JointsTorchRLEnv(EnvBase):
 
     def _step_proc_data(self, next_tensordict: TensorDictBase) -> TensorDictBase:
         # EnvBase's version reshapes rewards and fills in missing done keys by walking the specs
-        # (docs/benchmarks.md: its cost). _step already writes every reward and done key with its spec's
-        # shape, so there is nothing to complete; with run_type_checks, defer to TorchRL.
+        # (its cost: docs/benchmarks.md). _step already writes every reward and done key with
+        # its spec's shape, so there is nothing to complete; with run_type_checks, defer to
+        # TorchRL.
         if self.run_type_checks:
             return super()._step_proc_data(next_tensordict)
         return next_tensordict
