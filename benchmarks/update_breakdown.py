@@ -7,7 +7,8 @@ minibatch indexing), each on a minibatch from a short rollout of its own env and
 
 Each update is the trainer's own function, :func:`smile_marl.algos.on_policy.minibatch_update`
 (one minibatch, one epoch: forward, backward with the DoI method's hooks, eq. 5 for A-PODT,
-gradient clipping and the optimiser step). Medians over ``--rounds`` rounds of 10, the variants interleaved in each round.
+gradient clipping and the optimiser step). Medians over ``--rounds`` rounds of 10, the variants
+interleaved in each round.
 """
 
 from __future__ import annotations
