@@ -14,22 +14,14 @@ import pytest
 pytest.importorskip("torchrl")
 
 from smile_marl.plugins import load_plugins
+from tests.tiny import tiny_settings
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "plugins"
 PLUGIN = EXAMPLE / "smile_plugin_example.py"
-ON_POLICY = [  # the on-policy group's; the random_search group has its own keys only
-    "algo.num_envs=4",
-    "algo.frames_per_batch=512",
-    "algo.minibatch_size=256",
-    "algo.epochs=1",
-]
-TINY = [
-    "algo.eval.episodes=2",
-    "env.max_cycles=100",
-    "logger=none",
-    "progress=false",
-    "env=hopper",
-]
+# the on-policy group's keys only where the rule has them (random_search has its own)
+ON_POLICY = tiny_settings(epochs=1, total_frames=None, checkpoint_every=None)[:4]
+TINY = [*tiny_settings(on_policy=False, total_frames=None, checkpoint_every=None),
+        "progress=false", "env=hopper"]  # fmt: skip
 
 
 def _train(*args: str, cwd: Path, plugin: bool = True) -> subprocess.CompletedProcess:

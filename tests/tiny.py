@@ -1,34 +1,52 @@
-"""Tiny training configs for smoke tests (a few thousand frames): the one place their settings
-live. The test folders that train import the ``tiny_cfg`` fixture from here in their conftest."""
+"""Tiny training runs for tests (a few hundred to a few thousand frames): the one place their
+settings live (:func:`tiny_settings`). The test folders that train in-process import the
+``tiny_cfg`` fixture from here in their conftest; those that start ``smile-train`` take the
+overrides."""
 
 from __future__ import annotations
 
 import pytest
 
-pytest.importorskip("torchrl")
-pytest.importorskip("hydra")
 
-from hydra import compose, initialize_config_dir
+def tiny_settings(
+    *,
+    num_envs: int = 4,
+    frames_per_batch: int = 512,
+    minibatch_size: int = 256,
+    epochs: int = 2,
+    eval_episodes: int = 2,
+    max_cycles: int = 100,
+    total_frames: int | None = 1536,
+    on_policy: bool = True,
+    checkpoint_every: int | None = 1,
+) -> list[str]:
+    """``smile-train`` overrides of a tiny run: one thread (runs side by side never thrash), no
+    logger but metrics.csv; ``on_policy=False`` leaves out the on-policy group's keys (CEM,
+    DDPG and a plugin's rule have their own); ``None`` leaves a key at its default."""
+    out = [
+        f"algo.num_envs={num_envs}",
+        f"algo.frames_per_batch={frames_per_batch}",
+        f"algo.minibatch_size={minibatch_size}",
+        f"algo.epochs={epochs}",
+    ] if on_policy else []  # fmt: skip
+    out += [f"algo.eval.episodes={eval_episodes}", f"env.max_cycles={max_cycles}"]
+    out += [f"algo.checkpoint_every={checkpoint_every}"] if checkpoint_every is not None else []
+    out += [f"total_frames={total_frames}"] if total_frames is not None else []
+    return [*out, "logger=none", "threads=1"]
 
-from smile_marl.algos.train import CONFIG_DIR
 
-TINY = [
-    "algo.num_envs=4",
-    "algo.frames_per_batch=512",
-    "algo.minibatch_size=256",
-    "algo.epochs=2",
-    "algo.eval.episodes=2",
-    "algo.checkpoint_every=1",
-    "env.max_cycles=100",
-    "total_frames=1536",
-    "logger=none",
-]
+#: the default tiny run: 3 iterations of 512 frames, 4 robots, 2 epochs
+TINY = tiny_settings()
 
 
 @pytest.fixture
 def tiny_cfg(tmp_path):
     """``tiny_cfg(*overrides)`` → a composed config running in a fresh run dir (the ``algo.*``
     keys of :data:`TINY` only where the chosen learning rule's group has them)."""
+
+    from hydra import compose, initialize_config_dir
+
+    from smile_marl.algos.train import CONFIG_DIR
 
     def make(*overrides: str, run_dir=None):
         with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.tiny import tiny_settings
+
 pytestmark = pytest.mark.torchrl
 
 REPO = Path(__file__).resolve().parents[2]
@@ -47,9 +49,10 @@ def test_the_wheel_holds_the_configs_and_trains_from_another_folder(tmp_path: Pa
         cwd=work, capture_output=True, text=True, env=env, timeout=120,
     )  # fmt: skip
     assert where.stdout.strip().startswith(str(site)), where.stdout
-    tiny = ["algo.num_envs=2", "algo.frames_per_batch=256", "algo.minibatch_size=128",
-            "algo.epochs=1", "algo.eval.episodes=1", "env.max_cycles=50", "total_frames=512",
-            "env=hopper", "doi=none", "threads=1", "progress=false", "run_dir=run"]  # fmt: skip
+    tiny = [*tiny_settings(num_envs=2, frames_per_batch=256, minibatch_size=128, epochs=1,
+                           eval_episodes=1, max_cycles=50, total_frames=512,
+                           checkpoint_every=None),
+            "env=hopper", "doi=none", "progress=false", "run_dir=run"]  # fmt: skip
     out = subprocess.run(
         [sys.executable, "-m", "smile_marl.algos.train", *tiny],
         cwd=work, capture_output=True, text=True, env=env, timeout=600,

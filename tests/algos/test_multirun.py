@@ -11,12 +11,14 @@ from pathlib import Path
 
 import pytest
 
+from tests.tiny import tiny_settings
+
 pytestmark = pytest.mark.torchrl
 
-TINY = ["env=hopper", "doi=none", "algo.num_envs=2", "algo.frames_per_batch=256",
-        "algo.minibatch_size=128", "algo.epochs=1", "algo.eval.episodes=1",
-        "env.max_cycles=50", "total_frames=512", "threads=1", "progress=false",
-        "logger=none"]  # fmt: skip
+TINY = ["env=hopper", "doi=none", "progress=false",
+        *tiny_settings(num_envs=2, frames_per_batch=256, minibatch_size=128, epochs=1,
+                       eval_episodes=1, max_cycles=50, total_frames=512,
+                       checkpoint_every=None)]  # fmt: skip
 
 
 def _train(*args: str, cwd: Path, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:

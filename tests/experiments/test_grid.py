@@ -19,15 +19,18 @@ pytest.importorskip("torchrl")
 
 from smile_marl import runs as rd
 from smile_marl.experiments import grid as G
+from tests.tiny import tiny_settings
 
 TINY = [
-    "algo.num_envs=2",
-    "algo.frames_per_batch=128",
-    "algo.minibatch_size=64",
-    "algo.epochs=1",
-    "algo.eval.episodes=1",
-    "algo.checkpoint_every=1",
-    "env.max_cycles=50",
+    *tiny_settings(
+        num_envs=2,
+        frames_per_batch=128,
+        minibatch_size=64,
+        epochs=1,
+        eval_episodes=1,
+        max_cycles=50,
+        total_frames=None,
+    ),
 ]
 
 

@@ -10,18 +10,17 @@ pytest.importorskip("hydra")
 from hydra import compose, initialize_config_dir
 
 from smile_marl.algos.train import CONFIG_DIR, run
+from tests.tiny import tiny_settings
 
-TINY = [
-    "algo.num_envs=2",
-    "algo.frames_per_batch=256",
-    "algo.minibatch_size=128",
-    "algo.epochs=1",
-    "algo.eval.episodes=1",
-    "algo.checkpoint_every=1",
-    "env.max_cycles=60",
-    "total_frames=256",
-    "logger=none",
-]
+TINY = tiny_settings(
+    num_envs=2,
+    frames_per_batch=256,
+    minibatch_size=128,
+    epochs=1,
+    eval_episodes=1,
+    max_cycles=60,
+    total_frames=256,
+)  # one batch
 
 
 @pytest.fixture(scope="session")

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from smile_marl.study.doi import excess_mutual_information, mutual_information
+from tests.tiny import tiny_settings
 
 
 def test_mutual_information_known_values() -> None:
@@ -53,14 +54,7 @@ def test_graph_diagnostics_replay_the_trainers_own_evaluation(env: str, tmp_path
     overrides = [
         f"env={env}",
         "doi=attention",
-        "algo.num_envs=4",
-        "algo.frames_per_batch=512",
-        "algo.minibatch_size=256",
-        "algo.epochs=1",
-        "algo.eval.episodes=3",
-        "env.max_cycles=100",
-        "total_frames=1024",
-        "logger=none",
+        *tiny_settings(epochs=1, eval_episodes=3, total_frames=1024, checkpoint_every=None),
         "seed=7",
         f"run_dir={run_dir}",
     ]

@@ -9,6 +9,7 @@ ray = pytest.importorskip("ray")
 
 import smile_marl  # noqa: E402
 from smile_marl.torchrl import worker_env_makers  # noqa: E402
+from tests.tiny import tiny_settings  # noqa: E402
 
 
 @pytest.mark.integration
@@ -70,8 +71,7 @@ def test_a_worker_that_fails_ends_the_run_at_once_with_its_error(tmp_path) -> No
     args = [
         "plugins=[failing_doi]", f"hydra.searchpath=[file://{tmp_path / 'configs'}]",
         "doi=fails_on_workers", "env=hopper", "collector=ray", "collector.workers=1",
-        "algo.num_envs=4", "algo.frames_per_batch=512", "algo.minibatch_size=256",
-        "algo.epochs=1", "total_frames=1536", "logger=none", "progress=false", "threads=1",
+        *tiny_settings(epochs=1, checkpoint_every=None), "progress=false",
         f"run_dir={tmp_path / 'run'}",
     ]  # fmt: skip
     code = f"import os, sys; os.environ['DRIVER_PID'] = str(os.getpid()); os.execv({str(exe)!r}, [{str(exe)!r}, *sys.argv[1:]])"  # noqa: E501
