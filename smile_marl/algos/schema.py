@@ -210,7 +210,7 @@ def _check_bounds(value: Any, key: str, meta: Mapping[str, Any], *, shown: Any) 
             raise _fail(key, why, shown)
 
 
-def store(group: str, name: str, schema: type, **defaults: Any) -> None:
+def store(group: str, name: str, schema: type, /, **defaults: Any) -> None:
     """Register ``schema`` with Hydra's ConfigStore as ``<group>/schema/<name>``: the node a
     config group starts from (``defaults: [schema/<name>@_here_, _self_]``); ``defaults`` set
     fields of the stored node (``loss="a2c"``)."""
