@@ -19,10 +19,12 @@ def tiny_settings(
     total_frames: int | None = 1536,
     on_policy: bool = True,
     checkpoint_every: int | None = 1,
+    logger: bool = True,
 ) -> list[str]:
     """``smile-train`` overrides of a tiny run: one thread (runs side by side never thrash), no
-    logger but metrics.csv; ``on_policy=False`` leaves out the on-policy group's keys (CEM,
-    DDPG and a plugin's rule have their own); ``None`` leaves a key at its default."""
+    logger but metrics.csv (``logger=False``: the caller chooses it, as smile-grid does);
+    ``on_policy=False`` leaves out the on-policy group's keys (CEM, DDPG and a plugin's rule have
+    their own); ``None`` leaves a key at its default."""
     out = [
         f"algo.num_envs={num_envs}",
         f"algo.frames_per_batch={frames_per_batch}",
@@ -32,11 +34,15 @@ def tiny_settings(
     out += [f"algo.eval.episodes={eval_episodes}", f"env.max_cycles={max_cycles}"]
     out += [f"algo.checkpoint_every={checkpoint_every}"] if checkpoint_every is not None else []
     out += [f"total_frames={total_frames}"] if total_frames is not None else []
-    return [*out, "logger=none", "threads=1"]
+    return [*out, *(["logger=none"] if logger else []), "threads=1"]
 
 
 #: the default tiny run: 3 iterations of 512 frames, 4 robots, 2 epochs
 TINY = tiny_settings()
+#: a grid's tiny runs (the grid sets total_frames): batches of 128 frames, 2 robots, 1 epoch
+GRID_TINY = tiny_settings(num_envs=2, frames_per_batch=128, minibatch_size=64, epochs=1,
+                          eval_episodes=1, max_cycles=50, total_frames=None,
+                          logger=False)  # fmt: skip
 
 
 @pytest.fixture

@@ -18,6 +18,8 @@ from __future__ import annotations
 import datetime
 import os
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,6 +38,7 @@ __all__ = [
     "default_run_dir",
     "move_aside",
     "open_run",
+    "replaced_folder",
     "run_files",
 ]
 
@@ -61,26 +64,35 @@ def run_files(run_dir: str | Path) -> list[str]:
     return [name for name in RUN_FILES if sf.lexists(run_dir / name)]
 
 
+@contextmanager
+def replaced_folder(d: sf.SafeDir) -> Iterator[tuple[str, sf.SafeDir]]:
+    """A folder made fresh in the run dir ``d``'s ``replaced/`` (``<date-time>``, or
+    ``<date-time>-<n>`` if taken), opened: its name and the folder. ``replaced`` must be a real
+    folder of the run dir (a symlink there is refused)."""
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    with d.subdir(REPLACED, create=True) as replaced:
+        n, name = 1, stamp
+        while True:
+            try:
+                os.mkdir(name, 0o777, dir_fd=replaced.fd)
+                break
+            except FileExistsError:
+                n += 1
+                name = f"{stamp}-{n}"
+        with replaced.subdir(name) as dest:
+            yield name, dest
+
+
 def move_aside(run_dir: str | Path, names: list[str]) -> Path:
     """Move ``names`` from ``run_dir`` into ``run_dir/replaced/<date-time>/`` (a folder made
     fresh; ``replaced`` must be a real folder of the run dir: a symlink there is refused);
     returns it."""
     run_dir = Path(run_dir)
-    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     try:
-        with sf.open_dir(run_dir) as d, d.subdir(REPLACED, create=True) as replaced:
-            n, name = 1, stamp
-            while True:
-                try:
-                    os.mkdir(name, 0o777, dir_fd=replaced.fd)
-                    break
-                except FileExistsError:
-                    n += 1
-                    name = f"{stamp}-{n}"
-            with replaced.subdir(name) as dest:
-                for item in names:
-                    d.move_to(item, dest)
-                dest.sync()
+        with sf.open_dir(run_dir) as d, replaced_folder(d) as (name, dest):
+            for item in names:
+                d.move_to(item, dest)
+            dest.sync()
             d.sync()
     except sf.UnsafeFile as err:
         raise ValueError(f"config run_dir: cannot move old files aside: {err}") from None

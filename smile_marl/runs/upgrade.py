@@ -17,7 +17,6 @@ format) are not read by 0.2: convert them with 0.1 first.
 from __future__ import annotations
 
 import argparse
-import datetime
 import os
 from pathlib import Path
 
@@ -32,7 +31,7 @@ from smile_marl.runs.legacy import (
 )
 from smile_marl.runs.lock import lock
 from smile_marl.runs.run_config import read_config, write_config
-from smile_marl.runs.run_dir import REPLACED
+from smile_marl.runs.run_dir import replaced_folder
 
 __all__ = ["main", "upgrade_run"]
 
@@ -64,21 +63,10 @@ def upgrade_run(run_dir: str | Path) -> list[str]:
             todo.append("checkpoint.pt")
         if not todo:
             return []
-        stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
-        with sf.open_dir(run_dir) as d, d.subdir(REPLACED, create=True) as replaced:
-            name, n = stamp, 1
-            while True:
-                try:
-                    os.mkdir(name, 0o777, dir_fd=replaced.fd)
-                    break
-                except FileExistsError:
-                    n += 1
-                    name = f"{stamp}-{n}"
-            with replaced.subdir(name) as dest:
-                for item in todo:  # the old file stays whole under replaced/ (one more link)
-                    os.link(item, item, src_dir_fd=d.fd, dst_dir_fd=dest.fd,
-                            follow_symlinks=False)  # fmt: skip
-                dest.sync()
+        with sf.open_dir(run_dir) as d, replaced_folder(d) as (_, dest):
+            for item in todo:  # the old file stays whole under replaced/ (one more link)
+                os.link(item, item, src_dir_fd=d.fd, dst_dir_fd=dest.fd, follow_symlinks=False)
+            dest.sync()
         if "checkpoint.pt" in todo:
             assert ckpt is not None
             save_checkpoint(upgrade_checkpoint(ckpt), ckpt_path)

@@ -19,19 +19,9 @@ pytest.importorskip("torchrl")
 
 from smile_marl import runs as rd
 from smile_marl.experiments import grid as G
-from tests.tiny import tiny_settings
+from tests.tiny import GRID_TINY
 
-TINY = [
-    *tiny_settings(
-        num_envs=2,
-        frames_per_batch=128,
-        minibatch_size=64,
-        epochs=1,
-        eval_episodes=1,
-        max_cycles=50,
-        total_frames=None,
-    ),
-]
+TINY = GRID_TINY
 
 
 def _files(tmp_path: Path, frames: int = 512, methods=("ippo", "ppo")) -> tuple[Path, Path]:

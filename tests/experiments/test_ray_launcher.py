@@ -21,17 +21,9 @@ pytest.importorskip("torchrl")
 from smile_marl import runs as rd  # noqa: E402
 from smile_marl.experiments import grid as G  # noqa: E402
 from smile_marl.experiments.ray_launcher import run_grid_ray  # noqa: E402
-from tests.tiny import tiny_settings  # noqa: E402
+from tests.tiny import GRID_TINY  # noqa: E402
 
-TINY = tiny_settings(
-    num_envs=2,
-    frames_per_batch=128,
-    minibatch_size=64,
-    epochs=1,
-    eval_episodes=1,
-    max_cycles=50,
-    total_frames=None,
-)
+TINY = GRID_TINY
 
 
 def _grid(tmp_path: Path, root: str, frames: int = 2048) -> list[G.RunSpec]:
