@@ -41,6 +41,12 @@ MAX_FRAMES = 10**11  # a larger total_frames is refused: a typo, not a budget
 ROBOT_GIVEN = ("n_agents", "local_dim", "global_dim", "group", "adjacency")
 
 
+def _budget(value: int) -> str | None:
+    return (
+        None if value <= MAX_FRAMES else f"<= {MAX_FRAMES:,} (the largest budget smile-train runs)"
+    )
+
+
 def _threads(value: Any) -> str | None:
     ok = value == "auto" or (isinstance(value, int) and not isinstance(value, bool) and value > 0)
     return None if ok else "'auto' or a positive int"
@@ -61,7 +67,7 @@ class TopConfig:
     ``collector`` are sections of their own."""
 
     total_frames: int = setting(
-        300_000, low=1, high=MAX_FRAMES, doc="environment steps (robots × steps)"
+        300_000, low=1, check=_budget, doc="environment steps (robots × steps)"
     )
     seed: int = setting(0, low=0, high=SEED_MAX)
     device: str = setting("auto", choices=DEVICES, doc="where updates run; collection on CPU")

@@ -180,6 +180,10 @@ def _value(value: Any, kind: Any, key: str, meta: Mapping[str, Any]) -> Any:
 def _span(what: str, meta: Mapping[str, Any]) -> str:
     if meta.get("choices"):
         return f"one of {list(meta['choices'])}"
+    low, high = meta.get("low"), meta.get("high")
+    if low is not None and high is not None:  # an interval: (0, 1], [0, 2147483647]
+        left, right = "(" if meta.get("open_low") else "[", ")" if meta.get("open_high") else "]"
+        return f"{what} in {left}{_num(low)}, {_num(high)}{right}"
     parts = []
     if meta.get("low") is not None:
         parts.append(f"{'>' if meta.get('open_low') else '>='} {_num(meta['low'])}")

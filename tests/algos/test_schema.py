@@ -46,8 +46,8 @@ def test_a_group_becomes_its_schemas_instance_with_defaults_for_absent_keys() ->
         ({"name": "x", "inner": {"step": 1}},
          "config algo.inner.step: unknown setting; did you mean algo.inner.steps?"),
         ({}, "config algo.name: missing"),
-        ({"name": "x", "learning_rate": 0}, "config algo.learning_rate: expected a number > 0 "
-         "and <= 1, got 0"),
+        ({"name": "x", "learning_rate": 0},
+         "config algo.learning_rate: expected a number in (0, 1], got 0"),
         ({"name": "x", "learning_rate": True}, "config algo.learning_rate: expected a number"),
         ({"name": "x", "learning_rate": float("nan")}, "expected a number"),
         ({"name": "x", "kind": "c"}, "config algo.kind: expected one of ['a', 'b'], got 'c'"),
