@@ -22,14 +22,10 @@ def main(argv: list[str] | None = None) -> None:
     ex.add_argument("--out", default="docs/study")
     res = sub.add_parser("results", help="derive results.csv from the run JSONs")
     res.add_argument("--out", default="docs/study")
-    rep = sub.add_parser("report", help="regenerate the report (README.md, plots) from the JSONs")
-    rep.add_argument("--out", default="docs/study")
-    rep.add_argument(
-        "--readme",
-        default="README.md",
-        help="a README whose study summary (between the study-summary markers) is rewritten "
-        "too; one without the markers is left alone (default: README.md)",
+    rep = sub.add_parser(
+        "report", help="regenerate the report (README.md, SUMMARY.md, plots) from the JSONs"
     )
+    rep.add_argument("--out", default="docs/study")
     cmp = sub.add_parser("compare", help="compare the numbers of two exports of the same runs")
     cmp.add_argument("a", help="a folder of run JSONs (e.g. docs/study/first_registration/runs)")
     cmp.add_argument("b", help="another (e.g. docs/study/runs)")
@@ -53,5 +49,5 @@ def main(argv: list[str] | None = None) -> None:
         else:
             from smile_marl.study.report import write_report
 
-            write_report(args.out, readme=args.readme)
+            write_report(args.out)
             print(f"smile_marl.study: report in {args.out}/README.md")

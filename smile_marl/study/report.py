@@ -1,8 +1,9 @@
 """The study's report, regenerated from the run JSONs alone: ``python -m smile_marl.study report``.
 
-Writes into ``out`` (``docs/study``): ``results.csv`` (derived), ``README.md`` (status, every
-hypothesis's verdict with its numbers, the tables, the plots; its ``## Reading`` section is
-hand-written and kept), ``iqm.png`` (final return per robot: IQM with its interval and every
+Writes into ``out`` (``docs/study``), and nowhere else: ``results.csv`` (derived), ``README.md``
+(status, every hypothesis's verdict with its numbers, the tables, the plots; its ``## Reading``
+section is hand-written and kept), ``SUMMARY.md`` (the verdicts in one table, what a front page
+quotes), ``iqm.png`` (final return per robot: IQM with its interval and every
 seed), ``improvement.png`` (the probability of improvement of each registered pair),
 ``profiles.png`` (performance profiles on normalised scores, with bootstrap bands) and
 ``curves.png`` (evaluation return against frames: IQM over seeds with bootstrap bands).
@@ -31,7 +32,7 @@ from smile_marl.study.analysis import (
 )
 from smile_marl.study.export import GRAPH_METHODS, derive_results
 
-__all__ = ["SUMMARY_BEGIN", "SUMMARY_END", "update_summary", "write_report"]
+__all__ = ["write_report"]
 
 PLANNED = {  # the registered design: (robot, method) -> seeds
     (e, m): (10 if e == "halfcheetah" else 5)
@@ -317,16 +318,13 @@ def _reproduction(out: Path) -> list[str]:
     return lines
 
 
-SUMMARY_BEGIN = "<!-- study-summary:begin (python -m smile_marl.study report writes this) -->"
-SUMMARY_END = "<!-- study-summary:end -->"
-
-
 def _summary(study: Study | None, h: dict[str, dict[str, Any]], runs: int, planned: int) -> list:
-    """The top-level README's results: every verdict with its number, and the like-for-like
-    aggregate."""
+    """``SUMMARY.md``: every verdict with its number, and the like-for-like aggregate (what a
+    front page quotes; the report never edits a file outside ``out``)."""
     state = "complete" if runs >= planned else "provisional: the study is incomplete"
-    lines = [f"**{runs} of {planned} runs in** ({state}; the report: "
-             "[docs/study/README.md](docs/study/README.md)).", ""]  # fmt: skip
+    lines = ["# The study in one table", "",
+             f"**{runs} of {planned} runs in** ({state}; the report: [README.md](README.md)).",
+             ""]  # fmt: skip
     if study is None:
         return lines
     lines += ["| | hypothesis | value [95% CI] | verdict |", "|---|---|---|---|"]
@@ -349,44 +347,11 @@ def _summary(study: Study | None, h: dict[str, dict[str, Any]], runs: int, plann
     return lines
 
 
-def _summary_span(readme: Path) -> tuple[str, str, str] | None:
-    """``readme``'s text split around its study summary (before, summary, after), None when it
-    has neither marker; a ValueError when it has one alone or both out of order."""
-    text = readme.read_text() if readme.exists() else ""
-    begin, end = text.find(SUMMARY_BEGIN), text.find(SUMMARY_END)
-    if begin < 0 and end < 0:
-        return None
-    if begin < 0 or end < 0 or end < begin:
-        raise ValueError(
-            f"{readme}: expected the study summary between a line {SUMMARY_BEGIN!r} and a later "
-            f"line {SUMMARY_END!r}; found "
-            + ("the second before the first" if begin >= 0 and end >= 0 else "only one of them")
-        )
-    return text[: begin + len(SUMMARY_BEGIN)], text[begin + len(SUMMARY_BEGIN) : end], text[end:]
-
-
-def update_summary(readme: str | Path, lines: list[str]) -> bool:
-    """Replace what lies between :data:`SUMMARY_BEGIN` and :data:`SUMMARY_END` in ``readme``
-    with ``lines``; False (nothing written) when the file has neither marker."""
-    path = Path(readme)
-    span = _summary_span(path)
-    if span is None:
-        return False
-    head, body, tail = span
-    new = "\n" + "\n".join(lines) + "\n"
-    if new != body:
-        path.write_text(head + new + tail)
-    return True
-
-
-def write_report(out: str | Path = "docs/study", *, readme: str | Path | None = None) -> str:
-    """Regenerate the report in ``out`` from ``out/runs/*.json``; returns the README's text.
-
-    ``readme`` (the top-level README): its study summary, between :data:`SUMMARY_BEGIN` and
-    :data:`SUMMARY_END`, is rewritten too; a file without those lines is left alone."""
+def write_report(out: str | Path = "docs/study") -> str:
+    """Regenerate the report in ``out`` from ``out/runs/*.json`` (``README.md``, ``SUMMARY.md``,
+    ``results.csv``, the plots); returns the README's text. Nothing outside ``out`` is
+    written."""
     out = Path(out)
-    if readme is not None:
-        _summary_span(Path(readme))  # a malformed README fails before anything is written
     derive_results(out)
     runs = load_runs(out)
     readme_path = out / "README.md"
@@ -483,7 +448,8 @@ def write_report(out: str | Path = "docs/study", *, readme: str | Path | None = 
         lines.append(f"| {e} | " + " | ".join(row) + " |")
     lines += _reproduction(out)
     text = "\n".join(lines) + "\n\n" + reading + ("\n" + static if static else "")
-    if readme is not None:
-        update_summary(readme, _summary(study, h, len(runs), planned))
+    summary = "\n".join(_summary(study, h, len(runs), planned)) + "\n"
+    if not (out / "SUMMARY.md").exists() or (out / "SUMMARY.md").read_text() != summary:
+        (out / "SUMMARY.md").write_text(summary)
     readme_path.write_text(text)
     return text

@@ -277,32 +277,21 @@ def test_the_report_says_how_the_first_registrations_reruns_compare(tmp_path) ->
     assert "**1 of 2 identical**" in text and "* `hopper__mappo__100`: evaluation at" in text
 
 
-def test_the_report_rewrites_the_top_level_readmes_summary_alone(tmp_path) -> None:
-
-    from smile_marl.study.report import SUMMARY_BEGIN, SUMMARY_END, write_report
+def test_the_report_writes_its_summary_and_nothing_outside_its_folder(tmp_path) -> None:
+    from smile_marl.study.report import write_report
 
     out = _one_run(tmp_path / "study")
     top = tmp_path / "README.md"
-    top.write_text(f"# Title\n\nbefore\n{SUMMARY_BEGIN}\nold numbers\n{SUMMARY_END}\nafter\n")
-    write_report(out, readme=top)
-    text = top.read_text()
-    assert text.startswith("# Title\n\nbefore\n" + SUMMARY_BEGIN + "\n**1 of 160 runs in**")
-    assert "old numbers" not in text and text.endswith(SUMMARY_END + "\nafter\n")
-    assert text.count("**inconclusive**") == 5
-    write_report(out, readme=top)
-    assert top.read_text() == text  # regenerating changes nothing
-
-    plain = tmp_path / "PLAIN.md"
-    plain.write_text("no markers here\n")
-    write_report(out, readme=plain)
-    assert plain.read_text() == "no markers here\n"  # a README without the markers: untouched
-
-    broken = tmp_path / "BROKEN.md"
-    broken.write_text(f"{SUMMARY_END}\nx\n{SUMMARY_BEGIN}\n")
-    fresh = _one_run(tmp_path / "fresh")
-    with pytest.raises(ValueError, match=r"BROKEN\.md: expected the study summary between"):
-        write_report(fresh, readme=broken)
-    assert not (fresh / "results.csv").exists() and not (fresh / "README.md").exists()
+    top.write_text("# a front page of yours\n")
+    before = sorted(p.name for p in tmp_path.iterdir())
+    write_report(out)
+    assert sorted(p.name for p in tmp_path.iterdir()) == before  # only out/ was written
+    assert top.read_text() == "# a front page of yours\n"
+    summary = (out / "SUMMARY.md").read_text()
+    assert summary.startswith("# The study in one table\n\n**1 of 160 runs in**")
+    assert summary.count("**inconclusive**") == 5 and "[README.md](README.md)" in summary
+    write_report(out)
+    assert (out / "SUMMARY.md").read_text() == summary  # regenerating changes nothing
 
 
 @pytest.mark.integration
