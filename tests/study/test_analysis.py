@@ -312,7 +312,7 @@ def test_the_report_needs_no_torch(tmp_path) -> None:
         "            raise ModuleNotFoundError(f'No module named {name!r}')\n"
         "sys.meta_path.insert(0, Block())\n"
         "from smile_marl.study.cli import main\n"
-        f"main(['report', '--out', {str(out)!r}, '--readme', 'NONE.md'])\n"
+        f"main(['report', '--out', {str(out)!r}])\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=tmp_path)
     blocked = (out / "README.md").read_text()
