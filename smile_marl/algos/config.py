@@ -31,7 +31,7 @@ from smile_marl.algos.run_configs import (
     TopConfig,
     doi_kwargs_fields,
 )
-from smile_marl.algos.schema import suggest, validate
+from smile_marl.algos.schema import suggest, to_plain, validate
 from smile_marl.algos.settings import (
     CollectorSettings,
     OnPolicySettings,
@@ -64,17 +64,6 @@ SECTIONS: dict[str, Any] = {
 LOGGER_PACKAGES = {"wandb": "wandb", "tensorboard": "tensorboard"}  # backend: the module it needs
 
 
-def _plain(value: Any) -> Any:
-    try:
-        from omegaconf import OmegaConf
-
-        if OmegaConf.is_config(value):
-            return OmegaConf.to_container(value, resolve=True)
-    except ImportError:  # pragma: no cover - hydra is part of the train extra
-        pass
-    return value
-
-
 def _fail(key: str, expected: str, got: Any) -> ValueError:
     return ValueError(f"config {key}: expected {expected}, got {got!r}")
 
@@ -89,19 +78,7 @@ def _section(plain: dict[str, Any], name: str, schema: type) -> Any:
     node = plain.get(name)
     if node is None:
         raise ValueError(f"config {name}: missing (is the config group complete?)")
-    try:
-        return validate(schema, node, name)
-    except ValueError as err:
-        raise _moved(err) from None
-
-
-def _moved(err: ValueError) -> ValueError:
-    """A key at its smile_marl 0.1 place: the message names its place now."""
-    text = str(err)
-    for old, new in MOVED.items():
-        if text.startswith(f"config {old}: unknown setting"):
-            return ValueError(f"config {old}: unknown setting; since smile_marl 0.2 it is {new}")
-    return err
+    return validate(schema, node, name, moved=MOVED)  # a key at its 0.1 place: named
 
 
 def _rule(plain: dict[str, Any]) -> rules.LearningRule:
@@ -175,7 +152,7 @@ def check_sections(cfg: Any) -> Sections:
     """Every section of ``cfg`` (a composed config, a run dir's saved one, or plain data)
     checked against its schema (the rule's for ``algo``): keys, types, bounds. Nothing is
     built; :func:`derive` then checks what spans sections."""
-    plain = _plain(cfg)
+    plain = to_plain(cfg)
     if not isinstance(plain, dict):
         raise ValueError(f"config: expected a mapping of settings, got {type(plain).__name__}")
     top = _top(plain)

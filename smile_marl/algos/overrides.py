@@ -39,7 +39,7 @@ def compose_or_say_why(overrides: list[str]) -> Any:
         with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
             return compose("config", overrides=overrides)
     except HydraException as err:
-        known = _unregistered_schema(str(err)) or _set_by_another_group(str(err))
+        known = _unregistered_schema(str(err))
         if known is not None:
             raise ValueError(known) from None
         lines = [ln.strip() for ln in str(err).splitlines() if ln.strip()]
@@ -71,23 +71,6 @@ def _unregistered_schema(text: str) -> str | None:
         f"config {group}.loss: no learning rule {name!r} is registered (the group starts from "
         f"its schema, {group}/schema/{name}): name the plugin that registers it in "
         f"plugins=[…]; registered: {rule_names()}"
-    )
-
-
-def _set_by_another_group(text: str) -> str | None:
-    """A group option that sets a key of another group's schema that the chosen option lacks
-    (``doi=apodt`` sets ``algo.model.critic``; ``algo=cem``'s group has no model): in words."""
-    import re
-
-    where = re.search(r"In '([\w/]+)': ConfigKeyError", text)
-    key = re.search(r"full_key: ([\w.]+)", text)
-    schema = re.search(r"object_type=(\w+)", text)
-    if not (where and key and schema):
-        return None
-    group, option = where.group(1).split("/", 1) if "/" in where.group(1) else ("", where.group(1))
-    return (
-        f"config {group}={option}: it sets {key.group(1)}, which {schema.group(1)} (the chosen "
-        f"{key.group(1).split('.')[0]} group) does not have; choose another {group} with it"
     )
 
 

@@ -44,7 +44,7 @@ A loss for the on-policy loop (collection, GAE, minibatches, the DoI hooks) is
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 from smile_marl.algos.rule_configs import CEMConfig, DDPGConfig, OnPolicyConfig, RuleConfig
@@ -122,10 +122,7 @@ def register_rule(rule: LearningRule, *, replace: bool = False) -> None:
             f"learning rule {rule.name!r}: an on-policy rule needs build_loss, got "
             f"{rule.build_loss!r}"
         )
-    if "loss" in {f.name for f in fields(rule.schema)}:
-        store("algo", rule.name, rule.schema, loss=rule.name)
-    else:  # pragma: no cover - every RuleConfig has loss
-        store("algo", rule.name, rule.schema)
+    store("algo", rule.name, rule.schema, loss=rule.name)
     _RULES[rule.name] = rule
 
 

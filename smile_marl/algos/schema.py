@@ -31,7 +31,7 @@ import typing
 from collections.abc import Callable, Mapping
 from typing import Any, TypeVar
 
-__all__ = ["MISSING", "fields_of", "setting", "store", "suggest", "validate"]
+__all__ = ["MISSING", "fields_of", "setting", "store", "suggest", "to_plain", "validate"]
 
 T = TypeVar("T")
 MISSING = dataclasses.MISSING
@@ -83,7 +83,10 @@ def _full(where: str, name: str) -> str:
     return f"{where}.{name}" if where else name
 
 
-def _unknown(where: str, key: str, known: list[str]) -> ValueError:
+def _unknown(where: str, key: str, known: list[str], moved: Mapping[str, str]) -> ValueError:
+    if _full(where, key) in moved:  # a key that moved: its place now, not a look-alike
+        hint = f"; since smile_marl 0.2 it is {moved[_full(where, key)]}"
+        return ValueError(f"config {_full(where, key)}: unknown setting{hint}")
     close = suggest(key, known)
     if close:
         hint = f"; did you mean {' or '.join(_full(where, c) for c in close)}?"
@@ -92,7 +95,8 @@ def _unknown(where: str, key: str, known: list[str]) -> ValueError:
     return ValueError(f"config {_full(where, key)}: unknown setting{hint}")
 
 
-def _plain(node: Any) -> Any:
+def to_plain(node: Any) -> Any:
+    """A DictConfig as plain data (interpolations resolved); anything else as it is."""
     try:
         from omegaconf import OmegaConf
     except ImportError:  # pragma: no cover - hydra comes with the train extra
@@ -102,24 +106,28 @@ def _plain(node: Any) -> Any:
     return node
 
 
-def validate(schema: type[T], node: Any, where: str) -> T:
+def validate(
+    schema: type[T], node: Any, where: str, *, moved: Mapping[str, str] | None = None
+) -> T:
     """``node`` (a mapping: a composed group, a DictConfig, a run dir's saved group) checked
     against ``schema`` and returned as its instance: every key a field (else "unknown setting"
     with the likely ones), every value of the field's type and within its bounds, an absent key
     at its default. ``where`` is the group's key (``algo``, ``algo.cem``; ``""``: the top
-    level)."""
-    node = _plain(node)
+    level); ``moved`` maps full keys that moved to their place now (named instead of a
+    look-alike)."""
+    node = to_plain(node)
+    moved = moved or {}
     if not isinstance(node, Mapping):
         raise ValueError(f"config {where or '.'}: expected a group of settings, got {node!r}")
     known = fields_of(schema)
     for key in node:
         if key not in known:
-            raise _unknown(where, str(key), list(known))
+            raise _unknown(where, str(key), list(known), moved)
     values = {}
     for name, (f, kind) in known.items():
         key = _full(where, name)
         if name in node:
-            values[name] = _value(node[name], kind, key, f.metadata)
+            values[name] = _value(node[name], kind, key, f.metadata, moved)
         elif f.default is MISSING and f.default_factory is MISSING:
             raise ValueError(f"config {key}: missing (the group must set it)")
     try:
@@ -134,15 +142,17 @@ def _fail(key: str, expected: str, got: Any) -> ValueError:
     return ValueError(f"config {key}: expected {expected}, got {got!r}")
 
 
-def _value(value: Any, kind: Any, key: str, meta: Mapping[str, Any]) -> Any:
+def _value(
+    value: Any, kind: Any, key: str, meta: Mapping[str, Any], moved: Mapping[str, str]
+) -> Any:
     origin, args = typing.get_origin(kind), typing.get_args(kind)
-    if origin is typing.Union or (origin is not None and type(None) in args and len(args) == 2):
+    if type(None) in args and len(args) == 2:  # Optional[X] / X | None, the one union taken
         if value is None:
             return None
         (kind,) = [a for a in args if a is not type(None)]
         origin, args = typing.get_origin(kind), typing.get_args(kind)
     if dataclasses.is_dataclass(kind):
-        return validate(kind, value, key)
+        return validate(kind, value, key, moved=moved)
     if kind is bool:
         if not isinstance(value, bool):
             hint = ""

@@ -130,7 +130,7 @@ def load_trained(
     from smile_marl.algos.rules import get_rule, rule_names
     from smile_marl.plugins import load_plugins
     from smile_marl.runs.checkpoint import load_checkpoint
-    from smile_marl.runs.legacy import COMMAND, legacy_reason
+    from smile_marl.runs.legacy import legacy_reason, refusal
     from smile_marl.runs.run_config import read_config
 
     run_dir = Path(run_dir)
@@ -151,10 +151,7 @@ def load_trained(
     saved = read_config(config_path)
     legacy = legacy_reason(saved)
     if legacy is not None:
-        raise ValueError(
-            f"run config {str(config_path)!r}: written by smile_marl 0.1 ({legacy}); bring the "
-            f"run dir to 0.2's settings with: {COMMAND} {run_dir}"
-        )
+        raise ValueError(f"run config {str(config_path)!r}: {refusal(legacy, run_dir)}")
     try:
         s = derive(saved)  # an absent key is at its schema's default
         get_rule(s.loss)

@@ -15,8 +15,8 @@ import copy
 from typing import Any
 
 __all__ = [
-    "ADDED", "COMMAND", "MOVED", "checkpoint_legacy_reason", "legacy_reason", "upgrade_checkpoint",
-    "upgrade_config",
+    "ADDED", "COMMAND", "MOVED", "checkpoint_legacy_reason", "legacy_reason", "refusal",
+    "upgrade_checkpoint", "upgrade_config",
 ]  # fmt: skip
 
 COMMAND = "smile-upgrade"
@@ -118,3 +118,11 @@ def upgrade_checkpoint(ck: dict[str, Any]) -> dict[str, Any]:
     if isinstance(out.get("config"), dict):
         out["config"] = upgrade_config(out["config"])
     return out
+
+
+def refusal(reason: str, run_dir: Any) -> str:
+    """How a reader refuses a 0.1 run dir (after its own prefix): why, and the command."""
+    return (
+        f"written by smile_marl 0.1 ({reason}); bring it to 0.2's settings with: "
+        f"{COMMAND} {run_dir}"
+    )

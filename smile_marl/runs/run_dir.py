@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from smile_marl.runs import safe_files as sf
-from smile_marl.runs.legacy import COMMAND, checkpoint_legacy_reason, legacy_reason
+from smile_marl.runs.legacy import checkpoint_legacy_reason, legacy_reason, refusal
 from smile_marl.runs.lock import RunLock, lock
 from smile_marl.runs.provenance import record_provenance
 from smile_marl.runs.run_config import NEUTRAL_KEYS, read_config, resume_changes, write_config
@@ -247,20 +247,16 @@ def _check_resume(
         raise ValueError(f"checkpoint {str(ckpt_path)!r}: holds no config")
     legacy = checkpoint_legacy_reason(ck)
     if legacy is not None:
-        raise ValueError(
-            f"config resume=true: the run in {run_dir} was written by smile_marl 0.1 "
-            f"(checkpoint.pt: {legacy}); bring it to 0.2's settings with: {COMMAND} {run_dir}"
-        )
+        what = f"checkpoint.pt: {legacy}"
+        raise ValueError(f"config resume=true: the run in {run_dir} was {refusal(what, run_dir)}")
     config_path = run_dir / "config.yaml"
     # No config.yaml: killed between the first checkpoint and the config; the checkpoint's copy
     # stands for it (and config.yaml is written again).
     saved = read_config(config_path) if config_path.exists() else theirs
     legacy = legacy_reason(saved)
     if legacy is not None:
-        raise ValueError(
-            f"config resume=true: the run in {run_dir} was written by smile_marl 0.1 "
-            f"(config.yaml: {legacy}); bring it to 0.2's settings with: {COMMAND} {run_dir}"
-        )
+        what = f"config.yaml: {legacy}"
+        raise ValueError(f"config resume=true: the run in {run_dir} was {refusal(what, run_dir)}")
     for what, config in (("config.yaml", saved), ("checkpoint.pt", theirs)):
         changes = resume_changes(config, resolved)
         if changes:
