@@ -1,15 +1,16 @@
-"""The study's registered analysis (docs/study/PREREGISTRATION.md), from the run JSONs alone.
+"""A study's registered analysis (its ``study.yml``: :mod:`smile_marl.study.spec`), from the
+run JSONs alone.
 
 Scores are each run's final evaluation mean, normalised per robot by
-``(R − R_random) / (R_ppo − R_random)``: :data:`R_RANDOM` (``python -m
-smile_marl.study.random_returns``, registered) and the median of the robot's ``ppo`` runs.
-Statistics are ``rliable``'s (interquartile mean, probability of improvement) under a stratified
-bootstrap: each (method, robot) cell's seeds are resampled with replacement, independently, and
-the statistic recomputed (10,000 times; percentile intervals). The strata hold unequal numbers of
-seeds (HalfCheetah 10, the others 5), which rliable's score matrices cannot, so the resampling
-is done here over ragged cells, with rliable's two statistics written out vectorised over the
-resamples (a test checks them against rliable's own). A cell with fewer than :data:`MIN_SEEDS`
-seeds gets points, no interval.
+``(R − R_random) / (R_ref − R_random)``: the robot's ``random_return`` and the median of the
+robot's runs of the study's ``reference`` method. Statistics are ``rliable``'s (interquartile
+mean, probability of improvement) under a stratified bootstrap: each (method, robot) cell's seeds
+are resampled with replacement, independently, and the statistic recomputed (``resamples``
+times; percentile intervals). Strata may hold unequal numbers of seeds (the first study:
+HalfCheetah 10, the others 5), which rliable's score matrices cannot, so the resampling is done
+here over ragged cells, with rliable's two statistics written out vectorised over the resamples
+(a test checks them against rliable's own). A cell with fewer than ``min_seeds`` seeds gets
+points, no interval.
 """
 
 from __future__ import annotations
@@ -23,33 +24,12 @@ from typing import Any
 import numpy as np
 
 from smile_marl.study.records import read_record
+from smile_marl.study.spec import Hypothesis, StudySpec
 
-__all__ = [
-    "JOINTS",
-    "MIN_SEEDS",
-    "R_RANDOM",
-    "Run",
-    "Study",
-    "holm",
-    "verdict",
-]
+__all__ = ["Run", "Study", "holm", "load_runs", "verdict"]
 
-R_RANDOM = {  # the uniform-random policy's mean return on seed 100's held-out episodes
-    "halfcheetah": -321.43,
-    "walker2d": 2.10,
-    "hopper": 17.59,
-    "swimmer": 0.96,
-    "ant": -62.38,
-}
-JOINTS = {"swimmer": 2, "hopper": 3, "walker2d": 6, "halfcheetah": 6, "ant": 8}
-ENVS = ("halfcheetah", "walker2d", "hopper", "swimmer", "ant")
-METHODS = ("ppo", "mappo", "full_central", "attention", "apodt", "apodt_paper")
-H4_ENVS = ("halfcheetah", "walker2d", "hopper", "ant")  # H4: HalfCheetah primary, then secondary
-MIN_SEEDS = 5
-MARGIN = 0.10  # H2's non-inferiority margin, in normalised units
-ENTROPY_BOUND = 0.95  # H4: a graph whose relative row entropy is below this is not uniform
-MI_FLOOR = 0.01  # H4: excess MI (bits) below which posture dependence is ruled out
-REPS = 10_000
+MIN_SEEDS = 5  # bootstrap()'s default; a study sets its own (min_seeds)
+REPS = 10_000  # likewise (resamples)
 
 
 @dataclass(frozen=True)
@@ -128,13 +108,14 @@ def bootstrap(
     *,
     reps: int = REPS,
     seed: int = 0,
+    min_seeds: int = MIN_SEEDS,
 ) -> tuple[float, float | None, float | None]:
     """``statistic(cells)`` and its 95% stratified bootstrap interval: each cell resampled with
     replacement on its own, ``reps`` times at once (``statistic`` maps cells of shape
     ``[reps, n]`` to ``[reps]``). No interval (None) when a cell has fewer than
-    :data:`MIN_SEEDS` seeds."""
+    ``min_seeds`` seeds."""
     point = float(np.asarray(statistic({c: v[None] for c, v in cells.items()})).reshape(-1)[0])
-    if any(len(v) < MIN_SEEDS for v in cells.values()):
+    if any(len(v) < min_seeds for v in cells.values()):
         return point, None, None
     rng = np.random.default_rng(seed)
     resampled = {c: v[rng.integers(0, len(v), (reps, len(v)))] for c, v in cells.items()}
@@ -144,19 +125,30 @@ def bootstrap(
 
 @dataclass
 class Study:
-    """The runs, scored and normalised; every registered statistic is a method."""
+    """The runs of a study (:class:`~smile_marl.study.spec.StudySpec`), scored and normalised;
+    every registered statistic is a method, every hypothesis's verdict :meth:`hypotheses`."""
 
     runs: list[Run]
+    spec: StudySpec
     raw: dict[tuple[str, str], np.ndarray] = field(init=False)
     norm: dict[tuple[str, str], np.ndarray] = field(init=False)
     seeds: dict[tuple[str, str], list[int]] = field(init=False)
 
     def __post_init__(self) -> None:
+        robots = self.spec.robots
+        for r in self.runs:  # a run the design does not know is no score of this study
+            if r.env not in robots or r.method not in self.spec.methods:
+                raise ValueError(
+                    f"run {r.env}__{r.method}__{r.seed}: robot {r.env!r} or method {r.method!r} "
+                    f"is not in the study's design (robots {list(robots)}, methods "
+                    f"{list(self.spec.methods)})"
+                )
         cells: dict[tuple[str, str], list[Run]] = {}
         for r in sorted(self.runs, key=lambda r: (r.env, r.method, r.seed)):
             cells.setdefault((r.env, r.method), []).append(r)
+        random = {name: robot.random_return for name, robot in robots.items()}
         clean = {
-            c: np.array([x.final if math.isfinite(x.final) else R_RANDOM[c[0]] for x in rs])
+            c: np.array([x.final if math.isfinite(x.final) else random[c[0]] for x in rs])
             for c, rs in cells.items()
         }
         self.raw = clean
@@ -164,24 +156,34 @@ class Study:
         self.norm = {}
         for (env, method), x in clean.items():
             ref = self.reference(env)
-            self.norm[(env, method)] = (x - R_RANDOM[env]) / (ref - R_RANDOM[env])
+            self.norm[(env, method)] = (x - random[env]) / (ref - random[env])
+
+    @property
+    def envs(self) -> tuple[str, ...]:
+        """The study's robots, in its order."""
+        return tuple(self.spec.robots)
+
+    def _bootstrap(self, cells: dict[Any, np.ndarray], statistic: Callable, **kw: Any) -> tuple:
+        kw.setdefault("reps", self.spec.resamples)
+        return bootstrap(cells, statistic, min_seeds=self.spec.min_seeds, **kw)
 
     def reference(self, env: str) -> float:
-        """R_ppo: the median final return of the robot's ``ppo`` runs (NaN without any)."""
-        x = self.raw.get((env, "ppo")) if hasattr(self, "raw") else None
+        """R_ref: the median final return of the robot's runs of the study's reference method
+        (NaN without any)."""
+        x = self.raw.get((env, self.spec.reference)) if hasattr(self, "raw") else None
         return float(np.median(x)) if x is not None and len(x) else math.nan
 
     def envs_with(self, *methods: str) -> list[str]:
-        return [e for e in ENVS if all((e, m) in self.norm for m in methods)]
+        return [e for e in self.envs if all((e, m) in self.norm for m in methods)]
 
     def methods(self) -> list[str]:
-        """The methods with a run on some robot, in :data:`METHODS` order."""
-        return [m for m in METHODS if any((e, m) in self.norm for e in ENVS)]
+        """The methods with a run on some robot, in the study's order."""
+        return [m for m in self.spec.methods if any((e, m) in self.norm for e in self.envs)]
 
     # -- per robot ---------------------------------------------------------------------------
     def cell_iqm(self, env: str, method: str, *, normalised: bool = False) -> tuple:
         x = (self.norm if normalised else self.raw)[(env, method)]
-        return bootstrap({0: x}, lambda c: iqm(c[0]))
+        return self._bootstrap({0: x}, lambda c: iqm(c[0]))
 
     def _pair(self, a: str, b: str, envs: Sequence[str] | None, statistic: Any) -> tuple:
         """``statistic(cells, envs)`` over the (robot, method) cells of ``a`` and ``b`` on
@@ -190,7 +192,7 @@ class Study:
         if not envs:
             return math.nan, None, None
         cells = {(e, m): self.norm[(e, m)] for e in envs for m in (a, b)}
-        return bootstrap(cells, lambda c: statistic(c, envs))
+        return self._bootstrap(cells, lambda c: statistic(c, envs))
 
     def improvement(self, a: str, b: str, envs: Sequence[str] | None = None) -> tuple:
         """P(a > b) averaged over ``envs`` (default: every robot where both ran)."""
@@ -211,21 +213,21 @@ class Study:
 
     def aggregate_iqm(self, method: str, envs: Sequence[str] | None = None) -> tuple:
         """IQM of ``method``'s normalised scores pooled over ``envs`` (default: every robot it
-        ran; every run weighs the same, so HalfCheetah's 10 seeds weigh twice another robot's
-        5, as in rliable's pooled IQM), with its stratified bootstrap interval."""
-        envs = [e for e in (envs if envs is not None else ENVS) if (e, method) in self.norm]
+        ran; every run weighs the same, so a robot of 10 seeds weighs twice one of 5, as in
+        rliable's pooled IQM), with its stratified bootstrap interval."""
+        envs = [e for e in (envs if envs is not None else self.envs) if (e, method) in self.norm]
         if not envs:
             return math.nan, None, None
         cells = {e: self.norm[(e, method)] for e in envs}
-        return bootstrap(cells, lambda c: iqm(np.concatenate(list(c.values()), axis=-1)))
+        return self._bootstrap(cells, lambda c: iqm(np.concatenate(list(c.values()), axis=-1)))
 
-    def slope(self, a: str, b: str = "ppo") -> tuple:
-        """H5: the least-squares slope of IQM_norm(a) − IQM_norm(b) on the robots' joints."""
+    def slope(self, a: str, b: str) -> tuple:
+        """The least-squares slope of IQM_norm(a) − IQM_norm(b) on the robots' joints."""
         envs = self.envs_with(a, b)
         if len(envs) < 2:
             return math.nan, None, None
         cells = {(e, m): self.norm[(e, m)] for e in envs for m in (a, b)}
-        n = np.array([JOINTS[e] for e in envs], dtype=np.float64)
+        n = np.array([self.spec.robots[e].joints for e in envs], dtype=np.float64)
 
         def stat(c: dict) -> np.ndarray:
             d = np.stack([iqm(c[(e, a)]) - iqm(c[(e, b)]) for e in envs], axis=-1)  # [..., r]
@@ -234,7 +236,7 @@ class Study:
                 return np.full(d.shape[:-1], math.nan)
             return ((d - d.mean(-1, keepdims=True)) * dn).sum(-1) / (dn**2).sum()
 
-        return bootstrap(cells, stat)
+        return self._bootstrap(cells, stat)
 
     def welch(self, a: str, b: str, env: str) -> float:
         """The two-sided p-value of Welch's t-test of ``a``'s raw final returns against ``b``'s
@@ -246,13 +248,14 @@ class Study:
             return math.nan
         return float(stats.ttest_ind(x, y, equal_var=False).pvalue)
 
-    def welch_tests(self, pairs: Sequence[tuple[str, str]]) -> list[dict[str, Any]]:
-        """The registered secondary test: Welch's t-test per robot and pair on raw final returns,
-        each p-value also Holm-corrected over the pairs tested on its robot. One row per robot
-        and pair where both ran: ``env``, ``a``, ``b``, ``seeds`` (a, b), ``difference`` (mean a
-        − mean b), ``p`` and ``p_holm``."""
+    def welch_tests(self, pairs: Sequence[tuple[str, str]] | None = None) -> list[dict[str, Any]]:
+        """The secondary test: Welch's t-test per robot and pair (default: the study's
+        ``pairs``) on raw final returns, each p-value also Holm-corrected over the pairs
+        tested on its robot. One row per robot and pair where both ran: ``env``, ``a``, ``b``,
+        ``seeds`` (a, b), ``difference`` (mean a − mean b), ``p`` and ``p_holm``."""
+        pairs = self.spec.pairs if pairs is None else pairs
         rows: list[dict[str, Any]] = []
-        for env in ENVS:
+        for env in self.envs:
             here = [
                 {
                     "env": env,
@@ -270,11 +273,11 @@ class Study:
             rows += here
         return rows
 
-    def spearman(self, a: str, b: str = "ppo") -> tuple[float, float]:
-        """H5's secondary: Spearman's correlation of the point estimates IQM_norm(a, r) −
-        IQM_norm(b, r) with the robots' joints, and its exact two-sided permutation p-value
-        (every ordering of the robots' joints, ties kept; with 5 robots the asymptotic p-value
-        is no guide). NaN for fewer than 3 robots."""
+    def spearman(self, a: str, b: str) -> tuple[float, float]:
+        """Spearman's correlation of the point estimates IQM_norm(a, r) − IQM_norm(b, r) with
+        the robots' joints, and its exact two-sided permutation p-value (every ordering of the
+        robots' joints, ties kept; with 5 robots the asymptotic p-value is no guide). NaN for
+        fewer than 3 robots."""
         from itertools import permutations
 
         from scipy import stats
@@ -283,7 +286,7 @@ class Study:
         if len(envs) < 3:
             return math.nan, math.nan
         d = [float(iqm(self.norm[(e, a)]) - iqm(self.norm[(e, b)])) for e in envs]
-        joints = [JOINTS[e] for e in envs]
+        joints = [self.spec.robots[e].joints for e in envs]
         rho = float(stats.spearmanr(joints, d).statistic)
         if not math.isfinite(rho):
             return math.nan, math.nan
@@ -296,21 +299,23 @@ class Study:
         envs = self.envs_with(method)
         return np.mean([(self.norm[(e, method)][:, None] > taus).mean(0) for e in envs], axis=0)
 
-    # -- H4 ----------------------------------------------------------------------------------
-    def graph(self, env: str, method: str = "apodt") -> dict[str, Any]:
-        """H4's numbers for a robot: relative row entropy and excess MI, each a mean over the
-        analysable seeds with its bootstrap interval, and the verdict."""
+    # -- the learned graphs --------------------------------------------------------------------
+    def graph(
+        self, env: str, method: str, *, entropy_bound: float = 0.95, mi_floor: float = 0.01
+    ) -> dict[str, Any]:
+        """A robot's graph diagnostics: relative row entropy and excess MI, each a mean over the
+        analysable seeds with its bootstrap interval, and the verdict of a ``graph`` test."""
         runs = [r for r in self.runs if (r.env, r.method) == (env, method) and r.doi]
         ok = [r.doi for r in runs if r.doi.get("analysable")]
         rho = np.array([d["relative_row_entropy"] for d in ok])
         mi = np.array([d["excess_mi"] for d in ok])
         if not len(ok):
             return {"seeds": 0, "not_analysable": len(runs) - len(ok), "verdict": "inconclusive"}
-        r_pt, r_lo, r_hi = bootstrap({0: rho}, lambda c: c[0].mean(-1))
-        m_pt, m_lo, m_hi = bootstrap({0: mi}, lambda c: c[0].mean(-1))
-        if r_hi is not None and r_hi < ENTROPY_BOUND and m_lo is not None and m_lo > 0:
+        r_pt, r_lo, r_hi = self._bootstrap({0: rho}, lambda c: c[0].mean(-1))
+        m_pt, m_lo, m_hi = self._bootstrap({0: mi}, lambda c: c[0].mean(-1))
+        if r_hi is not None and r_hi < entropy_bound and m_lo is not None and m_lo > 0:
             v = "supported"
-        elif (r_lo is not None and r_lo > ENTROPY_BOUND) or (m_hi is not None and m_hi < MI_FLOOR):
+        elif (r_lo is not None and r_lo > entropy_bound) or (m_hi is not None and m_hi < mi_floor):
             v = "not supported"
         else:
             v = "inconclusive"
@@ -324,52 +329,48 @@ class Study:
         }
 
     # -- the registered hypotheses -----------------------------------------------------------
-    def hypotheses(self) -> dict[str, dict[str, Any]]:
-        out: dict[str, dict[str, Any]] = {}
-        for h, (a, b, envs) in {
-            "H1": ("apodt", "mappo", None),
-            "H3": ("apodt", "full_central", ["halfcheetah", "walker2d", "hopper", "ant"]),
-        }.items():
-            envs = [e for e in (envs or ENVS) if (e, a) in self.norm and (e, b) in self.norm]
-            if not envs:
-                out[h] = {"verdict": "inconclusive", "envs": []}
-                continue
-            pt, lo, hi = self.improvement(a, b, envs)
-            per = {e: self.improvement(a, b, [e]) for e in envs}
-            out[h] = {
-                "statistic": f"P({a} > {b})",
+    def _robots(self, h: Hypothesis, *methods: str) -> list[str]:
+        return [e for e in (h.robots or self.envs) if all((e, m) in self.norm for m in methods)]
+
+    def test(self, h: Hypothesis) -> dict[str, Any]:
+        """One hypothesis's statistic, interval, per-robot results and verdict, by its test."""
+        if h.test == "graph":
+            per = {
+                e: self.graph(e, h.method, entropy_bound=h.entropy_bound, mi_floor=h.mi_floor)
+                for e in h.robots or ()
+            }
+            primary = (h.robots or ("",))[0]
+            return {"per_env": per, "verdict": per[primary]["verdict"], "envs": [primary]}
+        if h.test == "slope":
+            envs = self.envs_with(h.a, h.b)
+            pt, lo, hi = self.slope(h.a, h.b)
+            return {
+                "statistic": f"slope of IQM_norm({h.a}) − IQM_norm({h.b}) on joints",
                 "value": (pt, lo, hi),
                 "envs": envs,
-                "per_env": {e: (v, verdict(v[1], v[2], 0.5)) for e, v in per.items()},
-                "verdict": verdict(lo, hi, 0.5),
+                "secondary": {m: self.slope(m, h.b) for m in h.secondary},
+                "spearman": {m: self.spearman(m, h.b) for m in (h.a, *h.secondary)},
+                "verdict": verdict(lo, hi, h.threshold),
             }
-        envs = self.envs_with("apodt", "ppo")
-        if envs:
-            pt, lo, hi = self.iqm_difference("apodt", "ppo", envs)
-            per = {e: self.iqm_difference("apodt", "ppo", [e]) for e in envs}
-            out["H2"] = {
-                "statistic": "IQM(apodt) − IQM(ppo), normalised",
-                "value": (pt, lo, hi),
-                "envs": envs,
-                "per_env": {e: (v, verdict(v[1], v[2], -MARGIN)) for e, v in per.items()},
-                "verdict": verdict(lo, hi, -MARGIN),
-            }
-        else:
-            out["H2"] = {"verdict": "inconclusive", "envs": []}
-        h4 = {e: self.graph(e) for e in H4_ENVS}
-        out["H4"] = {
-            "per_env": h4,
-            "verdict": h4["halfcheetah"]["verdict"],
-            "envs": ["halfcheetah"],
-        }
-        envs = self.envs_with("apodt", "ppo")
-        pt, lo, hi = self.slope("apodt")
-        out["H5"] = {
-            "statistic": "slope of IQM_norm(apodt) − IQM_norm(ppo) on joints",
+        envs = self._robots(h, h.a, h.b)
+        if not envs:
+            return {"verdict": "inconclusive", "envs": []}
+        if h.test == "improvement":
+            stat, threshold = f"P({h.a} > {h.b})", h.threshold
+            fn = self.improvement
+        else:  # non_inferiority
+            stat, threshold = f"IQM({h.a}) − IQM({h.b}), normalised", -h.margin
+            fn = self.iqm_difference
+        pt, lo, hi = fn(h.a, h.b, envs)
+        per = {e: fn(h.a, h.b, [e]) for e in envs}
+        return {
+            "statistic": stat,
             "value": (pt, lo, hi),
             "envs": envs,
-            "secondary": {"mappo": self.slope("mappo")},
-            "spearman": {m: self.spearman(m) for m in ("apodt", "mappo")},
-            "verdict": verdict(lo, hi, 0.0),
+            "per_env": {e: (v, verdict(v[1], v[2], threshold)) for e, v in per.items()},
+            "verdict": verdict(lo, hi, threshold),
         }
-        return {k: out[k] for k in ("H1", "H2", "H3", "H4", "H5")}
+
+    def hypotheses(self) -> dict[str, dict[str, Any]]:
+        """Every registered hypothesis's :meth:`test`, in the study's order."""
+        return {name: self.test(h) for name, h in self.spec.hypotheses.items()}

@@ -1,5 +1,9 @@
-"""``python -m smile_marl.study``: export the study's runs, derive its results table, regenerate
-its report, compare two exports."""
+"""``python -m smile_marl.study``: check a study's file, export its runs, derive its results table,
+regenerate its report, compare two exports.
+
+A study is a folder (``docs/study`` is the first one) holding its ``study.yml`` (design and
+hypotheses: :mod:`smile_marl.study.spec`), ``REGISTRATION.md`` (the registered commit) and the
+exported ``runs/*.json``; every command takes it as ``--out``."""
 
 from __future__ import annotations
 
@@ -17,6 +21,10 @@ def main(argv: list[str] | None = None) -> None:
         prog="python -m smile_marl.study", description=__doc__.splitlines()[0].strip("`")
     )
     sub = ap.add_subparsers(dest="command", required=True)
+    chk = sub.add_parser("check", help="read and check the study's study.yml (and its grid)")
+    chk.add_argument("--out", default="docs/study")
+    chk.add_argument("--grid", help="a smile-grid file whose runs must be the study's design")
+    chk.add_argument("--methods", help="the grid's methods file (default: smile-grid's)")
     ex = sub.add_parser("export", help="export the finished runs under --root")
     ex.add_argument("--root", required=True)
     ex.add_argument("--out", default="docs/study")
@@ -31,7 +39,11 @@ def main(argv: list[str] | None = None) -> None:
     cmp.add_argument("b", help="another (e.g. docs/study/runs)")
     args = ap.parse_args(argv)
     with exit_on_user_error("smile_marl.study"):
-        if args.command == "export":
+        if args.command == "check":
+            from smile_marl.study.check import check_study
+
+            print("\n".join(check_study(args.out, args.grid, args.methods)))
+        elif args.command == "export":
             paths = export(args.root, args.out)
             print(f"smile_marl.study: {len(paths)} run(s) exported to {args.out}/runs")
         elif args.command == "compare":

@@ -7,9 +7,10 @@
 :func:`export_run` reads a finished run dir (``config.yaml``, ``evals.jsonl``, ``eval.json``,
 ``metrics.csv``, ``provenance.jsonl``; for graph methods the final checkpoint, through
 :func:`smile_marl.study.doi.graph_diagnostics`) and writes ``<out>/runs/<run>.json`` and
-``<out>/curves/<run>.csv`` (``<run>``: ``<env>__<method>__<seed>``). It refuses a run that did
-not run the registered commit (``<out>/REGISTRATION.md``) with clean sources on every segment,
-and never overwrites an exported run with other content. :func:`derive_results` writes
+``<out>/curves/<run>.csv`` (``<run>``: ``<env>__<method>__<seed>``, a run of the study's design
+in ``<out>/study.yml``). It refuses a run that did not run the registered commit
+(``<out>/REGISTRATION.md``) with clean sources on every segment, and never overwrites an
+exported run with other content. :func:`derive_results` writes
 ``<out>/results.csv`` (``env,method,seed,frames,return``: the final evaluation's mean) from the
 JSONs alone.
 """
@@ -24,7 +25,7 @@ import json
 import math
 import os
 import re
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -34,10 +35,8 @@ from smile_marl.runs import safe_files as sf
 from smile_marl.runs.results import read_final
 from smile_marl.study.records import read_record
 
-__all__ = ["GRAPH_METHODS", "derive_results", "export", "export_run", "registered_commit"]
+__all__ = ["derive_results", "export", "export_run", "registered_commit"]
 
-GRAPH_METHODS = ("attention", "apodt", "apodt_paper")  # learned graphs: H4's diagnostics
-STUDY_FRAMES = 1_000_000
 _CURVE_COLUMNS = (
     ("frames", "frames"),
     ("charts/episodic_return", "episodic_return"),
@@ -99,11 +98,15 @@ def export_run(
     out: str | Path,
     *,
     commit: str,
+    frames: int,
+    graph_methods: Sequence[str] = (),
     diagnostics: bool = True,
-    frames: int = STUDY_FRAMES,
 ) -> Path | None:
     """Export the finished run in ``run_dir`` into ``out``; returns the JSON's path, or None for
-    a run that is not finished yet. A ValueError names what is wrong with a finished one."""
+    a run that is not finished yet. A ValueError names what is wrong with a finished one.
+    ``frames``: the study's budget (a run finished before it is refused); ``graph_methods``:
+    the methods whose learned graph is diagnosed (:func:`~smile_marl.study.doi.graph_diagnostics`,
+    unless ``diagnostics`` is false)."""
     from smile_marl.runs.run_config import read_config
 
     run_dir, out = Path(run_dir), Path(out)
@@ -150,7 +153,7 @@ def export_run(
             "median_sps": _median(curve, "sps"),
         },
     }
-    if method in GRAPH_METHODS:
+    if method in graph_methods:
         last = [r["doi_row_entropy"] for r in curve if r["doi_row_entropy"] != ""]
         doi: dict[str, Any] = {"training_row_entropy_last": float(last[-1]) if last else None}
         if diagnostics:
@@ -203,7 +206,10 @@ def _exclusive(out: Path, log: Any) -> Iterator[None]:
 def export(root: str | Path, out: str | Path, *, log: Any = print) -> list[Path]:
     """Export every finished run under ``root`` that ``out`` does not hold yet (one export into
     ``out`` at a time: a second waits for the first, then skips what it exported)."""
+    from smile_marl.study.spec import load_study
+
     root, out = Path(root), Path(out)
+    spec = load_study(out)
     commit = registered_commit(out)
     if not root.is_dir():
         raise ValueError(f"export --root: {str(root)!r} is not a folder of run dirs")
@@ -212,7 +218,19 @@ def export(root: str | Path, out: str | Path, *, log: Any = print) -> list[Path]
         for d in sorted(p for p in root.iterdir() if p.is_dir() and p.name.count("__") == 2):
             if (out / "runs" / f"{d.name}.json").exists():
                 continue
-            path = export_run(d, out, commit=commit)
+            env, method, seed = d.name.split("__")
+            if (
+                (env, method) not in spec.planned
+                or not seed.isdigit()
+                or (int(seed) not in spec.seeds_of(env))
+            ):
+                raise ValueError(
+                    f"run dir {sf.printable(str(d))!r}: not a run of the study's design "
+                    f"(<robot>__<method>__<seed> of {out / 'study.yml'})"
+                )
+            path = export_run(
+                d, out, commit=commit, frames=spec.frames, graph_methods=spec.graph_methods
+            )
             if path is not None:
                 log(f"  exported {d.name}")
                 done.append(path)

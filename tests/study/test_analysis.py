@@ -4,13 +4,35 @@ an interval that holds the null, fewer than 5 seeds gives points only."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 pytest.importorskip("rliable")
 
-from smile_marl.study.analysis import ENVS, R_RANDOM, Run, Study, holm, verdict
+from smile_marl.study.analysis import Run, holm, verdict
+from smile_marl.study.analysis import Study as _Study
+from smile_marl.study.spec import load_study
+
+STUDY_DIR = Path(__file__).resolve().parents[2] / "docs" / "study"
+FIRST = load_study(STUDY_DIR)  # the first registered study's design and hypotheses
+ENVS = tuple(FIRST.robots)
+R_RANDOM = {name: robot.random_return for name, robot in FIRST.robots.items()}
+
+
+def Study(runs: list[Run]) -> _Study:
+    """The first study's analysis of ``runs``."""
+    return _Study(runs, FIRST)
+
+
+def _study_folder(out: Path, study_file: str | None = None) -> Path:
+    """A study folder with an empty ``runs/`` and its ``study.yml`` (default: the first
+    study's)."""
+    (out / "runs").mkdir(parents=True)
+    text = (STUDY_DIR / "study.yml").read_text() if study_file is None else study_file
+    (out / "study.yml").write_text(text)
+    return out
 
 
 def _runs(
@@ -54,7 +76,7 @@ def test_no_difference_gives_an_interval_that_holds_the_null() -> None:
         holds_d += lo < 0 < hi
     assert holds_p >= 51 and holds_d >= 51, (holds_p, holds_d)
     study = Study(_runs({"ppo": 0.0, "apodt": 0.0}, spread=0.2, seed=int(rng.integers(1000))))
-    s, slo, shi = study.slope("apodt")
+    s, slo, shi = study.slope("apodt", "ppo")
     assert abs(s) < 0.1 and slo < s < shi  # no trend with the number of joints
 
 
@@ -80,7 +102,7 @@ def test_a_growing_advantage_gives_a_positive_slope() -> None:
                     R_RANDOM[env] + 1000 * (1 + 0.1 * n + 0.05 * rng.standard_normal()),
                 )
             )
-    pt, lo, hi = Study(runs).slope("apodt")
+    pt, lo, hi = Study(runs).slope("apodt", "ppo")
     assert pt == pytest.approx(0.1, abs=0.03) and lo > 0 and verdict(lo, hi, 0.0) == "supported"
 
 
@@ -92,9 +114,9 @@ def test_spearman_is_exact_over_the_robots_orderings() -> None:
         for k in range(5):
             runs.append(Run(env, "ppo", k, R_RANDOM[env] + 1000.0 * (1 + 0.01 * k)))
             runs.append(Run(env, "apodt", k, R_RANDOM[env] + 1000.0 * (1 + 0.1 * n + 0.01 * k)))
-    rho, p = Study(runs).spearman("apodt")
+    rho, p = Study(runs).spearman("apodt", "ppo")
     assert rho == pytest.approx(1.0) and p == pytest.approx(2 / 24)
-    rho, p = Study(runs[:20]).spearman("apodt")  # swimmer and hopper only: too few robots
+    rho, p = Study(runs[:20]).spearman("apodt", "ppo")  # swimmer and hopper only: too few robots
     assert math.isnan(rho) and math.isnan(p)
 
 
@@ -162,11 +184,11 @@ def test_h4_reads_the_graph_diagnostics() -> None:
 
     runs = [Run("halfcheetah", "apodt", k, 0.0, doi=doi(0.8 + 0.01 * k, 0.2)) for k in range(5)]
     runs += [Run("halfcheetah", "ppo", k, 1.0) for k in range(5)]
-    assert Study(runs).graph("halfcheetah")["verdict"] == "supported"
+    assert Study(runs).graph("halfcheetah", "apodt")["verdict"] == "supported"
     uniform = [Run("halfcheetah", "apodt", k, 0.0, doi=doi(0.99, 0.001)) for k in range(5)]
-    assert Study(uniform).graph("halfcheetah")["verdict"] == "not supported"
+    assert Study(uniform).graph("halfcheetah", "apodt")["verdict"] == "not supported"
     broken = [Run("halfcheetah", "apodt", 0, 0.0, doi={"analysable": False})]
-    g = Study(broken).graph("halfcheetah")
+    g = Study(broken).graph("halfcheetah", "apodt")
     assert g["seeds"] == 0 and g["not_analysable"] == 1 and g["verdict"] == "inconclusive"
     other = [Run("walker2d", "attention", k, 0.0, doi=doi(0.5, 0.3)) for k in range(5)]
     g = Study(other).graph("walker2d", "attention")  # every graph method, every robot, alike
@@ -197,8 +219,7 @@ def test_the_report_regenerates_from_the_jsons_alone(tmp_path) -> None:
 
     from smile_marl.study.report import write_report
 
-    out = tmp_path / "study"
-    (out / "runs").mkdir(parents=True)
+    out = _study_folder(tmp_path / "study")
     for r in _runs({"ppo": 0.0, "mappo": 0.0, "full_central": 0.1, "apodt": 0.3}):
         evals = [{"frames": f, "final": f == 1003520, "returns": [r.final * f / 1003520] * 20}
                  for f in (102400, 512000, 1003520)]  # fmt: skip
@@ -240,7 +261,7 @@ def _one_run(out):
     """A study folder holding :data:`HOPPER_PPO_100` alone."""
     import json
 
-    (out / "runs").mkdir(parents=True)
+    _study_folder(out)
     (out / "runs" / "hopper__ppo__100.json").write_text(json.dumps(HOPPER_PPO_100))
     return out
 

@@ -34,10 +34,25 @@ def runs(tmp_path_factory) -> Path:
     return root
 
 
+TINY_STUDY = """\
+title: A tiny study of the fixture's runs
+frames: 1536
+first_seed: 3
+robots:
+  hopper: {env: smile/HopperJoints-v0, joints: 3, random_return: 17.59, seeds: 1}
+methods: [ppo, apodt]
+graph_methods: [apodt]
+reference: ppo
+hypotheses:
+  better: {statement: apodt beats ppo, test: improvement, a: apodt, b: ppo}
+"""
+
+
 def _out(tmp_path: Path, commit: str | None) -> Path:
     out = tmp_path / "study"
     out.mkdir()
     (out / "REGISTRATION.md").write_text(f"registered commit: `{commit or '0' * 40}`\n")
+    (out / "study.yml").write_text(TINY_STUDY)
     return out
 
 
@@ -47,7 +62,9 @@ def test_export_and_derive(runs: Path, tmp_path: Path) -> None:
     if commit is None or commit.endswith("+dirty"):
         pytest.skip("needs a clean git checkout (the runs record its commit)")
     out = _out(tmp_path, commit)
-    path = E.export_run(runs / "hopper__apodt__3", out, commit=commit, frames=1536)
+    path = E.export_run(
+        runs / "hopper__apodt__3", out, commit=commit, frames=1536, graph_methods=["apodt"]
+    )
     r = json.loads(path.read_text())
     assert (r["env"], r["method"], r["seed"], r["frames"], r["commit"]) == (
         "hopper", "apodt", 3, 1536, commit,
@@ -61,8 +78,14 @@ def test_export_and_derive(runs: Path, tmp_path: Path) -> None:
     assert sum(ev["postures"].values()) == ev["steps"]
     curve = list(csv.DictReader(open(out / "curves" / "hopper__apodt__3.csv")))
     assert [c["frames"] for c in curve] == ["512", "1024", "1536"] and curve[1]["eval_return"]
-    assert E.export_run(runs / "hopper__apodt__3", out, commit=commit, frames=1536) == path
-    E.export_run(runs / "hopper__ppo__3", out, commit=commit, frames=1536)
+    assert (
+        E.export_run(
+            runs / "hopper__apodt__3", out, commit=commit, frames=1536, graph_methods=["apodt"]
+        )
+        == path
+    )
+    assert [p.name for p in E.export(runs, out, log=lambda _: None)] == ["hopper__ppo__3.json"]
+    assert "doi" not in json.loads((out / "runs" / "hopper__ppo__3.json").read_text())
     table = E.derive_results(out)
     rows = list(csv.DictReader(open(table)))
     assert [(x["method"], x["seed"], x["frames"]) for x in rows] == [
@@ -86,7 +109,7 @@ def test_export_refuses_another_commit_and_short_runs(runs: Path, tmp_path: Path
     with pytest.raises(ValueError, match="not the registered"):
         E.export_run(runs / "hopper__ppo__3", out, commit="0" * 40, frames=1536)
     with pytest.raises(ValueError, match="finished at 1536 frames, not 1000000"):
-        E.export_run(runs / "hopper__ppo__3", out, commit="0" * 40)
+        E.export_run(runs / "hopper__ppo__3", out, commit="0" * 40, frames=1_000_000)
     assert E.registered_commit(out) == "0" * 40
     (out / "REGISTRATION.md").write_text("nothing here\n")
     with pytest.raises(ValueError, match="registered commit"):
@@ -117,4 +140,19 @@ def test_one_export_at_a_time(tmp_path: Path) -> None:
     second.join(timeout=30)
     assert not second.is_alive() and (out / "results.csv").exists()
     with pytest.raises(ValueError, match=r"export --root: .* is not a folder of run dirs"):
+        E.export(tmp_path / "nope", out)
+
+
+def test_export_takes_only_the_runs_of_the_studys_design(tmp_path: Path) -> None:
+    """A run dir under --root that is no cell of study.yml's design (another robot, method or
+    seed) is refused by name before anything is exported; so is a folder without study.yml."""
+    out = _out(tmp_path, None)
+    for name in ("walker2d__ppo__3", "hopper__sac__3", "hopper__ppo__4"):
+        root = tmp_path / name / "runs"
+        (root / name).mkdir(parents=True)
+        with pytest.raises(ValueError, match=rf"{name}'?: not a run of the study's design"):
+            E.export(root, out, log=lambda _: None)
+        assert not (out / "runs").exists() and not (out / "results.csv").exists()
+    (out / "study.yml").unlink()
+    with pytest.raises(ValueError, match=r"study\.yml'?: missing; a study declares its design"):
         E.export(tmp_path / "nope", out)
