@@ -252,9 +252,10 @@ def check_doi_keys(method: str, kwargs: dict[str, Any]) -> None:
     gives), else one line with the likely ones."""
     from smile_marl import coordination
 
-    if method not in coordination.METHODS:
-        raise _fail("doi.method", f"one of {sorted(coordination.METHODS)}", method)
-    allowed = doi_kwargs_fields(coordination.METHODS[method].config_cls)
+    config_cls = coordination.config_class(method)  # (torch-free for a shipped method)
+    if config_cls is None:
+        raise _fail("doi.method", f"one of {coordination.method_names()}", method)
+    allowed = doi_kwargs_fields(config_cls)
     for key in kwargs:
         if key not in allowed:
             close = suggest(key, allowed)

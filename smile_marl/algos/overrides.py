@@ -139,6 +139,5 @@ def check_command_line(args: list[str]) -> None:
             continue  # a sweep (each value checked in its job) or an interpolation
         _apply(plain, o)
     sections = check_sections(OmegaConf.create(plain))
-    if any(o.key_or_group.startswith("doi.kwargs.") for o in settings):
-        check_doi_keys(sections.doi.method, sections.doi.kwargs)  # (imports the methods: torch)
+    check_doi_keys(sections.doi.method, sections.doi.kwargs)  # (torch-free for shipped methods)
     compose_or_say_why(args)  # what no schema says (an override without its + …), in one line

@@ -44,95 +44,18 @@ Example:
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator, Sequence
-from dataclasses import dataclass
+from collections.abc import Iterator
 from typing import Any
 
 import torch
 from tensordict import TensorDictBase
 
-from smile_marl.coordination.attention import Attention, AttentionConfig
+from smile_marl.coordination.attention import Attention
 from smile_marl.coordination.base import CoordinationModule
-from smile_marl.coordination.podt import PODT, PODTConfig
+from smile_marl.coordination.configs import APODTConfig
+from smile_marl.coordination.podt import PODT
 
 __all__ = ["APODT", "APODTConfig"]
-
-
-@dataclass(kw_only=True)
-class APODTConfig(AttentionConfig):
-    """A-PODT's configuration: ATTENTION's fields, PODT's graph fields, and ``tau``.
-
-    Attributes:
-        tau: τ in eq. 5, in ``[0, 1]`` (0: plain attention; 1: attention learns only to match
-            the PODT graph).
-        support: ``"dense"`` (attention over all ``n`` agents, eq. 2 as written) or ``"podt"``
-            (each agent attends only to itself and its current PODT links: ``n·(top_k + 1)``
-            pairs instead of ``n²``, O(n·k); ``Att`` is zero off the PODT graph).
-        target: ``"running"`` (PODT's running graph) or ``"transition"`` (each sample's PODT
-            prediction errors); see the module docstring.
-        scale: ``"raw"`` (eq. 5 as written) or ``"matched"``: the alignment gradient is
-            rescaled to the policy gradient's norm over the attention parameters before the
-            mix, so that τ is the alignment's share of the step. Under Adam a constant factor on
-            the whole gradient changes nothing, and the raw alignment gradient is 1–20% of the
-            policy's (``benchmarks/apodt_gradient_scale.py``): raw eq. 5 is then nearly
-            ATTENTION's update whatever τ is. ``"matched"`` needs the two gradients apart (two
-            attention passes, :meth:`APODT.mix_gradients`).
-        top_k, action_dim, predictor_hidden, ema, weighting: the PODT graph (see
-            :class:`~smile_marl.coordination.podt.PODTConfig`).
-    """
-
-    tau: float = 0.5
-    support: str = "dense"
-    target: str = "running"
-    scale: str = "raw"
-    top_k: int = 2
-    action_dim: int = 1
-    predictor_hidden: Sequence[int] = (64,)
-    ema: float = 0.1
-    weighting: str = "binary"
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if not isinstance(self.tau, (int, float)) or not 0.0 <= self.tau <= 1.0:
-            raise ValueError(f"tau must be a number in [0, 1], got {self.tau!r}")
-        self.predictor_hidden = tuple(self.predictor_hidden)
-        if self.support not in ("dense", "podt"):
-            raise ValueError(f"support must be 'dense' or 'podt', got {self.support!r}")
-        if self.target not in ("running", "transition"):
-            raise ValueError(f"target must be 'running' or 'transition', got {self.target!r}")
-        if self.scale not in ("raw", "matched"):
-            raise ValueError(f"scale must be 'raw' or 'matched', got {self.scale!r}")
-        self.podt_config()  # validates top_k, ema, weighting
-
-    def attention_config(self) -> AttentionConfig:
-        return AttentionConfig(
-            n_agents=self.n_agents,
-            local_dim=self.local_dim,
-            global_dim=self.global_dim,
-            group=self.group,
-            feature_dim=self.feature_dim,
-            key_dim=self.key_dim,
-            value_dim=self.value_dim,
-            hidden=self.hidden,
-            share_params=self.share_params,
-            agent_id=self.agent_id,
-            temperature=self.temperature,
-            local_skip=self.local_skip,
-        )
-
-    def podt_config(self) -> PODTConfig:
-        return PODTConfig(
-            n_agents=self.n_agents,
-            local_dim=self.local_dim,
-            global_dim=self.global_dim,
-            group=self.group,
-            top_k=self.top_k,
-            action_dim=self.action_dim,
-            hidden=self.predictor_hidden,
-            share_params=self.share_params,
-            ema=self.ema,
-            weighting=self.weighting,
-        )
 
 
 class APODT(CoordinationModule):

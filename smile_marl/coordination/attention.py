@@ -29,60 +29,14 @@ Example:
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass
 
 import torch
 
-from smile_marl.coordination.base import (
-    CoordinationConfig,
-    CoordinationModule,
-    check_int,
-    check_positive,
-)
+from smile_marl.coordination.base import CoordinationModule
+from smile_marl.coordination.configs import AttentionConfig
 from smile_marl.coordination.nets import AgentMLP
 
 __all__ = ["Attention", "AttentionConfig"]
-
-
-@dataclass(kw_only=True)
-class AttentionConfig(CoordinationConfig):
-    """ATTENTION's configuration.
-
-    Attributes:
-        feature_dim: ``b``, the width of ``f_i = F_in(s_i)``.
-        key_dim: ``h``, the width of ``K_ij``.
-        value_dim: ``m``, the width of ``V_ij``.
-        hidden: hidden widths of ``F_in`` and of the attention and value MLPs.
-        share_params: one set of parameters for all agents (else one per agent).
-        agent_id: append a one-hot agent id to ``s_i`` (default: when ``share_params``).
-        temperature: logits are ``K_iiᵀ K_ij / temperature`` (1: the paper's eq. 2).
-        local_skip: also give each agent its own raw local state, ``ŝ_i = s_i ⊕ concat_j
-            Att(i, j)·V_ij ⊕ s_g`` (``L`` more numbers). Not in eq. 3, where ``s_i`` reaches
-            agent ``i`` only through ``V_ii``; off by default.
-    """
-
-    feature_dim: int = 32
-    key_dim: int = 16
-    value_dim: int = 8
-    hidden: Sequence[int] = (64,)
-    share_params: bool = False
-    agent_id: bool | None = None
-    temperature: float = 1.0
-    local_skip: bool = False
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        for name in ("feature_dim", "key_dim", "value_dim"):
-            check_int(name, getattr(self, name), minimum=1)
-        self.hidden = tuple(self.hidden)
-        for h in self.hidden:
-            check_int("hidden width", h, minimum=1)
-        check_positive("temperature", self.temperature)
-        if not isinstance(self.local_skip, bool):
-            raise ValueError(f"local_skip must be a bool, got {self.local_skip!r}")
-        if self.agent_id is None:
-            self.agent_id = bool(self.share_params)
 
 
 class Attention(CoordinationModule):

@@ -42,15 +42,14 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import math
 from collections.abc import Iterator
-from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
+from smile_marl.coordination.configs import CoordinationConfig
 from smile_marl.runs.metrics import check_metric_names
 
 __all__ = [
@@ -62,44 +61,6 @@ __all__ = [
     "make",
     "register",
 ]
-
-
-@dataclass(kw_only=True)
-class CoordinationConfig:
-    """Configuration shared by every method (keyword-only).
-
-    Attributes:
-        n_agents: ``n``, the number of agents (joints).
-        local_dim: ``L``, the width of each agent's local state ``s_i``.
-        global_dim: ``G``, the width of the global state ``s_g``.
-        group: the TensorDict group key (``"joint"`` for the joint-agent envs).
-    """
-
-    n_agents: int
-    local_dim: int
-    global_dim: int
-    group: str = "joint"
-
-    def __post_init__(self) -> None:
-        for name in ("n_agents", "local_dim"):
-            check_int(name, getattr(self, name), minimum=1)
-        check_int("global_dim", self.global_dim, minimum=0)
-        if not isinstance(self.group, str) or not self.group:
-            raise ValueError(f"group must be a non-empty string, got {self.group!r}")
-
-
-def check_int(name: str, value: Any, *, minimum: int, maximum: int | None = None) -> None:
-    ok = isinstance(value, int) and not isinstance(value, bool) and value >= minimum
-    if ok and maximum is not None:
-        ok = value <= maximum
-    if not ok:
-        span = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
-        raise ValueError(f"{name} must be an int {span}, got {value!r}")
-
-
-def check_positive(name: str, value: Any) -> None:
-    if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be a positive number, got {value!r}")
 
 
 class CoordinationModule(TensorDictModuleBase):

@@ -23,13 +23,18 @@ Example:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import torch
 
-from smile_marl.coordination.base import CoordinationConfig, CoordinationModule
+from smile_marl.coordination.base import CoordinationModule
+from smile_marl.coordination.configs import (
+    CoordinationConfig,
+    FullConfig,
+    IndependentConfig,
+    PhysicalConfig,
+)
 
 __all__ = [
     "Full",
@@ -39,11 +44,6 @@ __all__ = [
     "Physical",
     "PhysicalConfig",
 ]
-
-
-@dataclass(kw_only=True)
-class IndependentConfig(CoordinationConfig):
-    """``none``: no coordination (the IPPO baseline)."""
 
 
 class Independent(CoordinationModule):
@@ -85,54 +85,11 @@ class _FixedGraph(CoordinationModule):
         return self.weighted_states(s, g, w), doi
 
 
-@dataclass(kw_only=True)
-class FullConfig(CoordinationConfig):
-    """``full``: every agent sees every agent's state with weight 1 (the centralised input)."""
-
-
 class Full(_FixedGraph):
     config_cls = FullConfig
 
     def __init__(self, config: FullConfig) -> None:
         super().__init__(config, torch.ones(config.n_agents, config.n_agents))
-
-
-@dataclass(kw_only=True)
-class PhysicalConfig(CoordinationConfig):
-    """``physical``: fixed weights from the robot's kinematic adjacency.
-
-    Attributes:
-        adjacency: ``[n, n]`` 0/1 (or non-negative) matrix, e.g. the env's
-            ``decomposition.adjacency``; required.
-        self_weight: weight of an agent's own state (the diagonal).
-        hops: link agents up to this many joints apart (1: direct neighbours).
-        normalize: divide each row by its sum (rows then sum to 1).
-    """
-
-    adjacency: Any = None
-    self_weight: float = 1.0
-    hops: int = 1
-    normalize: bool = False
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if self.adjacency is None:
-            raise ValueError("physical coordination needs adjacency=[n, n] (the kinematic graph)")
-        adj = np.asarray(
-            self.adjacency.detach().cpu()
-            if isinstance(self.adjacency, torch.Tensor)
-            else self.adjacency,
-            dtype=np.float64,
-        )
-        n = self.n_agents
-        if adj.shape != (n, n):
-            raise ValueError(f"adjacency must have shape ({n}, {n}), got {adj.shape}")
-        if not np.isfinite(adj).all() or (adj < 0).any():
-            raise ValueError("adjacency must be finite and non-negative")
-        if not isinstance(self.hops, int) or self.hops < 1:
-            raise ValueError(f"hops must be an int >= 1, got {self.hops!r}")
-        if self.self_weight < 0:
-            raise ValueError(f"self_weight must be >= 0, got {self.self_weight!r}")
 
 
 class Physical(_FixedGraph):

@@ -29,60 +29,16 @@ Shapes: ``(joint, observation) [*B, n, L + G] → (joint, enhanced_observation) 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import torch
 from tensordict import TensorDictBase
 
-from smile_marl.coordination.base import (
-    CoordinationConfig,
-    CoordinationModule,
-    check_int,
-    check_positive,
-)
+from smile_marl.coordination.base import CoordinationModule
+from smile_marl.coordination.configs import PODTConfig
 from smile_marl.coordination.nets import AgentMLP
 
 __all__ = ["PODT", "PODTConfig"]
-
-
-@dataclass(kw_only=True)
-class PODTConfig(CoordinationConfig):
-    """PODT's configuration.
-
-    Attributes:
-        top_k: links per agent besides itself, in ``[0, n_agents - 1]``.
-        action_dim: ``A``, each agent's action width (1 for one joint).
-        hidden: hidden widths of each predictor.
-        share_params: one predictor for all agents (with a one-hot agent id input).
-        ema: weight of a new batch in the running DoI estimate, in ``(0, 1]``.
-        weighting: ``"binary"`` (w = 1 on links) or ``"doi"`` (w = e_ij / max_l e_il).
-        layout: ``"dense"`` (eq. 1, all ``n`` blocks) or ``"compact"`` (linked blocks only).
-    """
-
-    top_k: int = 2
-    action_dim: int = 1
-    hidden: Sequence[int] = (64,)
-    share_params: bool = False
-    ema: float = 0.1
-    weighting: str = "binary"
-    layout: str = "dense"
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        check_int("top_k", self.top_k, minimum=0, maximum=self.n_agents - 1)
-        check_int("action_dim", self.action_dim, minimum=1)
-        self.hidden = tuple(self.hidden)
-        for h in self.hidden:
-            check_int("hidden width", h, minimum=1)
-        check_positive("ema", self.ema)
-        if self.ema > 1:
-            raise ValueError(f"ema must be in (0, 1], got {self.ema!r}")
-        if self.weighting not in ("binary", "doi"):
-            raise ValueError(f"weighting must be 'binary' or 'doi', got {self.weighting!r}")
-        if self.layout not in ("dense", "compact"):
-            raise ValueError(f"layout must be 'dense' or 'compact', got {self.layout!r}")
 
 
 class PODT(CoordinationModule):

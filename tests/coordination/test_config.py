@@ -9,11 +9,45 @@ import torch
 from tensordict import TensorDict
 
 from smile_marl import coordination
-from smile_marl.coordination.base import METHODS
+from smile_marl.coordination.configs import SHIPPED
+
+METHODS = coordination.METHODS  # (the registry: loading it registers the shipped methods)
 
 
 def test_registered_methods() -> None:
     assert {"none", "full", "physical", "attention", "podt", "apodt"} <= set(METHODS)
+    # the torch-free table of the shipped methods' configs is the registry's
+    assert {name: METHODS[name].config_cls for name in SHIPPED} == SHIPPED
+    assert coordination.config_class("podt") is coordination.PODTConfig
+    assert coordination.config_class("nope") is None
+    assert coordination.method_names() == sorted(METHODS)
+
+
+@pytest.mark.integration
+def test_the_package_and_its_configs_import_no_torch() -> None:
+    """``import smile_marl.coordination`` and a shipped method's config need no torch (so that
+    ``smile-train`` answers a ``doi.kwargs`` typo without loading it); the first use of a module
+    name loads the registry."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from smile_marl import coordination\n"
+        "cfg = coordination.config_class('apodt')(n_agents=3, local_dim=2, global_dim=1)\n"
+        "assert cfg.top_k == 2 and coordination.method_names()[0] == 'apodt'\n"
+        "assert 'torch' not in sys.modules, 'torch imported'\n"
+        "try:\n"
+        "    coordination.config_class('apodt')(n_agents=3, local_dim=2, global_dim=1, top_k=5)\n"
+        "except ValueError as e:\n"
+        "    assert 'top_k must be an int in [0, 2], got 5' in str(e), e\n"
+        "else:\n"
+        "    raise AssertionError('no error')\n"
+        "assert 'apodt' in coordination.METHODS and 'torch' in sys.modules\n"
+        "print('ok')\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout == "ok\n", out.stderr
 
 
 def test_every_method_has_its_own_config_dataclass() -> None:
