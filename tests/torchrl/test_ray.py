@@ -1,11 +1,14 @@
 """TorchRL's RayCollector over the batched env (skipped where Ray is not installed; CI has
-none): an env instance and per-worker makers both work, and the workers' episodes differ."""
+none): an env instance and per-worker makers both work; copies of one env instance run the same
+episodes on every worker, while the makers' workers run episodes of their own seeds."""
 
 from __future__ import annotations
 
 import pytest
 
 ray = pytest.importorskip("ray")
+
+import torch  # noqa: E402
 
 import smile_marl  # noqa: E402
 from smile_marl.torchrl import worker_env_makers  # noqa: E402
@@ -17,13 +20,20 @@ from tests.tiny import tiny_settings  # noqa: E402
 def test_ray_collector_over_env_instances_and_worker_makers() -> None:
     from torchrl.collectors.distributed import RayCollector
 
+    def reset(seed: int) -> torch.Tensor:  # a local env's first observations
+        env = smile_marl.make_torchrl_env("smile/HopperJoints-v0", num_envs=2, seed=seed)
+        return env.reset()["joint", "observation"]
+
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
         env = smile_marl.make_torchrl_env("smile/HopperJoints-v0", num_envs=2, seed=0, nthread=1)
-        for envs in ([env, env], worker_env_makers("smile/HopperJoints-v0", 2, num_envs=2,
-                                                   nthread=1)):  # fmt: skip
+        first = {}
+        for kind, envs in (
+            ("instances", [env, env]),
+            ("makers", worker_env_makers("smile/HopperJoints-v0", 2, num_envs=2, nthread=1)),
+        ):
             collector = RayCollector(
-                envs, policy=None, frames_per_batch=80, total_frames=160,
+                envs, policy=None, frames_per_batch=80, total_frames=160, sync=True,
                 remote_configs={"num_cpus": 1, "memory": 1 << 30},
             )  # fmt: skip
             batches = []
@@ -33,6 +43,15 @@ def test_ray_collector_over_env_instances_and_worker_makers() -> None:
             finally:
                 collector.shutdown()
             assert len(batches) == 2 and ("next", "joint", "reward") in batches[0].keys(True)
+            assert batches[0].shape == (2, 2, 20)  # [workers, robots, steps]: both workers'
+            first[kind] = batches[0]["joint", "observation"][:, :, 0]  # [worker, robot, n, obs]
+        # copies of one instance: the same episodes on both workers (seeds 0 and 1 twice)
+        assert torch.equal(first["instances"][0], first["instances"][1])
+        assert torch.equal(first["instances"][0], reset(0))
+        # the makers: worker k runs seeds 2k and 2k + 1, episodes of its own
+        assert torch.equal(first["makers"][0], reset(0))
+        assert torch.equal(first["makers"][1], reset(2))
+        assert not torch.equal(first["makers"][0], first["makers"][1])
     finally:
         ray.shutdown()
 
