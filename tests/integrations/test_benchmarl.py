@@ -1,9 +1,13 @@
 """BenchMARL on the smile envs (smile_marl.integrations.benchmarl).
 
 BenchMARL 1.5.2 pins ``torchrl<0.12``, which cannot share a venv with the trainer's
-``torchrl>=0.15``: the tests marked ``benchmarl_venv`` run in a venv of their own, built by
+``torchrl>=0.15``: the tests below run in a venv of their own, built by
 :func:`test_benchmarl_in_its_own_venv` (``.venv-benchmarl`` in the repository, reused when it
-holds the pinned versions) from ``pip install -e ".[torchrl]" benchmarl==1.5.2``.
+holds the pinned versions) from ``pip install -e ".[torchrl]" benchmarl==1.5.2``. The venv sees
+the running environment's packages *beneath* its own (a ``.pth`` line), so pip installs only
+what BenchMARL pins differently (torchrl, tensordict, BenchMARL and theirs), which shadow the
+outer ones, and torch, numpy and mujoco are shared instead of installed twice (a
+multi-gigabyte torch wheel); pip never touches a package outside the venv.
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ import math
 import os
 import subprocess
 import sys
+import sysconfig
 from pathlib import Path
 
 import pytest
@@ -110,6 +115,13 @@ def test_benchmarl_in_its_own_venv() -> None:
         pytest.skip("BenchMARL is installed here: the tests above ran in this venv")
     if not _venv_ready():
         subprocess.run([sys.executable, "-m", "venv", "--clear", str(VENV)], check=True)
+        inner = subprocess.run(
+            [str(VENV / "bin" / "python"), "-c",
+             "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+            capture_output=True, text=True, check=True,
+        ).stdout.strip()  # fmt: skip
+        outer = sysconfig.get_paths()["purelib"]  # this environment's packages, beneath
+        (Path(inner) / "zz_outer_environment.pth").write_text(outer + "\n")
         install = subprocess.run(
             [str(VENV / "bin" / "pip"), "install", "-q", "-e", f"{REPO}[torchrl]", BENCHMARL,
              "pytest>=8,<10"],
@@ -123,6 +135,9 @@ def test_benchmarl_in_its_own_venv() -> None:
         capture_output=True, text=True, check=True,
     ).stdout.split()  # fmt: skip
     assert versions[0] == "1.5.2" and versions[1].startswith("0.11."), versions
+    here = subprocess.run([sys.executable, "-c", "import torchrl; print(torchrl.__version__)"],
+                          capture_output=True, text=True, check=True).stdout.strip()  # fmt: skip
+    assert not here.startswith("0.11."), f"the install reached this environment: torchrl {here}"
     run = subprocess.run(
         [str(VENV / "bin" / "python"), "-m", "pytest", "-q", "-p", "no:cacheprovider",
          str(Path(__file__)), "-k", "not own_venv"],
