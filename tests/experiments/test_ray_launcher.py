@@ -113,7 +113,7 @@ def test_cli_refuses_launcher_options_that_do_not_go_together(tmp_path) -> None:
 
 @pytest.mark.integration
 def test_smile_grid_stop_reaches_a_ray_grid_and_its_rerun_resumes(tmp_path, local_ray) -> None:
-    runs = _grid(tmp_path, "ray", frames=16384)  # long enough for the stop to come first
+    runs = _grid(tmp_path, "ray", frames=6144)  # long enough for the stop to come first
     root = runs[0].run_dir.parent
 
     def stop_when_running() -> None:
@@ -141,4 +141,4 @@ def test_smile_grid_stop_reaches_a_ray_grid_and_its_rerun_resumes(tmp_path, loca
     for run in runs:  # whether interrupted or not, each run is whole: one row per iteration
         with open(run.run_dir / "metrics.csv", newline="") as f:
             its = [int(r["iteration"]) for r in csv.DictReader(f)]
-        assert its == list(range(1, 16384 // 128 + 1)), run.name
+        assert its == list(range(1, 6144 // 128 + 1)), run.name

@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import io
 import json
 import os
+import subprocess
 import sys
 import time
+import traceback
 from pathlib import Path
+from unittest import mock
 
 from smile_marl.runs.lease import LEASE_FILE, LEASE_LOST_EXIT
 from smile_marl.runs.lock import LOCK_FILE
@@ -20,6 +25,43 @@ def train_cmd() -> list[str]:
     """``smile-train`` as installed beside this Python (else ``python -m``)."""
     exe = Path(sys.executable).with_name("smile-train")
     return [str(exe)] if exe.exists() else [sys.executable, "-m", "smile_marl.algos.train"]
+
+
+def smile_train_here(*args: str, cwd: Path, env: dict | None = None) -> subprocess.CompletedProcess:
+    """``smile-train *args`` run in this process (its console-script entry point, Hydra and all,
+    with ``sys.argv``, the working directory and ``env`` set for the call), as
+    :func:`subprocess.run` would report it: exit status, stdout, stderr. A test whose trainer
+    need not be a process of its own (to be killed, paused or raced) saves the seconds a fresh
+    interpreter spends importing torch."""
+    from hydra.core.global_hydra import GlobalHydra
+
+    from smile_marl.algos import train
+
+    out, err = io.StringIO(), io.StringIO()
+    code: int = 0
+    argv, here = sys.argv, os.getcwd()
+    with mock.patch.dict(os.environ, env or {}), contextlib.redirect_stdout(out), \
+            contextlib.redirect_stderr(err):  # fmt: skip
+        sys.argv = ["smile-train", *args]
+        os.chdir(cwd)
+        GlobalHydra.instance().clear()
+        try:
+            train.main()
+        except SystemExit as exit_:
+            if isinstance(exit_.code, str):  # SystemExit("message"): printed, status 1
+                print(exit_.code, file=sys.stderr)
+                code = 1
+            else:
+                code = exit_.code or 0
+        except Exception:  # noqa: BLE001 (as the interpreter does with an uncaught one: exit 1)
+            traceback.print_exc()
+            code = 1
+        finally:
+            sys.argv = argv
+            os.chdir(here)
+            GlobalHydra.instance().clear()
+    return subprocess.CompletedProcess(["smile-train", *args], code, out.getvalue(),
+                                       err.getvalue())  # fmt: skip
 
 
 def metric_rows(run_dir: Path) -> list[dict[str, str]]:

@@ -8,7 +8,6 @@ two processes on one run dir, a changed config on resume, a fresh run into a use
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -21,22 +20,16 @@ import pytest
 from smile_marl import runs as rd
 from smile_marl.algos import train
 from smile_marl.runs.checkpoint import load_checkpoint
-from tests.runs.helpers import metric_rows, snapshot, train_cmd
+from tests.runs.helpers import metric_rows, smile_train_here, snapshot, train_cmd
 from tests.runs.test_checkpoint import plant_payload
 from tests.tiny import TINY
 
 pytestmark = pytest.mark.torchrl
 
 
-def _train(*args: str, cwd: Path, env: dict | None = None, timeout: int = 600):
-    return subprocess.run(
-        [*train_cmd(), *TINY, *args],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        env={**os.environ, **(env or {})},
-    )
+def _train(*args: str, cwd: Path, env: dict | None = None):
+    """``smile-train`` with the tiny settings, in this process (:func:`smile_train_here`)."""
+    return smile_train_here(*TINY, *args, cwd=cwd, env=env)
 
 
 def _one_line_exit_2(out: subprocess.CompletedProcess, *needles: str) -> str:
@@ -68,7 +61,6 @@ def _copy(src: Path, dst: Path) -> Path:
 
 
 # -- 1. safe loading ---------------------------------------------------------------------------
-@pytest.mark.integration
 def test_a_crafted_checkpoint_never_runs_on_resume(finished: Path, tmp_path: Path) -> None:
     run_dir, marker = _copy(finished, tmp_path / "run"), tmp_path / "pwned"
     (run_dir / "eval.json").unlink()  # a partial run, as the grid would resume it
@@ -100,7 +92,6 @@ def test_a_crafted_checkpoint_never_runs_in_smile_explain(finished: Path, tmp_pa
     assert not marker.exists() and not (tmp_path / "x").exists()
 
 
-@pytest.mark.integration
 def test_run_dir_configs_are_plain_yaml(finished: Path, tmp_path: Path) -> None:
     from smile_marl.algos.trained import load_trained
 
@@ -147,9 +138,11 @@ def test_a_fresh_run_into_a_used_run_dir_is_refused_or_moves_it_aside(
 @pytest.mark.integration
 def test_two_processes_on_one_run_dir(tmp_path: Path) -> None:
     """A second trainer on a live run dir exits with the holder's pid; after a SIGKILL of the
-    first no stale lock remains and a resume completes with one row per iteration."""
+    first no stale lock remains and a resume completes with one row per iteration. (The first
+    is paused once it has logged a row: a live holder that writes nothing while the others
+    try, so that the run can be short.)"""
     run_dir = tmp_path / "run"
-    args = ("env=hopper", "doi=none", f"run_dir={run_dir}", "total_frames=40960")
+    args = ("env=hopper", "doi=none", f"run_dir={run_dir}", "total_frames=5120")
     first = subprocess.Popen(
         [*train_cmd(), *TINY, *args],
         cwd=tmp_path,
@@ -160,7 +153,8 @@ def test_two_processes_on_one_run_dir(tmp_path: Path) -> None:
         deadline = time.time() + 120
         while not (run_dir / "metrics.csv").exists() or len(metric_rows(run_dir)) < 1:
             assert first.poll() is None and time.time() < deadline
-            time.sleep(0.1)
+            time.sleep(0.02)
+        first.send_signal(signal.SIGSTOP)
         out = _train(*args, "resume=true", cwd=tmp_path)
         _one_line_exit_2(out, "is in use by", f"pid {first.pid}", "on host")
         out = _train(*args, cwd=tmp_path)
@@ -173,11 +167,10 @@ def test_two_processes_on_one_run_dir(tmp_path: Path) -> None:
     out = _train(*args, "resume=true", cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
     its = [int(r["iteration"]) for r in metric_rows(run_dir)]
-    assert its == list(range(1, 81))  # 40960 / 512 iterations, each once
+    assert its == list(range(1, 11))  # 5120 / 512 iterations, each once
 
 
 # -- 4. a resume is the same run ---------------------------------------------------------------
-@pytest.mark.integration
 def test_resume_refuses_changed_settings_and_non_booleans(finished: Path, tmp_path: Path) -> None:
     run_dir = _copy(finished, tmp_path / "run")
     (run_dir / "eval.json").unlink()
@@ -222,7 +215,6 @@ def test_resume_may_extend_total_frames_and_change_neutral_keys(
     assert prov[1]["commit"] == rd.source_commit()  # this checkout's commit (None outside git)
 
 
-@pytest.mark.integration
 def test_a_swapped_checkpoint_is_refused(finished: Path, tmp_path: Path) -> None:
     """config.yaml and checkpoint.pt must describe the same run."""
     from smile_marl.runs.checkpoint import save_checkpoint
@@ -308,13 +300,11 @@ def test_config_errors_are_one_line_exit_2(args, needles, tmp_path: Path) -> Non
     assert not (tmp_path / "r").exists()
 
 
-@pytest.mark.integration
 def test_smile_debug_shows_the_traceback(tmp_path: Path) -> None:
     out = _train("seed=-1", f"run_dir={tmp_path / 'r'}", cwd=tmp_path, env={"SMILE_DEBUG": "1"})
     assert out.returncode != 0 and "Traceback" in out.stderr and "config seed" in out.stderr
 
 
-@pytest.mark.integration
 def test_run_dir_that_cannot_be_made(tmp_path: Path) -> None:
     (tmp_path / "file").write_text("x")
     out = _train(f"run_dir={tmp_path / 'file' / 'run'}", cwd=tmp_path)
@@ -356,7 +346,6 @@ def test_periodic_evaluation_logs_and_changes_no_training_number(tiny_cfg, tmp_p
     assert final["final"] and final["returns"] == plain["returns"]
 
 
-@pytest.mark.integration
 def test_a_run_killed_before_its_config_was_written_resumes(finished: Path, tmp_path) -> None:
     """The first checkpoint comes before config.yaml and metrics.csv: a run dir holding only a
     checkpoint resumes from it (its config comes from the checkpoint)."""
