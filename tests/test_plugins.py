@@ -5,6 +5,7 @@ user's own folder; nothing that reads a run dir imports the plugins it names."""
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -14,6 +15,7 @@ import pytest
 pytest.importorskip("torchrl")
 
 from smile_marl.plugins import load_plugins
+from tests.runs.helpers import smile_train_here
 from tests.tiny import tiny_settings
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "plugins"
@@ -25,31 +27,44 @@ TINY = [*tiny_settings(on_policy=False, total_frames=None, checkpoint_every=None
 
 
 def _train(*args: str, cwd: Path, plugin: bool = True) -> subprocess.CompletedProcess:
-    exe = Path(sys.executable).with_name("smile-train")
-    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "smile_marl.algos.train"]
+    """``smile-train`` with the plugin (in this process, which then has it registered), or
+    without it (in a process of its own, which has never imported it)."""
     extra = [f"plugins=[{PLUGIN}]"] if plugin else []
     extra.append(f"hydra.searchpath=[file://{EXAMPLE / 'configs'}]")
     if "algo=random_search" not in args:
         extra += ON_POLICY
+    if plugin:
+        return smile_train_here(*extra, *TINY, *args, cwd=cwd)
+    exe = Path(sys.executable).with_name("smile-train")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "smile_marl.algos.train"]
     return subprocess.run(
         [*cmd, *extra, *TINY, *args], capture_output=True, text=True, cwd=cwd, timeout=600
     )
 
 
-@pytest.mark.integration
-@pytest.mark.slow
-def test_a_plugin_doi_method_with_an_auxiliary_loss_trains_through_smile_train(
-    tmp_path: Path,
-) -> None:
+@pytest.fixture(scope="module")
+def static_runs(tmp_path_factory) -> dict[float, Path]:
+    """Two runs of the plugin's ``learned_static`` method, without and with its auxiliary loss
+    (``sparsity`` 0 and 10), trained through ``smile-train``."""
+    tmp = tmp_path_factory.mktemp("static")
     runs = {}
     for sparsity in (0.0, 10.0):
-        run_dir = tmp_path / f"s{sparsity}"
+        run_dir = tmp / f"s{sparsity}"
         out = _train("doi=learned_static", f"doi.kwargs.sparsity={sparsity}",
-                     "total_frames=1024", f"run_dir={run_dir}", cwd=tmp_path)  # fmt: skip
+                     "total_frames=1024", f"run_dir={run_dir}", cwd=tmp)  # fmt: skip
         assert out.returncode == 0, out.stderr
         assert "learned_static seed=0: final evaluation return" in out.stdout
         assert json.loads((run_dir / "eval.json").read_text())["frames"] == 1024
         runs[sparsity] = run_dir
+    return runs
+
+
+@pytest.mark.integration
+@pytest.mark.slow
+def test_a_plugin_doi_method_with_an_auxiliary_loss_trains_through_smile_train(
+    static_runs: dict[float, Path],
+) -> None:
+    runs = static_runs
     import yaml
 
     saved = yaml.safe_load((runs[0.0] / "config.yaml").read_text())
@@ -64,14 +79,10 @@ def test_a_plugin_doi_method_with_an_auxiliary_loss_trains_through_smile_train(
         assert len(values) == 2 and (all(v == 0.0 for v in values) if sparsity == 0.0 else
                                      all(v > 0.0 for v in values))  # fmt: skip
 
-    # the run loads back only with its plugin named: a run dir never imports code by itself
-    from smile_marl import coordination
-    from smile_marl.algos.trained import load_trained
-
-    if "learned_static" not in coordination.METHODS:
-        with pytest.raises(ValueError, match=r"the run used plugins \[.*smile_plugin_example"):
-            load_trained(runs[0.0])
+    # the run loads back with its plugin named (without it: test_without_the_plugin_…)
     import torch
+
+    from smile_marl.algos.trained import load_trained
 
     entropy = {}
     for sparsity, run_dir in runs.items():
@@ -114,11 +125,28 @@ def test_a_plugin_learning_rule_trains_resumes_and_checks_its_own_settings(
 
 
 @pytest.mark.integration
-def test_without_the_plugin_its_names_are_unknown_in_one_line(tmp_path: Path) -> None:
+def test_without_the_plugin_its_names_are_unknown_in_one_line(
+    tmp_path: Path, static_runs: dict[float, Path]
+) -> None:
+    """In a process that never imported the plugin: its method is unknown to smile-train, and
+    its run loads back only with the plugin named (a run dir never imports code by itself)."""
     out = _train("doi=learned_static", f"run_dir={tmp_path / 'r'}", cwd=tmp_path, plugin=False)
     assert out.returncode == 2 and not (tmp_path / "r").exists()
     assert len(out.stderr.strip().splitlines()) == 1
     assert "doi.method: expected one of" in out.stderr and "'learned_static'" in out.stderr
+    code = (
+        "import sys\n"
+        "from smile_marl.algos.trained import load_trained\n"
+        "try:\n"
+        f"    load_trained({str(static_runs[0.0])!r})\n"
+        "except ValueError as err:\n"
+        "    print(err)\n"
+        "assert 'smile_plugin_example' not in str(sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=tmp_path, timeout=300)  # fmt: skip
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert re.search(r"the run used plugins \[.*smile_plugin_example", out.stdout), out.stdout
 
 
 def test_load_plugins_errors_name_the_plugin(tmp_path: Path) -> None:
