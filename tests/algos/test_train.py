@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import json
 import math
-import os
 import shutil
 import subprocess
 import sys
@@ -17,6 +16,7 @@ from smile_marl.algos import train
 from smile_marl.runs import metrics as metric_log
 from smile_marl.runs.checkpoint import load_checkpoint, save_checkpoint
 from smile_marl.runs.metrics import METRICS
+from tests.runs.helpers import smile_train_here
 
 pytestmark = pytest.mark.torchrl
 
@@ -118,19 +118,11 @@ def test_refuses_to_overwrite_and_to_resume_nothing(tiny_cfg, tmp_path) -> None:
 
 
 def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
-    exe = Path(sys.executable).with_name("smile-train")
-    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "smile_marl.algos.train"]
-    return subprocess.run(
-        [*cmd, *args],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=300,
-        env={**os.environ, "HYDRA_FULL_ERROR": "0"},
-    )
+    """The ``smile-train`` console script, in this process (``test_module_entry_point`` starts
+    one of its own)."""
+    return smile_train_here(*args, cwd=cwd, env={"HYDRA_FULL_ERROR": "0"})
 
 
-@pytest.mark.integration
 def test_cli_help_and_cfg_job_from_outside_the_repository(tmp_path) -> None:
     out = _cli("--help", cwd=tmp_path)
     assert out.returncode == 0 and "doi" in out.stdout and "env" in out.stdout
@@ -151,7 +143,6 @@ def test_module_entry_point(tmp_path) -> None:
     assert out.returncode == 0 and "total_frames" in out.stdout
 
 
-@pytest.mark.integration
 @pytest.mark.parametrize(
     ("override", "match"),
     [
