@@ -156,19 +156,21 @@ def _until_rows(proc: subprocess.Popen, run_dir: Path, n: int) -> None:
 @pytest.mark.integration
 def test_a_deleted_lock_file_does_not_evict_a_live_writer(tmp_path: Path) -> None:
     run_dir = tmp_path / "run"
-    proc = _start(run_dir, "total_frames=12288")
+    proc = _start(run_dir, "total_frames=3072")
     try:
         _until_rows(proc, run_dir, 2)
+        os.kill(proc.pid, signal.SIGSTOP)  # (live, however fast this machine trains)
         (run_dir / rd.LOCK_FILE).unlink()  # a co-user deletes the lock file
         with pytest.raises(ValueError, match=f"leased by pid {proc.pid} on host"):
             rd.lock(run_dir, wait=0.1)  # a second writer gets a new lock file, not the run
         assert rd.try_lock(run_dir, role="smile-grid") is None
+        os.kill(proc.pid, signal.SIGCONT)
         _, err = proc.communicate(timeout=300)
     finally:
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 0, err[-2000:]
-    assert json.loads((run_dir / "eval.json").read_text())["frames"] == 12288
+    assert json.loads((run_dir / "eval.json").read_text())["frames"] == 3072
 
 
 @pytest.mark.integration
