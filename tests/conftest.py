@@ -64,3 +64,28 @@ def _fast_tier_starts_no_python(request: pytest.FixtureRequest, monkeypatch) -> 
         return real(self, args, *a, **kw)
 
     monkeypatch.setattr(subprocess.Popen, "__init__", guarded)
+
+
+@pytest.fixture(scope="session")
+def finished_run(tmp_path_factory):
+    """``finished_run(*overrides)`` → the run dir of a finished tiny run (:data:`tests.tiny.TINY`
+    and ``overrides``), trained in this process once per session for each distinct set of
+    overrides and shared by every test that asks for it: copy it before changing anything."""
+    pytest.importorskip("torchrl")
+    from hydra import compose, initialize_config_dir
+
+    from smile_marl.algos import train
+    from tests.tiny import TINY
+
+    cache: dict[tuple[str, ...], Path] = {}
+
+    def make(*overrides: str) -> Path:
+        if overrides not in cache:
+            run_dir = tmp_path_factory.mktemp("finished") / "run"
+            with initialize_config_dir(config_dir=str(train.CONFIG_DIR), version_base=None):
+                cfg = compose("config", overrides=[*TINY, *overrides, f"run_dir={run_dir}"])
+            train.run(cfg)
+            cache[overrides] = run_dir
+        return cache[overrides]
+
+    return make

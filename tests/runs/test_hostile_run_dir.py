@@ -35,16 +35,10 @@ def victim(tmp_path: Path) -> Path:
     return plant_victim(tmp_path)
 
 
-@pytest.fixture(scope="module")
-def finished(tmp_path_factory) -> Path:
-    """A finished tiny run (Hopper, doi=none, 3 iterations)."""
-    from hydra import compose, initialize_config_dir
-
-    run_dir = tmp_path_factory.mktemp("finished") / "run"
-    with initialize_config_dir(config_dir=str(train.CONFIG_DIR), version_base=None):
-        cfg = compose("config", overrides=[*TINY, "env=hopper", "doi=none", f"run_dir={run_dir}"])
-    train.run(cfg)
-    return run_dir
+@pytest.fixture
+def finished(finished_run) -> Path:
+    """A finished tiny run (Hopper, doi=none, 3 iterations), shared: copy it."""
+    return finished_run("env=hopper", "doi=none")
 
 
 def _copy(src: Path, dst: Path) -> Path:

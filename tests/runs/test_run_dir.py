@@ -41,16 +41,10 @@ def _one_line_exit_2(out: subprocess.CompletedProcess, *needles: str) -> str:
     return lines[0]
 
 
-@pytest.fixture(scope="module")
-def finished(tmp_path_factory) -> Path:
-    """A finished tiny run (3 iterations of 512 frames, A-PODT on Hopper)."""
-    from hydra import compose, initialize_config_dir
-
-    run_dir = tmp_path_factory.mktemp("finished") / "run"
-    with initialize_config_dir(config_dir=str(train.CONFIG_DIR), version_base=None):
-        cfg = compose("config", overrides=[*TINY, "env=hopper", f"run_dir={run_dir}"])
-    train.run(cfg)
-    return run_dir
+@pytest.fixture
+def finished(finished_run) -> Path:
+    """A finished tiny run (3 iterations of 512 frames, A-PODT on Hopper), shared: copy it."""
+    return finished_run("env=hopper")
 
 
 def _copy(src: Path, dst: Path) -> Path:
