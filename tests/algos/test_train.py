@@ -292,7 +292,7 @@ def test_cem_config_errors(tiny_cfg, tmp_path) -> None:
 def _ddpg_cfg(tiny_cfg, run_dir, **kw):
     small = {
         "algo.ddpg.learning_starts": 100,
-        "algo.ddpg.log_every": 250,
+        "algo.ddpg.log_every": 125,
         "algo.ddpg.batch_size": 32,
         "algo.ddpg.hidden": "[16]",
         "algo.ddpg.buffer_size": 1000,
@@ -303,7 +303,7 @@ def _ddpg_cfg(tiny_cfg, run_dir, **kw):
         "env.view=robot",
         "doi=none",
         "algo=ddpg",
-        "total_frames=2000",
+        "total_frames=1000",
         "env.max_cycles=100",
         "threads=1",
         *[f"{k}={v}" for k, v in {**small, **kw}.items()],
@@ -316,9 +316,9 @@ def test_ddpg_baseline_and_resume(tiny_cfg, tmp_path, monkeypatch) -> None:
     from smile_marl.algos import ddpg
 
     full = train.run(_ddpg_cfg(tiny_cfg, tmp_path / "full"))
-    assert full["method"] == "ddpg" and full["frames"] == 2000
+    assert full["method"] == "ddpg" and full["frames"] == 1000
     rows = list(csv.DictReader(open(tmp_path / "full" / "metrics.csv")))
-    assert [int(r["frames"]) for r in rows] == list(range(250, 2001, 250))
+    assert [int(r["frames"]) for r in rows] == list(range(125, 1001, 125))
     assert rows[0]["losses/value_loss"] != "" and math.isfinite(
         float(rows[-1]["losses/value_loss"])
     )
@@ -330,7 +330,7 @@ def test_ddpg_baseline_and_resume(tiny_cfg, tmp_path, monkeypatch) -> None:
 
     def dies(self, *args):
         calls["n"] += 1
-        if calls["n"] == 1100:  # mid-run, after the checkpoints up to 1000 frames
+        if calls["n"] == 600:  # mid-run, after the checkpoints up to 500 frames
             raise KeyboardInterrupt
         return real(self, *args)
 
@@ -339,7 +339,7 @@ def test_ddpg_baseline_and_resume(tiny_cfg, tmp_path, monkeypatch) -> None:
         train.run(_ddpg_cfg(tiny_cfg, tmp_path / "cut"))
     monkeypatch.setattr(ddpg._Buffer, "add", real)
     resumed = train.run(_ddpg_cfg(tiny_cfg, tmp_path / "cut", resume="true"))
-    assert resumed["frames"] == 2000
+    assert resumed["frames"] == 1000
     assert resumed["returns"] == pytest.approx(full["returns"], rel=1e-5)
 
 

@@ -26,8 +26,8 @@ def test_registered_methods() -> None:
 @pytest.mark.integration
 def test_the_package_and_its_configs_import_no_torch() -> None:
     """``import smile_marl.coordination`` and a shipped method's config need no torch (so that
-    ``smile-train`` answers a ``doi.kwargs`` typo without loading it); the first use of a module
-    name loads the registry."""
+    ``smile-train`` answers a ``doi.kwargs`` typo without loading it; the first use of a module
+    name loads the registry: test_registered_methods)."""
     import subprocess
     import sys
 
@@ -43,7 +43,6 @@ def test_the_package_and_its_configs_import_no_torch() -> None:
         "    assert 'top_k must be an int in [0, 2], got 5' in str(e), e\n"
         "else:\n"
         "    raise AssertionError('no error')\n"
-        "assert 'apodt' in coordination.METHODS and 'torch' in sys.modules\n"
         "print('ok')\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
