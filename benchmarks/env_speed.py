@@ -49,7 +49,9 @@ def bench_gymnasium(steps: int) -> float:
 def bench_smile(steps: int, partition: str = "joints") -> float:
     import smile_marl
 
-    env = smile_marl.make("smile/HalfCheetahJoints-v0", partition=partition)
+    # (the default is passed as no argument, so that code from before partitions runs this too)
+    kwargs = {} if partition == "joints" else {"partition": partition}
+    env = smile_marl.make("smile/HalfCheetahJoints-v0", **kwargs)
     agents = env.possible_agents
     # [T, n, A]: one (A,) array per agent and step (A = 1 per joint, 3 per leg for 2x3)
     acts = _actions(steps).reshape(steps, len(agents), -1)
