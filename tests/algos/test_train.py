@@ -61,9 +61,20 @@ def test_every_method_trains_and_writes_its_run_dir(doi: str, tiny_cfg, tmp_path
 
 
 @pytest.mark.integration
-def test_centralized_critic_mappo(tiny_cfg) -> None:
+def test_centralized_critic_mappo(tiny_cfg, tmp_path) -> None:
+    """MAPPO's critic reads the whole robot's state (HalfCheetah's 17 numbers); IPPO's, each
+    agent's own observation (its joint's 2 and the global 5)."""
+
+    def first_layer(run_dir: Path) -> tuple[int, ...]:
+        critic = load_checkpoint(run_dir / "checkpoint.pt")["critic"]
+        return tuple(next(v for k, v in critic.items() if k.endswith("weight")).shape)
+
     summary = train.run(tiny_cfg("doi=none", "algo.model.critic=centralized"))
     assert summary["method"] == "none"
+    central = first_layer(tmp_path / "run")
+    train.run(tiny_cfg("doi=none", run_dir=tmp_path / "ippo"))
+    own = first_layer(tmp_path / "ippo")
+    assert central[-2] == 17 and own[-2] == 7, (central, own)
 
 
 @pytest.mark.integration
