@@ -197,6 +197,16 @@ def _known(name: str, where: str, key: str, known: tuple[str, ...] | None) -> st
     return name
 
 
+def _entries(top: dict, where: str, key: str, what: str) -> list[tuple[str, Any]]:
+    """``top[key]``'s (name, value) pairs: a non-empty mapping whose names are strings."""
+    node = top[key]
+    if not isinstance(node, dict) or not node:
+        raise _fail(where, key, f"a mapping of {what}", node)
+    for name in node:
+        _str(name, where, f"{key}.{name}")
+    return list(node.items())
+
+
 def parse_study(data: Any, where: str = "study file", *, folder: str = "docs/study") -> StudySpec:
     """A study's plain data (its ``study.yml``) → :class:`StudySpec`, or one ValueError naming
     the key and what was expected. ``folder``: where the study lives, unless its ``folder`` key
@@ -213,11 +223,8 @@ def parse_study(data: Any, where: str = "study file", *, folder: str = "docs/stu
     if not methods:
         raise _fail(where, "methods", "at least one method", [])
     robots: dict[str, Robot] = {}
-    if not isinstance(top["robots"], dict) or not top["robots"]:
-        raise _fail(where, "robots", "a mapping of robot name to its fields", top["robots"])
-    for name, r in top["robots"].items():
+    for name, r in _entries(top, where, "robots", "robot name to its fields"):
         key = f"robots.{name}"
-        _str(name, where, key)
         if "__" in name:
             raise _fail(where, key, "a name without '__' (run dirs are <robot>__<method>__<seed>)",
                         name)  # fmt: skip
@@ -233,11 +240,8 @@ def parse_study(data: Any, where: str = "study file", *, folder: str = "docs/stu
     names = tuple(robots)
     reference = _known(_str(top["reference"], where, "reference"), where, "reference", methods)
     hyps: dict[str, Hypothesis] = {}
-    if not isinstance(top["hypotheses"], dict) or not top["hypotheses"]:
-        raise _fail(where, "hypotheses", "a mapping of name to hypothesis", top["hypotheses"])
-    for name, h in top["hypotheses"].items():
+    for name, h in _entries(top, where, "hypotheses", "name to hypothesis"):
         key = f"hypotheses.{name}"
-        _str(name, where, key)
         if not isinstance(h, dict):
             raise _fail(where, key, "a mapping", h)
         test = h.get("test")
