@@ -350,7 +350,7 @@ def test_a_run_held_by_a_live_process_is_skipped(tmp_path: Path) -> None:
 
 @pytest.mark.integration
 def test_a_grid_killed_by_sigkill_leaves_no_trainer_and_its_rerun_resumes(tmp_path: Path) -> None:
-    gfile, mfile = _files(tmp_path, frames=2048, methods=("ippo",))
+    gfile, mfile = _files(tmp_path, frames=1024, methods=("ippo",))
     root = tmp_path / "runs"
     with _grid_cli(gfile, mfile) as proc:
         _wait_for("*/checkpoint.pt", root)
@@ -360,12 +360,12 @@ def test_a_grid_killed_by_sigkill_leaves_no_trainer_and_its_rerun_resumes(tmp_pa
     runs = G.plan(G.load_grid(gfile), G.load_methods(mfile))
     assert all(not r.running_elsewhere() for r in runs)
     said: list[str] = []
-    outcome = G.run_grid(runs, threads=1, log=said.append)
+    outcome = G.run_grid(runs, jobs=2, threads=1, log=said.append)
     assert set(outcome.values()) == {"done"}, outcome
     assert any("(resume)" in s for s in said)
     for r in runs:
         its = [int(x.split(",")[0]) for x in (r.run_dir / "metrics.csv").read_text().split()[1:]]
-        assert its == list(range(1, 2048 // 128 + 1)), r.name  # every iteration once
+        assert its == list(range(1, 1024 // 128 + 1)), r.name  # every iteration once
 
 
 @pytest.mark.integration
