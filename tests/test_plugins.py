@@ -15,7 +15,7 @@ import pytest
 pytest.importorskip("torchrl")
 
 from smile_marl.plugins import load_plugins
-from tests.runs.helpers import smile_train_here
+from tests.runs.helpers import smile_train_here, train_cmd
 from tests.tiny import tiny_settings
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "plugins"
@@ -35,10 +35,8 @@ def _train(*args: str, cwd: Path, plugin: bool = True) -> subprocess.CompletedPr
         extra += ON_POLICY
     if plugin:
         return smile_train_here(*extra, *TINY, *args, cwd=cwd)
-    exe = Path(sys.executable).with_name("smile-train")
-    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "smile_marl.algos.train"]
     return subprocess.run(
-        [*cmd, *extra, *TINY, *args], capture_output=True, text=True, cwd=cwd, timeout=600
+        [*train_cmd(), *extra, *TINY, *args], capture_output=True, text=True, cwd=cwd, timeout=600
     )
 
 

@@ -113,19 +113,21 @@ def _registry_loaded() -> bool:
     return f"{__name__}.base" in sys.modules
 
 
+def _configs() -> dict[str, type[CoordinationConfig]]:
+    """Every registered method's config dataclass, by name: the shipped ones' (torch-free) while
+    the registry is not loaded, which then holds those only."""
+    if not _registry_loaded():
+        return _SHIPPED_CONFIGS
+    _load()
+    return {name: cls.config_cls for name, cls in globals()["METHODS"].items()}
+
+
 def config_class(method: str) -> type[CoordinationConfig] | None:
     """The config dataclass of the registered ``method``, or None for no such method; torch-free
-    while the registry is not loaded (it then holds the shipped methods only)."""
-    if not _registry_loaded():
-        return _SHIPPED_CONFIGS.get(method)
-    _load()
-    cls = globals()["METHODS"].get(method)
-    return None if cls is None else cls.config_cls
+    while the registry is not loaded."""
+    return _configs().get(method)
 
 
 def method_names() -> list[str]:
     """The registered methods' names, sorted (torch-free while the registry is not loaded)."""
-    if not _registry_loaded():
-        return sorted(_SHIPPED_CONFIGS)
-    _load()
-    return sorted(globals()["METHODS"])
+    return sorted(_configs())

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -240,20 +240,8 @@ class APODTConfig(AttentionConfig):
         self.podt_config()  # validates top_k, ema, weighting
 
     def attention_config(self) -> AttentionConfig:
-        return AttentionConfig(
-            n_agents=self.n_agents,
-            local_dim=self.local_dim,
-            global_dim=self.global_dim,
-            group=self.group,
-            feature_dim=self.feature_dim,
-            key_dim=self.key_dim,
-            value_dim=self.value_dim,
-            hidden=self.hidden,
-            share_params=self.share_params,
-            agent_id=self.agent_id,
-            temperature=self.temperature,
-            local_skip=self.local_skip,
-        )
+        """ATTENTION's part (every one of its fields is one of this config's)."""
+        return AttentionConfig(**{f.name: getattr(self, f.name) for f in fields(AttentionConfig)})
 
     def podt_config(self) -> PODTConfig:
         return PODTConfig(

@@ -339,36 +339,30 @@ class Study:
                 e: self.graph(e, h.method, entropy_bound=h.entropy_bound, mi_floor=h.mi_floor)
                 for e in h.robots or ()
             }
-            primary = (h.robots or ("",))[0]
-            return {"per_env": per, "verdict": per[primary]["verdict"], "envs": [primary]}
+            return {"per_env": per, "verdict": per[h.primary]["verdict"], "envs": [h.primary]}
         if h.test == "slope":
             envs = self.envs_with(h.a, h.b)
             pt, lo, hi = self.slope(h.a, h.b)
             return {
-                "statistic": f"slope of IQM_norm({h.a}) − IQM_norm({h.b}) on joints",
+                "statistic": h.statistic,
                 "value": (pt, lo, hi),
                 "envs": envs,
                 "secondary": {m: self.slope(m, h.b) for m in h.secondary},
                 "spearman": {m: self.spearman(m, h.b) for m in (h.a, *h.secondary)},
-                "verdict": verdict(lo, hi, h.threshold),
+                "verdict": verdict(lo, hi, h.bound),
             }
         envs = self._robots(h, h.a, h.b)
         if not envs:
             return {"verdict": "inconclusive", "envs": []}
-        if h.test == "improvement":
-            stat, threshold = f"P({h.a} > {h.b})", h.threshold
-            fn = self.improvement
-        else:  # non_inferiority
-            stat, threshold = f"IQM({h.a}) − IQM({h.b}), normalised", -h.margin
-            fn = self.iqm_difference
+        fn = self.improvement if h.test == "improvement" else self.iqm_difference
         pt, lo, hi = fn(h.a, h.b, envs)
         per = {e: fn(h.a, h.b, [e]) for e in envs}
         return {
-            "statistic": stat,
+            "statistic": h.statistic,
             "value": (pt, lo, hi),
             "envs": envs,
-            "per_env": {e: (v, verdict(v[1], v[2], threshold)) for e, v in per.items()},
-            "verdict": verdict(lo, hi, threshold),
+            "per_env": {e: (v, verdict(v[1], v[2], h.bound)) for e, v in per.items()},
+            "verdict": verdict(lo, hi, h.bound),
         }
 
     def hypotheses(self) -> dict[str, dict[str, Any]]:

@@ -18,19 +18,10 @@ __all__ = ["check_study", "describe", "grid_differences"]
 
 
 def _rule(h: Hypothesis) -> str:
-    if h.test == "improvement":
-        return f"P({h.a} > {h.b}), supported if its interval lies above {h.threshold:g}"
-    if h.test == "non_inferiority":
-        return (f"IQM_norm({h.a}) − IQM_norm({h.b}), supported if its interval lies above "
-                f"{-h.margin:g}")  # fmt: skip
-    if h.test == "slope":
-        return (f"slope of IQM_norm({h.a}) − IQM_norm({h.b}) on joints, supported if its "
-                f"interval lies above {h.threshold:g}")  # fmt: skip
-    primary = (h.robots or ("",))[0]
-    return (
-        f"{h.method}'s relative row entropy ρ < {h.entropy_bound:g} and excess MI > 0 on "
-        f"{primary} (not supported: ρ above it, or MI below {h.mi_floor:g})"
-    )
+    if h.test == "graph":
+        return (f"{h.method}'s {h.statistic} on {h.primary} (not supported: ρ above it, or MI "
+                f"below {h.mi_floor:g})")  # fmt: skip
+    return f"{h.statistic}, supported if its interval lies above {h.bound:g}"
 
 
 def describe(spec: StudySpec) -> list[str]:

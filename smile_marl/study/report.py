@@ -46,8 +46,8 @@ def _graph_value(g: dict[str, Any], sep: str) -> str:
     return f"ρ {_ci(g['entropy'], '.3f')}{sep}excess MI {_ci(g['excess_mi'], '.3f')} bits"
 
 
-def _primary(h: Hypothesis, r: dict[str, Any]) -> dict[str, Any]:
-    """A ``graph`` test's primary robot's diagnostics."""
+def _primary(r: dict[str, Any]) -> dict[str, Any]:
+    """A ``graph`` test's primary robot's diagnostics (of :meth:`Study.test`)."""
     return r["per_env"][r["envs"][0]]
 
 
@@ -59,7 +59,7 @@ def _hypotheses_table(study: Study, h: dict[str, dict[str, Any]]) -> list[str]:
     for k, hyp in study.spec.hypotheses.items():
         r = h[k]
         if hyp.test == "graph":
-            g = _primary(hyp, r)
+            g = _primary(r)
             value = _graph_value(g, "; ") if g.get("seeds") else "–"
             others = "; ".join(
                 f"{e}: {d['verdict']} ({d.get('seeds', 0)} seeds)"
@@ -67,8 +67,8 @@ def _hypotheses_table(study: Study, h: dict[str, dict[str, Any]]) -> list[str]:
                 if e != r["envs"][0]
             )
             lines.append(
-                f"| {k} | {hyp.statement} | relative row entropy ρ < {hyp.entropy_bound:g} and "
-                f"excess MI > 0 | {value} | **{r['verdict']}** | {others} |"
+                f"| {k} | {hyp.statement} | {hyp.statistic} | {value} | **{r['verdict']}** | "
+                f"{others} |"
             )
             continue
         per = "; ".join(f"{e} {_ci(v)} ({vd})" for e, (v, vd) in r.get("per_env", {}).items())
@@ -160,14 +160,14 @@ def _graph_table(study: Study, hyp: Hypothesis) -> list[str]:
 
 
 def _cost_table(study: Study) -> list[str]:
-    METHODS = study.spec.methods
+    methods = study.spec.methods
     lines = [
-        "| robot | " + " | ".join(f"`{m}`" for m in METHODS) + " |",
-        "|---" * (len(METHODS) + 1) + "|",
+        "| robot | " + " | ".join(f"`{m}`" for m in methods) + " |",
+        "|---" * (len(methods) + 1) + "|",
     ]
     for e in study.envs:
         row = []
-        for m in METHODS:
+        for m in methods:
             v = [r.update_s for r in study.runs if (r.env, r.method) == (e, m) and r.update_s]
             row.append(f"{np.median(v) * 1000:.0f}" if v else "")
         if any(row):
@@ -182,14 +182,14 @@ def _plots(study: Study, out: Path) -> list[str]:
     import matplotlib.pyplot as plt
 
     spec = study.spec
-    METHODS = spec.methods
-    colours = dict(zip(METHODS, plt.rcParams["axes.prop_cycle"].by_key()["color"]))
-    envs = [e for e in study.envs if any((e, m) in study.raw for m in METHODS)]
+    methods = spec.methods
+    colours = dict(zip(methods, plt.rcParams["axes.prop_cycle"].by_key()["color"]))
+    envs = [e for e in study.envs if any((e, m) in study.raw for m in methods)]
     files = []
     # IQM per robot with intervals and every seed
     fig, axes = plt.subplots(1, len(envs), figsize=(3.2 * len(envs), 3.2), squeeze=False)
     for ax, e in zip(axes[0], envs):
-        ms = [m for m in METHODS if (e, m) in study.raw]
+        ms = [m for m in methods if (e, m) in study.raw]
         for i, m in enumerate(ms):
             pt, lo, hi = study.cell_iqm(e, m)
             ax.bar(i, pt, color=colours[m], alpha=0.6)
@@ -229,7 +229,7 @@ def _plots(study: Study, out: Path) -> list[str]:
     # performance profiles with bands
     taus = np.linspace(-0.5, 2.5, 61)
     fig, ax = plt.subplots(figsize=(5, 3.2))
-    for m in METHODS:
+    for m in methods:
         menvs = study.envs_with(m)
         if not menvs:
             continue
@@ -254,7 +254,7 @@ def _plots(study: Study, out: Path) -> list[str]:
     # evaluation curves
     fig, axes = plt.subplots(1, len(envs), figsize=(3.2 * len(envs), 3.0), squeeze=False)
     for ax, e in zip(axes[0], envs):
-        for m in METHODS:
+        for m in methods:
             rs = [r for r in study.runs if (r.env, r.method) == (e, m)]
             if not rs:
                 continue
@@ -329,7 +329,7 @@ def _summary(study: Study | None, h: dict[str, dict[str, Any]], runs: int, plann
     for k, hyp in study.spec.hypotheses.items():
         r = h[k]
         if hyp.test == "graph":
-            g = _primary(hyp, r)
+            g = _primary(r)
             value = _graph_value(g, ", ") if g.get("seeds") else "–"
         else:
             value = f"{r.get('statistic', '')} = {_ci(r['value'], '.3f')}" if "value" in r else "–"
@@ -362,7 +362,7 @@ def write_report(out: str | Path = "docs/study") -> str:
     static = old[old.index(_STATIC) :] if _STATIC in old else ""
     plan = spec.planned
     planned = sum(plan.values())
-    METHODS = spec.methods
+    methods = spec.methods
     have: dict[tuple[str, str], int] = {}
     for r in runs:
         have[(r.env, r.method)] = have.get((r.env, r.method), 0) + 1
@@ -448,11 +448,11 @@ def write_report(out: str | Path = "docs/study") -> str:
         ]
     lines += ["", "## Runs", ""]
     lines += [
-        "| robot | " + " | ".join(f"`{m}`" for m in METHODS) + " |",
-        "|---" * (len(METHODS) + 1) + "|",
+        "| robot | " + " | ".join(f"`{m}`" for m in methods) + " |",
+        "|---" * (len(methods) + 1) + "|",
     ]
     for e in spec.robots:
-        row = [f"{have.get((e, m), 0)}/{plan[(e, m)]}" if (e, m) in plan else "" for m in METHODS]
+        row = [f"{have.get((e, m), 0)}/{plan[(e, m)]}" if (e, m) in plan else "" for m in methods]
         lines.append(f"| {e} | " + " | ".join(row) + " |")
     lines += _reproduction(out, spec)
     text = "\n".join(lines) + "\n\n" + reading + ("\n" + static if static else "")

@@ -81,6 +81,28 @@ class Hypothesis:
     def methods(self) -> tuple[str, ...]:
         return (self.method,) if self.test == "graph" else (self.a, self.b, *self.secondary)
 
+    @property
+    def statistic(self) -> str:
+        """What the test computes, as the report and ``check`` name it."""
+        if self.test == "improvement":
+            return f"P({self.a} > {self.b})"
+        if self.test == "non_inferiority":
+            return f"IQM({self.a}) − IQM({self.b}), normalised"
+        if self.test == "slope":
+            return f"slope of IQM_norm({self.a}) − IQM_norm({self.b}) on joints"
+        return f"relative row entropy ρ < {self.entropy_bound:g} and excess MI > 0"
+
+    @property
+    def bound(self) -> float:
+        """The verdict's threshold (supported: the interval lies above it); ``graph`` tests
+        have a rule of their own (``entropy_bound``, ``mi_floor``)."""
+        return -self.margin if self.test == "non_inferiority" else self.threshold
+
+    @property
+    def primary(self) -> str:
+        """A ``graph`` test's primary robot: the first of its robots."""
+        return (self.robots or ("",))[0]
+
 
 @dataclass(frozen=True)
 class StudySpec:

@@ -24,22 +24,12 @@ TINY = tiny_settings(
 
 
 @pytest.fixture(scope="session")
-def trained(tmp_path_factory):
-    """``trained(env, doi, *overrides)`` → the run dir of a one-batch run (cached)."""
-    cache: dict[tuple, object] = {}
+def trained(finished_run):
+    """``trained(env, doi, *overrides)`` → the run dir of a one-batch run (the session's
+    :func:`~tests.conftest.finished_run`, with this folder's settings over the tiny ones)."""
 
     def make(env: str = "halfcheetah", doi: str = "apodt", *overrides: str):
-        key = (env, doi, *overrides)
-        if key not in cache:
-            run_dir = tmp_path_factory.mktemp(f"{env}_{doi}") / "run"
-            with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
-                cfg = compose(
-                    "config",
-                    overrides=[*TINY, f"env={env}", f"doi={doi}", f"run_dir={run_dir}", *overrides],
-                )
-            run(cfg)
-            cache[key] = run_dir
-        return cache[key]
+        return finished_run(*TINY, f"env={env}", f"doi={doi}", *overrides)
 
     return make
 
