@@ -19,26 +19,11 @@ run), ``eval.json`` from the deterministic actor, the learning curve. Configured
 
 from __future__ import annotations
 
-import math
-import time
 from typing import Any
-
-import numpy as np
 
 from smile_marl.algos.rule_configs import DDPGSettings
 
 __all__ = ["DDPGLearner", "run_ddpg"]
-
-
-def _mlp(in_dim: int, out_dim: int, hidden: tuple[int, ...]) -> Any:
-    from torch import nn
-
-    layers: list[nn.Module] = []
-    for h in hidden:
-        layers += [nn.Linear(in_dim, h), nn.ReLU()]
-        in_dim = h
-    layers.append(nn.Linear(in_dim, out_dim))
-    return nn.Sequential(*layers)
 
 
 class DDPGLearner:
@@ -59,28 +44,13 @@ class DDPGLearner:
     ) -> None:
         import torch
         from tensordict.nn import TensorDictModule
-        from torch import nn
         from torchrl.objectives import DDPGLoss, SoftUpdate, ValueEstimators
 
-        scale, bias = (high - low) / 2, (high + low) / 2
+        from smile_marl.algos.robot_nets import QCritic, SquashedActor
 
-        class Actor(nn.Module):
-            def __init__(self) -> None:
-                super().__init__()
-                self.net = _mlp(S, A, d.hidden)
-
-            def forward(self, obs: torch.Tensor) -> torch.Tensor:
-                return torch.tanh(self.net(obs)) * scale + bias
-
-        class Critic(nn.Module):
-            def __init__(self) -> None:
-                super().__init__()
-                self.net = _mlp(S + A, 1, d.hidden)
-
-            def forward(self, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-                return self.net(torch.cat([obs, action], -1))
-
-        self.actor, self.critic = Actor(), Critic()
+        scale = (high - low) / 2
+        self.actor = SquashedActor(S, A, low, high, d.hidden)
+        self.critic = QCritic(S, A, d.hidden)
         actor = TensorDictModule(self.actor, in_keys=["observation"], out_keys=["action"])
         critic = TensorDictModule(
             self.critic, in_keys=["observation", "action"], out_keys=["state_action_value"]
@@ -94,7 +64,28 @@ class DDPGLearner:
         self.actor_optim = torch.optim.Adam(actor_params, lr=d.actor_lr, fused=True)
         self.critic_optim = torch.optim.Adam(critic_params, lr=d.critic_lr, fused=True)
 
-    def update(self, batch: Any) -> tuple[float, float]:
+        self.low, self.high, self.scale, self.noise_std = low, high, scale, d.exploration_noise
+        self.learning_rate = d.actor_lr
+        self.components = {
+            "loss": self.loss,
+            "actor_optim": self.actor_optim,
+            "critic_optim": self.critic_optim,
+        }
+
+    def act(self, state: Any) -> Any:
+        """The deterministic controls ``[N, A]`` for robot states ``[N, S]``."""
+        return self.actor(state)
+
+    def explore(self, state: Any, noise: Any) -> Any:
+        """The actor's controls plus Gaussian noise (``exploration_noise`` × half the control
+        range), clipped to the range."""
+        import torch
+
+        action = self.actor(state)
+        eps = torch.as_tensor(noise(tuple(action.shape)), dtype=torch.float32)
+        return torch.clamp(action + eps * self.noise_std * self.scale, self.low, self.high)
+
+    def update(self, batch: Any) -> dict[str, float]:
         out = self.loss(batch)
         self.critic_optim.zero_grad()
         self.actor_optim.zero_grad()
@@ -103,199 +94,20 @@ class DDPGLearner:
         self.critic_optim.step()
         self.actor_optim.step()
         self.target.step()
-        return float(out["loss_actor"].detach()), float(out["loss_value"].detach())
-
-
-class _Buffer:
-    """A preallocated ring buffer of transitions (torch tensors), sampled uniformly."""
-
-    def __init__(self, capacity: int, S: int, A: int) -> None:
-        import torch
-
-        self.obs = torch.zeros(capacity, S)
-        self.action = torch.zeros(capacity, A)
-        self.reward = torch.zeros(capacity, 1)
-        self.next_obs = torch.zeros(capacity, S)
-        self.terminated = torch.zeros(capacity, 1, dtype=torch.bool)
-        self.capacity, self.size, self.pos = capacity, 0, 0
-
-    def add(self, obs: Any, action: Any, reward: Any, next_obs: Any, terminated: Any) -> None:
-        import torch
-
-        n = obs.shape[0]
-        idx = (torch.arange(n) + self.pos) % self.capacity
-        self.obs[idx], self.action[idx], self.next_obs[idx] = obs, action, next_obs
-        self.reward[idx, 0], self.terminated[idx, 0] = reward, terminated
-        self.pos = (self.pos + n) % self.capacity
-        self.size = min(self.capacity, self.size + n)
-
-    def sample(self, batch: int, generator: Any) -> Any:
-        import torch
-        from tensordict import TensorDict
-
-        i = torch.randint(self.size, (batch,), generator=generator)
-        term = self.terminated[i]
-        return TensorDict(
-            {
-                "observation": self.obs[i],
-                "action": self.action[i],
-                ("next", "observation"): self.next_obs[i],
-                ("next", "reward"): self.reward[i],
-                ("next", "terminated"): term,
-                ("next", "done"): term,  # truncation bootstraps: only termination ends the value
-            },
-            batch_size=[batch],
-        )
-
-    def state_dict(self) -> dict[str, Any]:
-        n = self.size
         return {
-            "obs": self.obs[:n].clone(),
-            "action": self.action[:n].clone(),
-            "reward": self.reward[:n].clone(),
-            "next_obs": self.next_obs[:n].clone(),
-            "terminated": self.terminated[:n].clone(),
-            "size": n,
-            "pos": self.pos,
+            "losses/policy_loss": float(out["loss_actor"].detach()),
+            "losses/value_loss": float(out["loss_value"].detach()),
         }
-
-    def load_state_dict(self, st: dict[str, Any]) -> None:
-        n = st["size"]
-        self.obs[:n], self.action[:n], self.reward[:n] = st["obs"], st["action"], st["reward"]
-        self.next_obs[:n], self.terminated[:n] = st["next_obs"], st["terminated"]
-        self.size, self.pos = n, st["pos"]
 
 
 def run_ddpg(opened: Any, s: Any, d: DDPGSettings) -> dict[str, Any]:
     """Train with DDPG (``algo.loss=ddpg``) in the run dir ``opened`` (``smile-train``'s)."""
-    import torch
+    from smile_marl.algos.off_policy import run_off_policy
 
-    from smile_marl.algos.episodes import batched_env, play_episodes, summary
-    from smile_marl.algos.evaluation import EVAL_SEED_OFFSET
-    from smile_marl.algos.skeleton import (
-        NumpyGenerator,
-        RunSkeleton,
-        StateHooks,
-        TorchGenerator,
-        TorchRNG,
-        seed_run,
-    )
+    def make(env: Any) -> DDPGLearner:
+        import torch
 
-    seed_run(s)
-    env = batched_env(s, d.num_envs, seed=s.seed)
-    S, A = env.layout.state_dim, env.n_agents
-    low, high = torch.as_tensor(env.ctrl_low).float(), torch.as_tensor(env.ctrl_high).float()
-    scale = (high - low) / 2  # exploration noise is relative to the control range
-    learner = DDPGLearner(S, A, low, high, d, gamma=s.gamma)
-    actor_net = learner.actor
-    buffer = _Buffer(min(d.buffer_size, s.total_frames), S, A)
-    gen = torch.Generator().manual_seed(s.seed + 1)
-    rng = np.random.default_rng(s.seed)
-    env.reset()
+        low, high = torch.as_tensor(env.ctrl_low).float(), torch.as_tensor(env.ctrl_high).float()
+        return DDPGLearner(env.layout.state_dim, env.n_agents, low, high, d, gamma=s.gamma)
 
-    def evaluate_actor(frames: int) -> dict[str, Any]:
-        """The deterministic actor's returns on the held-out evaluation seeds."""
-        eval_env = batched_env(s, s.eval_episodes, seed=s.seed + EVAL_SEED_OFFSET)
-
-        def act(state: np.ndarray) -> np.ndarray:
-            with torch.no_grad():
-                return actor_net(torch.as_tensor(state, dtype=torch.float32)).numpy()
-
-        rets, _, _ = play_episodes(eval_env, act)
-        eval_env.close()
-        return summary(s, "ddpg", rets, frames=frames)
-
-    run = RunSkeleton(
-        opened,
-        s,
-        components={
-            "loss": learner.loss,
-            "actor_optim": learner.actor_optim,
-            "critic_optim": learner.critic_optim,
-            "buffer": buffer,
-            "engine": StateHooks(env.get_state, env.set_state),
-            "torch_gen": TorchGenerator(gen),
-            "numpy_rng": NumpyGenerator(rng),
-            "torch_rng": TorchRNG(),
-        },
-        evaluate=evaluate_actor,
-        metadata={"loss_name": "ddpg"},
-    )
-    ended_returns: list[float] = []
-    ended_lengths: list[int] = []
-    losses: dict[str, list[float]] = {"actor": [], "value": []}
-    t_row, update_s = time.perf_counter(), 0.0
-    frames = frames_row = run.frames
-    last = None
-    while frames < s.total_frames:
-        obs = torch.as_tensor(env.state(), dtype=torch.float32)
-        if frames < d.learning_starts:
-            action = torch.as_tensor(rng.uniform(env.ctrl_low, env.ctrl_high, (d.num_envs, A)))
-            action = action.float()
-        else:
-            with torch.no_grad():
-                action = actor_net(obs)
-            noise = torch.as_tensor(rng.standard_normal((d.num_envs, A)), dtype=torch.float32)
-            action = torch.clamp(action + noise * d.exploration_noise * scale, low, high)
-        step = env.step(action.numpy().astype(np.float64))
-        next_obs = torch.as_tensor(step.state, dtype=torch.float32)
-        buffer.add(
-            obs,
-            action,
-            torch.as_tensor(step.reward).float(),
-            next_obs,
-            torch.as_tensor(step.terminated),
-        )
-        ended = step.terminated | step.truncated
-        for k in np.flatnonzero(ended):
-            ended_returns.append(float(step.episode_return[k]))
-            ended_lengths.append(int(step.episode_length[k]))
-        if ended.any():
-            env.reset(ended)
-        frames += d.num_envs
-        if frames >= d.learning_starts and buffer.size >= d.batch_size:
-            t_update = time.perf_counter()
-            for _ in range(d.num_envs):  # one update per frame
-                actor_loss, value_loss = learner.update(buffer.sample(d.batch_size, gen))
-                losses["actor"].append(actor_loss)
-                losses["value"].append(value_loss)
-            update_s += time.perf_counter() - t_update
-        if frames - frames_row >= d.log_every or frames >= s.total_frames:
-            dt = time.perf_counter() - t_row
-            if ended_returns:
-                last = float(np.mean(ended_returns))
-            run.end_iteration(
-                {
-                    "charts/episodic_return": float(np.mean(ended_returns))
-                    if ended_returns
-                    else None,
-                    "charts/episodic_length": float(np.mean(ended_lengths))
-                    if ended_lengths
-                    else None,
-                    "charts/episodes": len(ended_returns),
-                    "charts/SPS": (frames - frames_row) / dt,
-                    "charts/learning_rate": d.actor_lr,
-                    "losses/policy_loss": float(np.mean(losses["actor"]))
-                    if losses["actor"]
-                    else None,
-                    "losses/value_loss": float(np.mean(losses["value"]))
-                    if losses["value"]
-                    else None,
-                    # seconds per gradient update (a sampled batch and one step of both nets),
-                    # and the row's seconds outside the updates (stepping, acting, the buffer)
-                    "time/update": update_s / len(losses["value"]) if losses["value"] else None,
-                    "time/collect": dt - update_s,
-                },
-                frames=frames,
-                seconds=dt,
-                last=frames >= s.total_frames,
-                sps=(frames - frames_row) / dt,
-                last_return=last,
-                iterations=math.ceil(s.total_frames / d.log_every),
-            )
-            ended_returns, ended_lengths = [], []
-            losses = {"actor": [], "value": []}
-            update_s = 0.0
-            t_row, frames_row = time.perf_counter(), frames
-    env.close()
-    return run.finish()
+    return run_off_policy(opened, s, d, make, name="ddpg")

@@ -11,6 +11,10 @@ schema             rules                           group
                                                    the DoI predictors' lr, the model
 :class:`CEMConfig`       ``cem``                   ``algo.cem.*``
 :class:`DDPGConfig`      ``ddpg``                  ``algo.ddpg.*``
+:class:`TD3Config`       ``td3``                   ``algo.td3.*``
+:class:`SACConfig`       ``sac``                   ``algo.sac.*``
+:class:`MATD3Config`     ``matd3``                 ``algo.matd3.*``
+:class:`MASACConfig`     ``masac``                 ``algo.masac.*``
 =================  ==============================  ===========================================
 
 Every rule's group holds :class:`RuleConfig`'s keys (``loss``, ``eval``, ``checkpoint_every``); a
@@ -32,9 +36,19 @@ __all__ = [
     "DDPGConfig",
     "DDPGSettings",
     "EvalConfig",
+    "JointLearnerSettings",
+    "MASACConfig",
+    "MASACSettings",
+    "MATD3Config",
+    "MATD3Settings",
     "ModelConfig",
+    "OffPolicySettings",
     "OnPolicyConfig",
     "RuleConfig",
+    "SACConfig",
+    "SACSettings",
+    "TD3Config",
+    "TD3Settings",
 ]
 
 CRITICS = ("decentralized", "centralized")
@@ -163,19 +177,26 @@ class CEMConfig(RuleConfig):
 
 
 @dataclass(kw_only=True)
-class DDPGSettings:
-    """``algo.ddpg``: CleanRL's ``ddpg_continuous_action`` settings for MuJoCo."""
+class OffPolicySettings:
+    """What every replay-based rule's settings hold (:mod:`smile_marl.algos.off_policy`)."""
 
     num_envs: int = setting(1, low=1, doc="robots stepped together (as many updates follow)")
-    buffer_size: int = setting(1_000_000, low=1)
+    buffer_size: int = setting(1_000_000, low=1, doc="transitions the replay buffer holds")
     batch_size: int = setting(256, low=1)
     learning_starts: int = setting(25_000, low=0, doc="uniform random actions before this")
+    updates_per_frame: int = setting(1, low=1, doc="gradient updates per frame collected (UTD)")
     actor_lr: float = setting(3.0e-4, low=0.0, open_low=True, high=1.0)
     critic_lr: float = setting(3.0e-4, low=0.0, open_low=True, high=1.0)
     polyak_tau: float = setting(0.005, low=0.0, open_low=True, high=1.0)
-    exploration_noise: float = setting(0.1, low=0.0, high=10.0, doc="× half the control range")
     hidden: list[int] = setting([256, 256])
     log_every: int = setting(5000, low=1, doc="frames per metrics.csv row")
+
+
+@dataclass(kw_only=True)
+class DDPGSettings(OffPolicySettings):
+    """``algo.ddpg``: CleanRL's ``ddpg_continuous_action`` settings for MuJoCo."""
+
+    exploration_noise: float = setting(0.1, low=0.0, high=10.0, doc="× half the control range")
 
 
 @dataclass(kw_only=True)
@@ -185,3 +206,97 @@ class DDPGConfig(RuleConfig):
     loss: str = "ddpg"
     checkpoint_every: int = setting(10, low=1, doc="log rows between checkpoints")
     ddpg: DDPGSettings = field(default_factory=DDPGSettings)
+
+
+@dataclass(kw_only=True)
+class TD3Settings(DDPGSettings):
+    """``algo.td3``: CleanRL's ``td3_continuous_action`` settings for MuJoCo (Fujimoto et al.,
+    2018): twin critics, target policy smoothing, delayed actor and target updates."""
+
+    policy_noise: float = setting(
+        0.2, low=0.0, high=10.0, doc="target smoothing noise std, × half the control range"
+    )
+    noise_clip: float = setting(0.5, low=0.0, high=10.0, doc="its clip, × half the range")
+    policy_frequency: int = setting(
+        2, low=1, doc="critic updates per actor and target update (the delay)"
+    )
+
+
+@dataclass(kw_only=True)
+class TD3Config(RuleConfig):
+    """TD3 for the whole robot (``env.view=robot doi=none``)."""
+
+    loss: str = "td3"
+    checkpoint_every: int = setting(10, low=1, doc="log rows between checkpoints")
+    td3: TD3Settings = field(default_factory=TD3Settings)
+
+
+@dataclass(kw_only=True)
+class SACSettings(OffPolicySettings):
+    """``algo.sac``: CleanRL's ``sac_continuous_action`` settings for MuJoCo (Haarnoja et al.,
+    2018): twin critics, a tanh-Gaussian actor, the temperature tuned toward entropy −A."""
+
+    learning_starts: int = setting(5_000, low=0, doc="uniform random actions before this")
+    critic_lr: float = setting(1.0e-3, low=0.0, open_low=True, high=1.0)
+    alpha_lr: float = setting(1.0e-3, low=0.0, open_low=True, high=1.0, doc="the temperature's")
+    alpha_init: float = setting(1.0, low=0.0, open_low=True, doc="the initial temperature α")
+    fixed_alpha: bool = setting(False, doc="keep α at alpha_init (else tuned: target entropy −A)")
+
+
+@dataclass(kw_only=True)
+class SACConfig(RuleConfig):
+    """SAC for the whole robot (``env.view=robot doi=none``)."""
+
+    loss: str = "sac"
+    checkpoint_every: int = setting(10, low=1, doc="log rows between checkpoints")
+    sac: SACSettings = field(default_factory=SACSettings)
+
+
+@dataclass(kw_only=True)
+class JointLearnerSettings:
+    """What a per-joint off-policy rule adds (:mod:`smile_marl.algos.joint_learners`): the
+    actors' parameter sharing and how the DoI method trains from replayed transitions."""
+
+    share_params: bool = setting(
+        False, doc="one actor for every joint (with a one-hot agent id), else one per joint"
+    )
+    predictor_lr: float = setting(
+        1.0e-3, low=0.0, open_low=True, doc="Adam's lr for a DoI method's predictors (PODT's)"
+    )
+    graph_every: int = setting(
+        1000, low=1, doc="updates between folds of a running graph (PODT's after_update)"
+    )
+    graph_batch: int = setting(
+        4096, low=1, doc="the latest transitions each fold reads (PODT's batch)"
+    )
+
+
+@dataclass(kw_only=True)
+class MATD3Settings(TD3Settings, JointLearnerSettings):
+    """``algo.matd3``: TD3's settings (CleanRL's), one actor per joint on its DoI-weighted
+    observation, twin critics on the robot's state and the joint action."""
+
+
+@dataclass(kw_only=True)
+class MATD3Config(RuleConfig):
+    """MATD3 on the joint agents (``env.view=joints``, every ``doi=`` method)."""
+
+    loss: str = "matd3"
+    checkpoint_every: int = setting(10, low=1, doc="log rows between checkpoints")
+    matd3: MATD3Settings = field(default_factory=MATD3Settings)
+
+
+@dataclass(kw_only=True)
+class MASACSettings(SACSettings, JointLearnerSettings):
+    """``algo.masac``: SAC's settings (CleanRL's), one tanh-Gaussian actor per joint on its
+    DoI-weighted observation, twin critics on the robot's state and the joint action, one
+    temperature for the team (target entropy −(the robot's controls))."""
+
+
+@dataclass(kw_only=True)
+class MASACConfig(RuleConfig):
+    """MASAC on the joint agents (``env.view=joints``, every ``doi=`` method)."""
+
+    loss: str = "masac"
+    checkpoint_every: int = setting(10, low=1, doc="log rows between checkpoints")
+    masac: MASACSettings = field(default_factory=MASACSettings)

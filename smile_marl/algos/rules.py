@@ -12,7 +12,11 @@ name           what                                                      views
 ``a2c``        A2C (TorchRL's ``A2CLoss``), :mod:`.on_policy`             joints, robot
 ``reinforce``  REINFORCE (TorchRL's ``ReinforceLoss``), :mod:`.on_policy` joints, robot
 ``cem``        the cross-entropy method, :mod:`.cem`                     robot
-``ddpg``       DDPG, :mod:`.ddpg`                                         robot
+``ddpg``       DDPG (TorchRL's ``DDPGLoss``), :mod:`.ddpg`                robot
+``td3``        TD3 (TorchRL's ``TD3Loss``), :mod:`.td3`                   robot
+``sac``        SAC (TorchRL's ``SACLoss``), :mod:`.sac`                   robot
+``matd3``      MATD3, one actor per joint, :mod:`.matd3`                 joints
+``masac``      MASAC, one actor per joint, :mod:`.masac`                 joints
 =============  ========================================================  ================
 
 Each rule declares the schema of its config group (:mod:`smile_marl.algos.rule_configs`, a
@@ -47,7 +51,16 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from smile_marl.algos.rule_configs import CEMConfig, DDPGConfig, OnPolicyConfig, RuleConfig
+from smile_marl.algos.rule_configs import (
+    CEMConfig,
+    DDPGConfig,
+    MASACConfig,
+    MATD3Config,
+    OnPolicyConfig,
+    RuleConfig,
+    SACConfig,
+    TD3Config,
+)
 from smile_marl.algos.schema import store
 from smile_marl.runs.metrics import check_metric_names
 
@@ -74,6 +87,12 @@ class LearningRule:
             ppo_cls, settings)`` → the TorchRL ``LossModule``.
         metrics: the rule's own metrics, ``<name>/<metric>``, columns of ``metrics.csv`` after
             the shared ones (its rows may hold them).
+        build_acting: for a rule with an acting policy outside the on-policy loop:
+            ``build(settings, env)`` (``env`` a one-robot
+            :class:`~smile_marl.envs.batched.BatchedJointsEnv`) → ``(policy, coordination,
+            head)``, the modules as its trainer builds them: ``policy`` the checkpoint's
+            ``"policy"``, ``head(enhanced)`` the deterministic action. None: the on-policy
+            loop's (:func:`~smile_marl.algos.build.build_modules`).
     """
 
     name: str
@@ -84,6 +103,7 @@ class LearningRule:
     schema: type = RuleConfig
     build_loss: Callable[[Any, Any, type, Any], Any] | None = None
     metrics: tuple[str, ...] = ()
+    build_acting: Callable[[Any, Any], tuple[Any, Any, Any]] | None = None
 
     @property
     def on_policy(self) -> bool:
@@ -183,6 +203,30 @@ def _ddpg(cfg: Any, s: Any) -> Callable[[Any], dict[str, Any]]:
     return lambda opened: run_ddpg(opened, s, s.algo.ddpg)
 
 
+def _td3(cfg: Any, s: Any) -> Callable[[Any], dict[str, Any]]:
+    from smile_marl.algos.td3 import run_td3
+
+    return lambda opened: run_td3(opened, s, s.algo.td3)
+
+
+def _sac(cfg: Any, s: Any) -> Callable[[Any], dict[str, Any]]:
+    from smile_marl.algos.sac import run_sac
+
+    return lambda opened: run_sac(opened, s, s.algo.sac)
+
+
+def _matd3(cfg: Any, s: Any) -> Callable[[Any], dict[str, Any]]:
+    from smile_marl.algos.matd3 import run_matd3
+
+    return lambda opened: run_matd3(opened, s, s.algo.matd3)
+
+
+def _masac(cfg: Any, s: Any) -> Callable[[Any], dict[str, Any]]:
+    from smile_marl.algos.masac import run_masac
+
+    return lambda opened: run_masac(opened, s, s.algo.masac)
+
+
 def _torchrl_loss(name: str) -> Callable[[Any, Any, type, Any], Any]:
     """The builder of a shipped on-policy loss (:mod:`smile_marl.algos.ppo`), imported when a
     run builds it (torch is not imported to register it)."""
@@ -203,3 +247,27 @@ register_rule(LearningRule("cem", _cem, ("robot",), _WHOLE_ROBOT, acting_policy=
                            schema=CEMConfig))  # fmt: skip
 register_rule(LearningRule("ddpg", _ddpg, ("robot",), _WHOLE_ROBOT, acting_policy=False,
                            schema=DDPGConfig))  # fmt: skip
+register_rule(LearningRule("td3", _td3, ("robot",), _WHOLE_ROBOT, acting_policy=False,
+                           schema=TD3Config))  # fmt: skip
+register_rule(LearningRule("sac", _sac, ("robot",), _WHOLE_ROBOT, acting_policy=False,
+                           schema=SACConfig,
+                           metrics=("sac/alpha", "sac/alpha_loss")))  # fmt: skip
+
+
+def _acting(rule: str) -> Callable[[Any, Any], tuple[Any, Any, Any]]:
+    """The acting modules of a per-joint off-policy rule, imported when a run is loaded."""
+
+    def build(s: Any, env: Any) -> tuple[Any, Any, Any]:
+        from smile_marl.algos.joint_learners import acting_modules
+
+        return acting_modules(rule, s, env)
+
+    return build
+
+
+_PER_JOINT = "one actor per joint with the coordination graph"
+register_rule(LearningRule("matd3", _matd3, ("joints",), _PER_JOINT, schema=MATD3Config,
+                           build_acting=_acting("matd3")))  # fmt: skip
+register_rule(LearningRule("masac", _masac, ("joints",), _PER_JOINT, schema=MASACConfig,
+                           metrics=("masac/alpha", "masac/alpha_loss"),
+                           build_acting=_acting("masac")))  # fmt: skip

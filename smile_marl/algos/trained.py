@@ -70,7 +70,8 @@ class TrainedRun:
             # The policy's deterministic action is its Gaussian's mean: the coordination module
             # and the head, called directly (the TensorDict path costs ~15x more per step).
             enhanced, doi = self.coordination.coordinate(obs)
-            loc, _ = self.head(enhanced)
+            out = self.head(enhanced)  # PPO's Gaussian (loc, scale), or an off-policy actor's
+            loc = out[0] if isinstance(out, tuple) else out
         return self._outputs(loc, doi)
 
     def act_reference(
@@ -185,18 +186,23 @@ def load_trained(
     # the modules and widths exactly as the trainer derives them (build_modules), for a one-robot
     # batched env of the run's settings
     env = make_batched_env(s, num_envs=1, seed=0)
-    mods = build_modules(s, env)
+    build_acting = get_rule(s.loss).build_acting
+    if build_acting is None:
+        mods = build_modules(s, env)
+        policy, coord, head = mods.policy, mods.coordination, mods.head
+    else:
+        policy, coord, head = build_acting(s, env.engine)
     env.close()
     try:
-        mods.policy.load_state_dict(ck["policy"])
+        policy.load_state_dict(ck["policy"])
     except Exception as err:  # noqa: BLE001 - wrong shapes, wrong types: the same user error
         raise ValueError(
             f"checkpoint {str(ckpt_path)!r}: its policy does not fit the one config.yaml builds "
             f"for {s.env_id} with doi={s.method} ({first_line(err, kind=True)})"
         ) from None
-    mods.policy.eval()
+    policy.eval()
     normalizer = None
-    if s.normalize_observations:
+    if getattr(s, "normalize_observations", False):  # the on-policy rules' setting
         if ck.get("transform") is None:
             raise ValueError(
                 f"checkpoint {str(ckpt_path)!r}: no observation statistics, but config.yaml "
@@ -215,13 +221,13 @@ def load_trained(
         run_dir=run_dir,
         checkpoint_path=ckpt_path,
         settings=s,
-        policy=mods.policy,
+        policy=policy,
         normalizer=normalizer,
         agents=list(env.engine.agents),
         group=env.group,
         frames=_frames(ck, ckpt_path),
-        coordination=mods.coordination,
-        head=mods.head,
+        coordination=coord,
+        head=head,
     )  # (the env was only read: its sizes and agents)
 
 

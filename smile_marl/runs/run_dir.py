@@ -44,6 +44,7 @@ __all__ = [
 
 # What a run writes into its dir (a fresh run refuses a dir holding any of them).
 RUN_FILES = (
+    "replay",
     "config.yaml",
     "metrics.csv",
     "evals.jsonl",

@@ -68,7 +68,8 @@ def test_update_is_ddpg_by_hand() -> None:
     gen = torch.Generator().manual_seed(1)
     for _ in range(3):
         batch = _batch(gen)
-        got_actor_loss, got_value_loss = learner.update(batch.clone())
+        got = learner.update(batch.clone())
+        got_actor_loss, got_value_loss = got["losses/policy_loss"], got["losses/value_loss"]
 
         obs, act = batch["observation"], batch["action"]
         nobs, rew = batch["next", "observation"], batch["next", "reward"]

@@ -324,7 +324,7 @@ def _ddpg_cfg(tiny_cfg, run_dir, **kw):
 
 @pytest.mark.integration
 def test_ddpg_baseline_and_resume(tiny_cfg, tmp_path, monkeypatch) -> None:
-    from smile_marl.algos import ddpg
+    from smile_marl.algos.replay import Replay
 
     full = train.run(_ddpg_cfg(tiny_cfg, tmp_path / "full"))
     assert full["method"] == "ddpg" and full["frames"] == 1000
@@ -337,7 +337,7 @@ def test_ddpg_baseline_and_resume(tiny_cfg, tmp_path, monkeypatch) -> None:
     upd, col = float(rows[-1]["time/update"]), float(rows[-1]["time/collect"])
     assert 0 < upd < 1 and col > 0
 
-    real, calls = ddpg._Buffer.add, {"n": 0}
+    real, calls = Replay.extend, {"n": 0}
 
     def dies(self, *args):
         calls["n"] += 1
@@ -345,13 +345,13 @@ def test_ddpg_baseline_and_resume(tiny_cfg, tmp_path, monkeypatch) -> None:
             raise KeyboardInterrupt
         return real(self, *args)
 
-    monkeypatch.setattr(ddpg._Buffer, "add", dies)
+    monkeypatch.setattr(Replay, "extend", dies)
     with pytest.raises(KeyboardInterrupt):
         train.run(_ddpg_cfg(tiny_cfg, tmp_path / "cut"))
-    monkeypatch.setattr(ddpg._Buffer, "add", real)
+    monkeypatch.setattr(Replay, "extend", real)
     resumed = train.run(_ddpg_cfg(tiny_cfg, tmp_path / "cut", resume="true"))
     assert resumed["frames"] == 1000
-    assert resumed["returns"] == pytest.approx(full["returns"], rel=1e-5)
+    assert resumed["returns"] == full["returns"]  # bit for bit
 
 
 @pytest.mark.integration
