@@ -236,7 +236,11 @@ def derive(cfg: Any) -> RunSettings:
         algo=algo,
         metrics=(*rule.metrics, *method_cls.metrics),
         **(_on_policy(algo, top.total_frames) if on_policy else {}),
-        **({"build_loss": rule.build_loss} if on_policy else {}),
+        **(
+            {"build_loss": rule.build_loss, "policy_update": rule.policy_update}
+            if on_policy
+            else {}
+        ),
     )
     if on_policy and settings.collector.workers > 1:
         workers = settings.collector.workers

@@ -49,7 +49,8 @@ G = "joint"
 def polyak_(target: nn.Module, online: nn.Module, tau: float) -> None:
     """``θ' ← (1 − τ)·θ' + τ·θ`` for every parameter; buffers copied."""
     tp, op = list(target.parameters()), list(online.parameters())
-    torch._foreach_lerp_(tp, op, tau)
+    if tp:  # (a fixed graph has none)
+        torch._foreach_lerp_(tp, op, tau)
     for tb, ob in zip(target.buffers(), online.buffers(), strict=True):
         tb.copy_(ob)
 

@@ -163,7 +163,21 @@ def run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
     ppo_params = [p for p in loss.parameters() if id(p) not in pred_ids]
     # fused: one kernel for all parameters instead of a loop over the many small per-agent
     # tensors (~3x cheaper optimiser steps on CPU, the same update rule)
-    optim = torch.optim.Adam(ppo_params, lr=s.lr, eps=1e-5, fused=True)
+    updater = None
+    if s.policy_update is None:
+        optim = torch.optim.Adam(ppo_params, lr=s.lr, eps=1e-5, fused=True)
+        optimizers, optim_state = [optim], {"optim": optim}
+    else:  # the rule's own update (HAPPO's), its optimisers in the checkpoint in optim's place
+        actor_params = [p for p in mods.policy.parameters() if id(p) not in pred_ids]
+        updater = s.policy_update(
+            loss=loss,
+            coord=coord,
+            actor_params=actor_params,
+            critic_params=[p for p in mods.critic.parameters() if id(p) not in pred_ids],
+            s=s,
+            generator=None,  # set below, once the permutation generator exists
+        )
+        optimizers, optim_state = updater.optimizers, updater.components
     pred_optim = (
         torch.optim.Adam(predictor_params, lr=s.predictor_lr, fused=True) if has_predictor else None
     )
@@ -198,6 +212,8 @@ def run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
         }
     scaler = RewardScaler(s.num_envs, s.gamma)
     perm_gen = torch.Generator().manual_seed(s.seed + 1)
+    if updater is not None:
+        updater.generator = perm_gen
     run = RunSkeleton(
         opened,
         s,
@@ -205,7 +221,7 @@ def run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
             "policy": mods.policy,
             "critic": mods.critic,
             "loss": loss,
-            "optim": optim,
+            **optim_state,
             "pred_optim": pred_optim,
             **collector_state,
             "scaler": scaler,
@@ -260,11 +276,21 @@ def run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
                 errs.append(float(lp.detach()))
             pred_error = float(np.mean(errs))
         if s.anneal_lr:
-            for group in optim.param_groups:
-                group["lr"] = s.lr * (1.0 - it / s.iterations)
-        stats = minibatch_update(
-            data, loss=loss, optim=optim, params=ppo_params, coord=coord, s=s, generator=perm_gen
-        )
+            for opt in optimizers:
+                for group in opt.param_groups:
+                    group["lr"] = s.lr * (1.0 - it / s.iterations)
+        if updater is None:
+            stats = minibatch_update(
+                data,
+                loss=loss,
+                optim=optim,
+                params=ppo_params,
+                coord=coord,
+                s=s,
+                generator=perm_gen,
+            )
+        else:
+            stats = updater(data)
         coord.after_update(data)  # PODT's running DoI, after the update (PPO's ratio used the
         # collecting graph)
         if collect_policy is not mods.policy:
@@ -281,7 +307,7 @@ def run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
                 "charts/episodic_length": float(lengths.float().mean()) if len(ended) else None,
                 "charts/episodes": len(ended),
                 "charts/SPS": sps,
-                "charts/learning_rate": optim.param_groups[0]["lr"],
+                "charts/learning_rate": optimizers[0].param_groups[0]["lr"],
                 "losses/policy_loss": _mean(stats["obj"]),
                 "losses/value_loss": _mean(stats["crit"]),
                 "losses/entropy": _mean(stats["ent"]),

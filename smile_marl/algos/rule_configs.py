@@ -13,6 +13,8 @@ schema             rules                           group
 :class:`DDPGConfig`      ``ddpg``                  ``algo.ddpg.*``
 :class:`TD3Config`       ``td3``                   ``algo.td3.*``
 :class:`SACConfig`       ``sac``                   ``algo.sac.*``
+:class:`HAPPOConfig`     ``happo``                 the on-policy group (heterogeneous
+                                                   agents, the centralised critic)
 :class:`MATD3Config`     ``matd3``                 ``algo.matd3.*``
 :class:`MASACConfig`     ``masac``                 ``algo.masac.*``
 =================  ==============================  ===========================================
@@ -36,6 +38,7 @@ __all__ = [
     "DDPGConfig",
     "DDPGSettings",
     "EvalConfig",
+    "HAPPOConfig",
     "JointLearnerSettings",
     "MASACConfig",
     "MASACSettings",
@@ -300,3 +303,25 @@ class MASACConfig(RuleConfig):
     loss: str = "masac"
     checkpoint_every: int = setting(10, low=1, doc="log rows between checkpoints")
     masac: MASACSettings = field(default_factory=MASACSettings)
+
+
+@dataclass(kw_only=True)
+class HAPPOConfig(OnPolicyConfig):
+    """``algo=happo`` (:mod:`smile_marl.algos.happo`): the on-policy group, PPO's defaults;
+    the model must be heterogeneous (``share_params=false``) with the centralised critic."""
+
+    loss: str = "happo"
+    model: ModelConfig = field(default_factory=lambda: ModelConfig(critic="centralized"))
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.model.share_params:
+            raise ValueError(
+                "config algo.model.share_params: expected false with algo=happo (HAPPO updates "
+                "heterogeneous agents one after another), got True"
+            )
+        if self.model.critic != "centralized":
+            raise ValueError(
+                "config algo.model.critic: expected centralized with algo=happo (HAPPO's critic "
+                f"is V(s) of the robot's state), got {self.model.critic!r}"
+            )

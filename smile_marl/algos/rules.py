@@ -11,6 +11,7 @@ name           what                                                      views
 ``ppo``        PPO (TorchRL's ``ClipPPOLoss``), :mod:`.on_policy`         joints, robot
 ``a2c``        A2C (TorchRL's ``A2CLoss``), :mod:`.on_policy`             joints, robot
 ``reinforce``  REINFORCE (TorchRL's ``ReinforceLoss``), :mod:`.on_policy` joints, robot
+``happo``      HAPPO: agents updated in turn, :mod:`.happo`               joints
 ``cem``        the cross-entropy method, :mod:`.cem`                     robot
 ``ddpg``       DDPG (TorchRL's ``DDPGLoss``), :mod:`.ddpg`                robot
 ``td3``        TD3 (TorchRL's ``TD3Loss``), :mod:`.td3`                   robot
@@ -54,6 +55,7 @@ from typing import Any
 from smile_marl.algos.rule_configs import (
     CEMConfig,
     DDPGConfig,
+    HAPPOConfig,
     MASACConfig,
     MATD3Config,
     OnPolicyConfig,
@@ -93,6 +95,11 @@ class LearningRule:
             head)``, the modules as its trainer builds them: ``policy`` the checkpoint's
             ``"policy"``, ``head(enhanced)`` the deterministic action. None: the on-policy
             loop's (:func:`~smile_marl.algos.build.build_modules`).
+        policy_update: for a rule of the on-policy loop whose update is not PPO's epochs of
+            minibatches: ``make(loss=, coord=, actor_params=, critic_params=, s=,
+            generator=)`` → an updater (``updater(data)`` → per-minibatch statistics as
+            :func:`~smile_marl.algos.on_policy.minibatch_update`'s, ``optimizers``,
+            ``components``): HAPPO's. None: :func:`~smile_marl.algos.on_policy.minibatch_update`.
     """
 
     name: str
@@ -104,6 +111,7 @@ class LearningRule:
     build_loss: Callable[[Any, Any, type, Any], Any] | None = None
     metrics: tuple[str, ...] = ()
     build_acting: Callable[[Any, Any], tuple[Any, Any, Any]] | None = None
+    policy_update: Callable[..., Any] | None = None
 
     @property
     def on_policy(self) -> bool:
@@ -167,19 +175,26 @@ def register_on_policy_loss(
     *,
     schema: type = OnPolicyConfig,
     replace: bool = False,
+    policy_update: Callable[..., Any] | None = None,
 ) -> None:
     """A TorchRL loss trained by the on-policy loop (collection, GAE, minibatch updates, the DoI
     hooks, checkpoints) as ``algo.loss=<name>``. ``build(policy, critic, ppo_cls, settings)``
     returns the ``LossModule`` (``ppo_cls``: ``IPPOLoss`` or ``MAPPOLoss``, by the critic);
     its keys are then set to the agent group's, and GAE is its value estimator. Its group is
     ``schema`` (an :class:`~smile_marl.algos.rule_configs.OnPolicyConfig`, stored as
-    ``algo/schema/<name>``)."""
+    ``algo/schema/<name>``); ``policy_update`` replaces PPO's minibatch update
+    (:attr:`LearningRule.policy_update`)."""
     if not callable(build):
         raise ValueError(f"on-policy loss {name!r}: build must be callable, got {build!r}")
     if not (isinstance(schema, type) and issubclass(schema, OnPolicyConfig)):
         raise ValueError(f"on-policy loss {name!r}: schema must be an OnPolicyConfig dataclass")
     rule = LearningRule(
-        name, _on_policy, description="TorchRL's loss", schema=schema, build_loss=build
+        name,
+        _on_policy,
+        description="TorchRL's loss",
+        schema=schema,
+        build_loss=build,
+        policy_update=policy_update,
     )
     register_rule(rule, replace=replace)
 
@@ -240,8 +255,17 @@ def _torchrl_loss(name: str) -> Callable[[Any, Any, type, Any], Any]:
     return build
 
 
+def _happo_update(**kwargs: Any) -> Any:
+    from smile_marl.algos.happo import HAPPOUpdate
+
+    return HAPPOUpdate(**kwargs)
+
+
 for _name in ("ppo", "a2c", "reinforce"):
     register_on_policy_loss(_name, _torchrl_loss(_name))
+register_rule(LearningRule("happo", _on_policy, ("joints",), "heterogeneous-agent PPO",
+                           schema=HAPPOConfig, build_loss=_torchrl_loss("ppo"),
+                           policy_update=_happo_update))  # fmt: skip
 _WHOLE_ROBOT = "a baseline for the whole robot"
 register_rule(LearningRule("cem", _cem, ("robot",), _WHOLE_ROBOT, acting_policy=False,
                            schema=CEMConfig))  # fmt: skip

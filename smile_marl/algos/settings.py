@@ -95,6 +95,9 @@ class OnPolicySettings(RunSettings):
     build_loss: Callable[[Any, Any, type, Any], Any] | None = field(
         default=None, compare=False, repr=False
     )
+    #: the rule's update in place of PPO's minibatches (HAPPO's), or None
+    #: (:attr:`~smile_marl.algos.rules.LearningRule.policy_update`)
+    policy_update: Callable[..., Any] | None = field(default=None, compare=False, repr=False)
 
     @property
     def on_policy(self) -> bool:

@@ -1,5 +1,6 @@
-"""The off-policy rules (DDPG, TD3, SAC) in smile-train: their rows, a SIGKILL at any moment
-and a resume equal to the unbroken run, the replay buffer in the run dir, their settings."""
+"""The off-policy rules (DDPG, TD3, SAC, MATD3, MASAC) in smile-train: their rows, a SIGKILL at
+any moment and a resume equal to the unbroken run, the replay buffer in the run dir, their
+settings."""
 
 from __future__ import annotations
 
@@ -21,7 +22,10 @@ from tests.tiny import tiny_settings
 
 pytestmark = pytest.mark.torchrl
 
-RULES = ("ddpg", "td3", "sac")
+RULES = ("ddpg", "td3", "sac", "matd3", "masac")
+#: the per-joint rules' view and DoI method here (A-PODT: every coordination hook; PODT: the
+#: running graph folded from the buffer's latest rows)
+JOINTS = {"matd3": "apodt", "masac": "podt"}
 
 
 def _args(rule: str, run_dir: Path, *more: str) -> list[str]:
@@ -29,11 +33,13 @@ def _args(rule: str, run_dir: Path, *more: str) -> list[str]:
     small = [f"algo.{rule}.{k}={v}" for k, v in (
         ("learning_starts", 150), ("log_every", 125), ("batch_size", 32), ("hidden", "[16]"),
         ("buffer_size", 300),
+        *((("graph_every", 50), ("graph_batch", 64)) if rule in JOINTS else ()),
     )]  # fmt: skip
+    view = ["env.view=joints", f"doi={JOINTS[rule]}"] if rule in JOINTS else [
+        "env.view=robot", "doi=none"]  # fmt: skip
     return [
         *tiny_settings(on_policy=False, total_frames=1000),
-        "env=hopper", "env.view=robot", "doi=none", f"algo={rule}", *small,
-        f"run_dir={run_dir}", *more,
+        "env=hopper", *view, f"algo={rule}", *small, f"run_dir={run_dir}", *more,
     ]  # fmt: skip
 
 
@@ -64,12 +70,20 @@ def test_each_rule_logs_its_losses_and_keeps_its_buffer_in_the_run_dir(rule, unb
     for r in rows[1:]:
         assert math.isfinite(float(r["losses/value_loss"])), r
         assert math.isfinite(float(r["losses/policy_loss"])), r  # TD3's actor too, every 2nd
-    if rule == "sac":
-        alphas = [float(r["sac/alpha"]) for r in rows[1:]]
+    if rule in ("sac", "masac"):
+        alphas = [float(r[f"{rule}/alpha"]) for r in rows[1:]]
         assert alphas[0] < 1.0 and alphas == sorted(alphas, reverse=True)  # tuned down from 1
         assert all(r["losses/entropy"] != "" for r in rows[1:])
+    if rule in JOINTS:  # the graph's diagnostics and the DoI method's own training
+        for r in rows[1:]:
+            assert 0 < float(r["doi/off_diagonal_mass"]) < 1, r
+            assert math.isfinite(float(r["doi/prediction_error"])), r
+            assert (r["doi/alignment_loss"] != "") == (JOINTS[rule] == "apodt"), r
+    else:
+        assert all(r["doi/row_entropy"] == "" for r in rows)
     ev = json.loads((run_dir / "eval.json").read_text())
-    assert ev["method"] == rule and ev["loss"] == rule and ev["frames"] == 1000
+    method = JOINTS.get(rule, rule)
+    assert ev["method"] == method and ev["loss"] == rule and ev["frames"] == 1000
     ck = load_checkpoint(run_dir / "checkpoint.pt")
     index = ck["buffer"]
     assert index["added"] == 1000 and index["capacity"] == 300
@@ -113,7 +127,15 @@ _KILLER = textwrap.dedent(
 @pytest.mark.integration
 @pytest.mark.parametrize(
     ("rule", "mode", "n"),
-    [("ddpg", "extend", 437), ("td3", "chunk", 4), ("sac", "extend", 611), ("td3", "extend", 2)],
+    [
+        ("ddpg", "extend", 437),
+        ("td3", "chunk", 4),
+        ("sac", "extend", 611),
+        ("td3", "extend", 2),
+        ("matd3", "extend", 523),
+        ("matd3", "chunk", 5),
+        ("masac", "extend", 380),
+    ],  # fmt: skip
 )
 def test_a_sigkilled_run_resumes_to_the_unbroken_run_bit_for_bit(
     rule, mode, n, unbroken, tmp_path: Path
@@ -151,12 +173,20 @@ def test_a_resume_refuses_an_altered_chunk_in_one_line_and_writes_nothing(
     data = bytearray(chunk.read_bytes())
     data[100] ^= 0xFF
     chunk.write_bytes(bytes(data))
-    before = {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file() and "lock" not in p.name}
+    before = {
+        p: p.read_bytes()
+        for p in run_dir.rglob("*")
+        if p.is_file() and not p.name.startswith(".smile-train.")
+    }
     out = smile_train_here(*_args("ddpg", run_dir, "resume=true"), cwd=tmp_path)
     assert out.returncode == 2, out.stderr[-2000:]
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and "SHA-256 does not match" in lines[0] and chunk.name[:-4] in lines[0]
-    after = {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file() and "lock" not in p.name}
+    after = {
+        p: p.read_bytes()
+        for p in run_dir.rglob("*")
+        if p.is_file() and not p.name.startswith(".smile-train.")
+    }
     assert after == before
 
 
@@ -168,6 +198,10 @@ def test_a_resume_refuses_an_altered_chunk_in_one_line_and_writes_nothing(
         ("algo.sac.alpha_int=0.2", ["algo.sac.alpha_int", "algo.sac.alpha_init"]),
         ("algo.sac.fixed_alpha=maybe", ["algo.sac.fixed_alpha: expected a boolean"]),
         ("algo.sac.updates_per_frame=0", ["algo.sac.updates_per_frame: expected an int >= 1"]),
+        ("algo.matd3.graph_evry=10", ["algo.matd3.graph_evry", "algo.matd3.graph_every"]),
+        ("algo.matd3.predictor_lr=0", ["algo.matd3.predictor_lr: expected a number > 0"]),
+        ("algo.masac.share_param=true", ["algo.masac.share_param", "algo.masac.share_params"]),
+        ("algo.masac.graph_batch=0", ["algo.masac.graph_batch: expected an int >= 1"]),
     ],
 )
 def test_a_misspelled_or_bad_setting_is_refused_in_one_line(override, needles, tmp_path) -> None:
