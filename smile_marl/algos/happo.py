@@ -162,7 +162,8 @@ class HAPPOUpdate:
     # -- the iteration -----------------------------------------------------------------------
     def __call__(self, data: Any) -> dict[str, list[float]]:
         """One iteration's update on ``data`` (a flat batch with GAE's advantages and value
-        targets); per-minibatch statistics as :func:`~smile_marl.algos.on_policy.minibatch_update`'s."""
+        targets); per-minibatch statistics as
+        :func:`~smile_marl.algos.on_policy.minibatch_update`'s."""
         stats: dict[str, list[float]] = {k: [] for k in ("obj", "crit", "ent", "kl", "clip", "al")}
         stats["crit"] = self.update_critic(data)
         advantage = data.get((self.group, "advantage"))[

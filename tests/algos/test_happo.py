@@ -107,7 +107,7 @@ def test_each_agents_factor_is_the_product_of_the_earlier_agents_ratios(tiny_cfg
 
 
 def test_the_order_is_drawn_anew_each_iteration(tiny_cfg) -> None:
-    mods, updater, data, n = _fixed_batch(tiny_cfg, "none")
+    _, updater, data, _ = _fixed_batch(tiny_cfg, "none")
     orders = set()
     for _ in range(6):
         updater(data)

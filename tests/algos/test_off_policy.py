@@ -135,7 +135,7 @@ _KILLER = textwrap.dedent(
         ("matd3", "extend", 523),
         ("matd3", "chunk", 5),
         ("masac", "extend", 380),
-    ],  # fmt: skip
+    ],
 )
 def test_a_sigkilled_run_resumes_to_the_unbroken_run_bit_for_bit(
     rule, mode, n, unbroken, tmp_path: Path
