@@ -28,7 +28,8 @@ DIMS = {"halfcheetah": (17, 6), "hopper": (11, 3), "walker2d": (17, 6), "swimmer
 def main() -> None:
     from tensordict import TensorDict
 
-    from smile_marl.algos.ddpg import DDPGLearner, DDPGSettings
+    from smile_marl.algos.ddpg import DDPGLearner
+    from smile_marl.algos.rule_configs import DDPGSettings
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--env", choices=sorted(DIMS), default="halfcheetah")
@@ -39,7 +40,7 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     S, A = DIMS[args.env]
     B, gamma, tau = args.batch, 0.99, 0.005
-    d = DDPGSettings(1, 1000, B, 0, 3e-4, 3e-4, tau, 0.1, (256, 256), 1000)
+    d = DDPGSettings(batch_size=B, learning_starts=0, polyak_tau=tau, hidden=[256, 256])
     torch.manual_seed(0)
     learner = DDPGLearner(S, A, -torch.ones(A), torch.ones(A), d, gamma=gamma)
 

@@ -35,7 +35,8 @@ class DDPGLearner:
     ``("next", "observation") [B, S]``, ``("next", "reward") [B, 1]``, ``("next", "terminated")``
     and ``("next", "done")`` (``[B, 1]`` bool; the TD(0) target bootstraps unless done) and makes
     one critic step, one actor step (both gradients from the weights before either step) and one
-    Polyak update of the target networks; it returns ``(actor loss, value loss)`` as floats.
+    Polyak update of the target networks; it returns ``losses/policy_loss`` and
+    ``losses/value_loss`` (floats, by metric name).
     Networks are made in that order (actor, critic), so the global torch seed fixes them.
     """
 

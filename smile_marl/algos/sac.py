@@ -76,6 +76,7 @@ class SACLearner:
             alpha_init=d.alpha_init,
             fixed_alpha=d.fixed_alpha,
             action_spec=spec,
+            deactivate_vmap=True,  # a loop over the twin critics: vmap costs ~20% more on CPU
         )
         self.loss.make_value_estimator(ValueEstimators.TD0, gamma=gamma)
         self.target = SoftUpdate(self.loss, tau=d.polyak_tau)

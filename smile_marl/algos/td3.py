@@ -65,6 +65,7 @@ class TD3Learner:
             policy_noise=d.policy_noise * half,
             noise_clip=d.noise_clip * half,
             loss_function="l2",
+            deactivate_vmap=True,  # a loop over the twin critics: vmap costs ~20% more on CPU
         )
         self.loss.make_value_estimator(ValueEstimators.TD0, gamma=gamma)
         self.target = SoftUpdate(self.loss, tau=d.polyak_tau)
