@@ -97,7 +97,7 @@ class SB3Batch:
         self.dones = np.zeros((ROWS, 1), dtype=np.float32)
 
     def sample(self, B: int) -> SimpleNamespace:
-        i = np.random.randint(0, ROWS, size=B)
+        i = np.random.randint(0, ROWS, size=B)  # noqa: NPY002 - SB3's own call
         t = lambda a: torch.tensor(a[i])  # noqa: E731
         return SimpleNamespace(observations=t(self.obs), actions=t(self.actions),
                                next_observations=t(self.next_obs), rewards=t(self.rewards),
@@ -116,7 +116,7 @@ def cleanrl_td3(S: int, A: int, rb: SB3Batch, B: int) -> object:
         CleanRLTD3Actor(S, A),
         CleanRLQNetwork(S, A),
         CleanRLQNetwork(S, A),
-    )  # noqa: E501
+    )
     target_actor.load_state_dict(actor.state_dict())
     qf1_target.load_state_dict(qf1.state_dict())
     qf2_target.load_state_dict(qf2.state_dict())
@@ -255,7 +255,7 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
-    np.random.seed(0)
+    np.random.seed(0)  # noqa: NPY002 - the global RNG SB3's sampling draws from
     env = BatchedJointsEnv(ENVS[args.env], 1, seed=0, nthread=1)
     S, A, B = env.layout.state_dim, len(env.ctrl_low), args.batch
     low, high = torch.as_tensor(env.ctrl_low).float(), torch.as_tensor(env.ctrl_high).float()
@@ -278,12 +278,15 @@ def main() -> None:
     if args.only:
         fns = {k: v for k, v in fns.items() if k in args.only.split(",")}
     ms = median_ms({k: make() for k, make in fns.items()}, args.rounds)  # type: ignore[misc]
-    print(f"off-policy update (one frame's, UTD 1, sampling included), {args.env} (S={S}, "
-          f"A={A}), batch {B}, 256x256, threads {args.threads}, torch {torch.__version__}")  # fmt: skip
+    print(
+        f"off-policy update (one frame's, UTD 1, sampling included), {args.env} (S={S}, A={A}), "
+        f"batch {B}, 256x256, threads {args.threads}, torch {torch.__version__}"
+    )
     print(f"{'rule':<18} {'ms (median)':>12} {'updates/s':>10} {'CleanRL/ours':>13}")
+    refs = {"td3": "cleanrl td3", "sac": "cleanrl sac", "matd3 doi=none": "cleanrl td3",
+            "matd3 doi=apodt": "cleanrl td3", "masac doi=none": "cleanrl sac"}  # fmt: skip
     for name, t in ms.items():
-        ref = {"td3": "cleanrl td3", "sac": "cleanrl sac", "matd3 doi=none": "cleanrl td3",
-               "matd3 doi=apodt": "cleanrl td3", "masac doi=none": "cleanrl sac"}.get(name)  # fmt: skip
+        ref = refs.get(name)
         ratio = f"{ms[ref] / t:>13.2f}" if ref in ms and ref != name else f"{'':>13}"
         print(f"{name:<18} {t:>12.2f} {1e3 / t:>10.0f} {ratio}")
 
