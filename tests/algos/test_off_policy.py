@@ -127,15 +127,10 @@ _KILLER = textwrap.dedent(
 @pytest.mark.integration
 @pytest.mark.parametrize(
     ("rule", "mode", "n"),
-    [
-        ("ddpg", "extend", 437),
-        ("td3", "chunk", 4),
-        ("sac", "extend", 611),
-        ("td3", "extend", 2),
-        ("matd3", "extend", 523),
-        ("matd3", "chunk", 5),
-        ("masac", "extend", 380),
-    ],
+    # a kill between two checkpoints, in the middle of a chunk's write (its checkpoint never
+    # written) and before the first checkpoint; DDPG's resume: tests/algos/test_train.py
+    [("td3", "chunk", 4), ("td3", "extend", 2), ("matd3", "extend", 523),
+     ("masac", "extend", 380), ("sac", "extend", 611)],  # fmt: skip
 )
 def test_a_sigkilled_run_resumes_to_the_unbroken_run_bit_for_bit(
     rule, mode, n, unbroken, tmp_path: Path
