@@ -40,7 +40,7 @@ from torch import nn
 
 from smile_marl.algos.joint_nets import CentralQ, JointActionSpace, JointObservations
 
-__all__ = ["JointLearnerBase", "acting_modules", "polyak_"]
+__all__ = ["JointLearnerBase", "polyak_"]
 
 G = "joint"
 
@@ -242,21 +242,3 @@ class JointLearnerBase:
             return
         with torch.no_grad():
             self.coord.after_update(self.transitions(self.replay.latest(self.d.graph_batch)))
-
-
-def acting_modules(rule: str, s: Any, env: Any) -> tuple[Any, Any, Any]:
-    """``(policy, coordination, deterministic head)`` of a ``matd3``/``masac`` run of settings
-    ``s``, built as its trainer builds them (for :func:`~smile_marl.algos.trained.load_trained`;
-    ``env``: a one-robot batched simulator of the run's robot)."""
-    if rule == "matd3":
-        from smile_marl.algos.matd3 import MATD3Learner
-
-        learner: Any = MATD3Learner(env, s, s.algo.matd3)
-        return learner.policy, learner.coord, learner.head
-    if rule == "masac":
-        from smile_marl.algos.joint_nets import MeanAction
-        from smile_marl.algos.masac import MASACLearner
-
-        learner = MASACLearner(env, s, s.algo.masac)
-        return learner.policy, learner.coord, MeanAction(learner.head)
-    raise ValueError(f"acting_modules: {rule!r} is not a per-joint off-policy rule")

@@ -35,7 +35,7 @@ from smile_marl.algos.joint_learners import JointLearnerBase
 from smile_marl.algos.joint_nets import GaussianJointHead, MeanAction
 from smile_marl.algos.rule_configs import MASACSettings
 
-__all__ = ["METRICS", "MASACLearner", "run_masac"]
+__all__ = ["METRICS", "MASACLearner", "acting_modules", "run_masac"]
 
 METRICS = ("masac/alpha", "masac/alpha_loss")
 
@@ -111,6 +111,13 @@ class MASACLearner(JointLearnerBase):
             "masac/alpha_loss": float(alpha_loss.detach()),
         }
         return out
+
+
+def acting_modules(s: Any, env: Any) -> tuple[Any, Any, Any]:
+    """``(policy, coordination, deterministic actor)`` as :func:`run_masac` builds them (for
+    :func:`~smile_marl.algos.trained.load_trained`; ``env``: a one-robot batched simulator)."""
+    learner = MASACLearner(env, s, s.algo.masac)
+    return learner.policy, learner.coord, MeanAction(learner.head)
 
 
 def run_masac(opened: Any, s: Any, d: MASACSettings) -> dict[str, Any]:

@@ -34,7 +34,7 @@ from smile_marl.algos.joint_learners import JointLearnerBase
 from smile_marl.algos.joint_nets import DeterministicJointHead
 from smile_marl.algos.rule_configs import MATD3Settings
 
-__all__ = ["MATD3Learner", "run_matd3"]
+__all__ = ["MATD3Learner", "acting_modules", "run_matd3"]
 
 
 class MATD3Learner(JointLearnerBase):
@@ -76,6 +76,13 @@ class MATD3Learner(JointLearnerBase):
             self.update_targets()
         self.fold_graph()
         return out
+
+
+def acting_modules(s: Any, env: Any) -> tuple[Any, Any, Any]:
+    """``(policy, coordination, deterministic actor)`` as :func:`run_matd3` builds them (for
+    :func:`~smile_marl.algos.trained.load_trained`; ``env``: a one-robot batched simulator)."""
+    learner = MATD3Learner(env, s, s.algo.matd3)
+    return learner.policy, learner.coord, learner.head
 
 
 def run_matd3(opened: Any, s: Any, d: MATD3Settings) -> dict[str, Any]:

@@ -282,9 +282,9 @@ def _acting(rule: str) -> Callable[[Any, Any], tuple[Any, Any, Any]]:
     """The acting modules of a per-joint off-policy rule, imported when a run is loaded."""
 
     def build(s: Any, env: Any) -> tuple[Any, Any, Any]:
-        from smile_marl.algos.joint_learners import acting_modules
+        import importlib
 
-        return acting_modules(rule, s, env)
+        return importlib.import_module(f"smile_marl.algos.{rule}").acting_modules(s, env)
 
     return build
 

@@ -129,8 +129,13 @@ _KILLER = textwrap.dedent(
     ("rule", "mode", "n"),
     # a kill between two checkpoints, in the middle of a chunk's write (its checkpoint never
     # written) and before the first checkpoint; DDPG's resume: tests/algos/test_train.py
-    [("td3", "chunk", 4), ("td3", "extend", 2), ("matd3", "extend", 523),
-     ("masac", "extend", 380), ("sac", "extend", 611)],  # fmt: skip
+    [
+        ("td3", "chunk", 4),
+        ("td3", "extend", 2),
+        ("matd3", "extend", 523),
+        ("masac", "extend", 380),
+        ("sac", "extend", 611),
+    ],
 )
 def test_a_sigkilled_run_resumes_to_the_unbroken_run_bit_for_bit(
     rule, mode, n, unbroken, tmp_path: Path

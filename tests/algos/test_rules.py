@@ -15,8 +15,13 @@ from smile_marl.algos.rules import LearningRule, get_rule, register_rule, rule_n
 
 
 def test_the_built_in_rules() -> None:
-    assert rule_names()[:5] == ["ppo", "a2c", "reinforce", "cem", "ddpg"]
+    assert rule_names()[:10] == ["ppo", "a2c", "reinforce", "happo", "cem", "ddpg", "td3", "sac",
+                                 "matd3", "masac"]  # fmt: skip
     assert get_rule("cem").views == ("robot",) and not get_rule("ddpg").acting_policy
+    assert get_rule("happo").on_policy and get_rule("happo").views == ("joints",)
+    for rule in ("matd3", "masac"):  # smile-explain reads their actors
+        assert get_rule(rule).acting_policy and get_rule(rule).build_acting is not None
+        assert not get_rule(rule).on_policy and get_rule(rule).views == ("joints",)
     assert get_rule("ppo").views == ("joints", "robot") and get_rule("a2c").acting_policy
     with pytest.raises(ValueError, match=r"algo\.loss: expected one of \['ppo', 'a2c'.*'nope'"):
         get_rule("nope")
