@@ -91,6 +91,41 @@ def test_a_plugin_doi_method_with_an_auxiliary_loss_trains_through_smile_train(
 
 
 @pytest.mark.integration
+def test_a_plugin_doi_methods_auxiliary_loss_trains_the_per_joint_off_policy_actors(
+    tmp_path: Path,
+) -> None:
+    """``algo=matd3`` drives the plugin's hooks from replayed transitions: its auxiliary loss
+    reaches the actor's backward pass, its metric is logged, and the run loads back."""
+    import csv
+
+    import torch
+
+    from smile_marl.algos.trained import load_trained
+
+    small = [f"algo.matd3.{k}={v}" for k, v in (
+        ("learning_starts", 100), ("log_every", 200), ("batch_size", 32), ("hidden", "[16]"),
+        ("policy_frequency", 1), ("actor_lr", 0.01),
+    )]  # fmt: skip
+    entropy = {}
+    for sparsity in (0.0, 10.0):
+        run_dir = tmp_path / f"s{sparsity}"
+        out = smile_train_here(
+            f"plugins=[{PLUGIN}]", f"hydra.searchpath=[file://{EXAMPLE / 'configs'}]", *TINY,
+            "algo=matd3", "doi=learned_static",
+            f"doi.kwargs.sparsity={sparsity}", *small, "total_frames=600",
+            f"run_dir={run_dir}", cwd=tmp_path,
+        )  # fmt: skip
+        assert out.returncode == 0, out.stderr[-3000:]
+        rows = list(csv.DictReader(open(run_dir / "metrics.csv")))
+        values = [float(r["doi/learned_static/sparsity_loss"]) for r in rows[1:]]
+        assert values and (all(v == 0.0 for v in values) if sparsity == 0.0 else
+                           all(v > 0.0 for v in values))  # fmt: skip
+        w = load_trained(run_dir, plugins=[str(PLUGIN)]).coordination.weights().detach()
+        entropy[sparsity] = float(-(w * torch.log(w)).sum(-1).mean())
+    assert entropy[10.0] < entropy[0.0]
+
+
+@pytest.mark.integration
 @pytest.mark.slow
 def test_a_plugin_learning_rule_trains_resumes_and_checks_its_own_settings(
     tmp_path: Path,
