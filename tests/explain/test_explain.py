@@ -331,3 +331,36 @@ def test_a_cem_run_is_refused_plainly(tiny_cfg_cem, tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="trained with algo=cem, which keeps its own networks"):
         explain(tiny_cfg_cem, out=tmp_path / "o", **FAST)
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("rule", ["matd3", "masac"])
+def test_a_per_joint_off_policy_run(tmp_path: Path, rule: str) -> None:
+    """``smile-explain`` reads MATD3's and MASAC's actors: the graph it draws is the one they
+    act with, and their deterministic actions through the fast path equal the TorchRL policy's."""
+    from hydra import compose, initialize_config_dir
+
+    from smile_marl.algos.train import CONFIG_DIR, run
+    from tests.explain.conftest import TINY
+
+    small = [f"algo.{rule}.{k}={v}" for k, v in (
+        ("learning_starts", 64), ("log_every", 128), ("batch_size", 32), ("hidden", "[16]"),
+    )]  # fmt: skip
+    run_dir = tmp_path / "run"
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base=None):
+        cfg = compose("config", overrides=[*TINY[4:], "env=hopper", "doi=apodt", f"algo={rule}",
+                                           *small, f"run_dir={run_dir}"])  # fmt: skip
+    run(cfg)
+    summary = explain(run_dir, out=tmp_path / "o", renderer="schematic", max_steps=15, **FAST)
+    assert summary["method"] == "apodt" and len(summary["agents"]) == 3
+    for p in summary["postures"].values():
+        np.testing.assert_allclose(np.array(p["mean_doi"]).sum(-1), 1.0, atol=1e-5)
+    trained_run = load_trained(run_dir)
+    env = smile_marl.make(trained_run.env_id)
+    obs, _ = env.reset(seed=0)
+    fast, doi = trained_run.act(obs, env.state())
+    slow, doi_ref = trained_run.act_reference(obs, env.state())
+    np.testing.assert_allclose(doi, doi_ref, atol=1e-6)
+    for agent in trained_run.agents:
+        np.testing.assert_allclose(fast[agent], slow[agent], atol=1e-6)
+        assert np.all(np.abs(fast[agent]) <= 1.0)
