@@ -21,12 +21,13 @@ from __future__ import annotations
 
 from typing import Any
 
+from smile_marl.algos.off_policy import GaussianExploration
 from smile_marl.algos.rule_configs import DDPGSettings
 
 __all__ = ["DDPGLearner", "run_ddpg"]
 
 
-class DDPGLearner:
+class DDPGLearner(GaussianExploration):
     """DDPG's networks, TorchRL ``DDPGLoss``, optimisers and target updates: one update per call.
 
     ``actor`` maps ``[..., S]`` robot states to ``[..., A]`` controls in ``[low, high]`` (a tanh
@@ -73,19 +74,6 @@ class DDPGLearner:
             "critic_optim": self.critic_optim,
         }
 
-    def act(self, state: Any) -> Any:
-        """The deterministic controls ``[N, A]`` for robot states ``[N, S]``."""
-        return self.actor(state)
-
-    def explore(self, state: Any, noise: Any) -> Any:
-        """The actor's controls plus Gaussian noise (``exploration_noise`` × half the control
-        range), clipped to the range."""
-        import torch
-
-        action = self.actor(state)
-        eps = torch.as_tensor(noise(tuple(action.shape)), dtype=torch.float32)
-        return torch.clamp(action + eps * self.noise_std * self.scale, self.low, self.high)
-
     def update(self, batch: Any) -> dict[str, float]:
         out = self.loss(batch)
         self.critic_optim.zero_grad()
@@ -103,12 +91,10 @@ class DDPGLearner:
 
 def run_ddpg(opened: Any, s: Any, d: DDPGSettings) -> dict[str, Any]:
     """Train with DDPG (``algo.loss=ddpg``) in the run dir ``opened`` (``smile-train``'s)."""
-    from smile_marl.algos.off_policy import run_off_policy
+    from smile_marl.algos.off_policy import robot_bounds, run_off_policy
 
     def make(env: Any) -> DDPGLearner:
-        import torch
-
-        low, high = torch.as_tensor(env.ctrl_low).float(), torch.as_tensor(env.ctrl_high).float()
-        return DDPGLearner(env.layout.state_dim, env.n_agents, low, high, d, gamma=s.gamma)
+        low, high = robot_bounds(env)
+        return DDPGLearner(env.layout.state_dim, len(low), low, high, d, gamma=s.gamma)
 
     return run_off_policy(opened, s, d, make, name="ddpg")

@@ -33,7 +33,45 @@ from typing import Any, Protocol
 
 import numpy as np
 
-__all__ = ["OffPolicyLearner", "action_bounds", "run_off_policy"]
+__all__ = [
+    "GaussianExploration",
+    "OffPolicyLearner",
+    "action_bounds",
+    "robot_bounds",
+    "run_off_policy",
+]
+
+
+class GaussianExploration:
+    """``act`` and ``explore`` of a deterministic whole-robot actor (DDPG's, TD3's): set
+    ``actor`` (``[N, S] → [N, A]``), ``low``, ``high``, ``scale`` (half the range) and
+    ``noise_std`` (× ``scale``)."""
+
+    actor: Any
+    low: Any
+    high: Any
+    scale: Any
+    noise_std: float
+
+    def act(self, state: Any) -> Any:
+        """The deterministic controls ``[N, A]`` for robot states ``[N, S]``."""
+        return self.actor(state)
+
+    def explore(self, state: Any, noise: Callable[[tuple[int, ...]], np.ndarray]) -> Any:
+        """The actor's controls plus Gaussian noise (``noise_std`` × half the control range),
+        clipped to the range."""
+        import torch
+
+        action = self.actor(state)
+        eps = torch.as_tensor(noise(tuple(action.shape)), dtype=torch.float32)
+        return torch.clamp(action + eps * self.noise_std * self.scale, self.low, self.high)
+
+
+def robot_bounds(env: Any) -> tuple[Any, Any]:
+    """The robot's control ranges as float32 tensors ``[nu]`` (the whole-robot rules')."""
+    import torch
+
+    return torch.as_tensor(env.ctrl_low).float(), torch.as_tensor(env.ctrl_high).float()
 
 
 def action_bounds(env: Any) -> tuple[np.ndarray, np.ndarray]:

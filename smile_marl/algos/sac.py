@@ -137,12 +137,10 @@ class SACLearner:
 
 def run_sac(opened: Any, s: Any, d: SACSettings) -> dict[str, Any]:
     """Train with SAC (``algo.loss=sac``) in the run dir ``opened`` (``smile-train``'s)."""
-    from smile_marl.algos.off_policy import run_off_policy
+    from smile_marl.algos.off_policy import robot_bounds, run_off_policy
 
     def make(env: Any) -> SACLearner:
-        import torch
-
-        low, high = torch.as_tensor(env.ctrl_low).float(), torch.as_tensor(env.ctrl_high).float()
-        return SACLearner(env.layout.state_dim, env.n_agents, low, high, d, gamma=s.gamma)
+        low, high = robot_bounds(env)
+        return SACLearner(env.layout.state_dim, len(low), low, high, d, gamma=s.gamma)
 
     return run_off_policy(opened, s, d, make, name="sac")

@@ -21,12 +21,13 @@ from __future__ import annotations
 
 from typing import Any
 
+from smile_marl.algos.off_policy import GaussianExploration
 from smile_marl.algos.rule_configs import TD3Settings
 
 __all__ = ["TD3Learner", "run_td3"]
 
 
-class TD3Learner:
+class TD3Learner(GaussianExploration):
     """TD3's networks, TorchRL ``TD3Loss``, optimisers and target updates.
 
     ``update(batch)`` takes the replayed TensorDict (``observation [B, S]``, ``action [B, A]``,
@@ -49,6 +50,7 @@ class TD3Learner:
 
         self.d = d
         self.low, self.high, self.scale = low, high, (high - low) / 2
+        self.noise_std = d.exploration_noise
         self.actor = SquashedActor(S, A, low, high, d.hidden)
         actor = TensorDictModule(self.actor, in_keys=["observation"], out_keys=["action"])
         critic = TensorDictModule(
@@ -86,21 +88,6 @@ class TD3Learner:
             "updates": StateHooks(lambda: self.updates, set_updates),
         }
 
-    def act(self, state: Any) -> Any:
-        """The deterministic controls ``[N, A]`` for robot states ``[N, S]``."""
-        return self.actor(state)
-
-    def explore(self, state: Any, noise: Any) -> Any:
-        """The actor's controls plus Gaussian noise (``exploration_noise`` × half the control
-        range), clipped to the range."""
-        import torch
-
-        action = self.actor(state)
-        eps = torch.as_tensor(noise(tuple(action.shape)), dtype=torch.float32)
-        return torch.clamp(
-            action + eps * self.d.exploration_noise * self.scale, self.low, self.high
-        )
-
     def update(self, batch: Any) -> dict[str, float]:
         value_loss, _ = self.loss.value_loss(batch)
         self.critic_optim.zero_grad()
@@ -120,12 +107,10 @@ class TD3Learner:
 
 def run_td3(opened: Any, s: Any, d: TD3Settings) -> dict[str, Any]:
     """Train with TD3 (``algo.loss=td3``) in the run dir ``opened`` (``smile-train``'s)."""
-    from smile_marl.algos.off_policy import run_off_policy
+    from smile_marl.algos.off_policy import robot_bounds, run_off_policy
 
     def make(env: Any) -> TD3Learner:
-        import torch
-
-        low, high = torch.as_tensor(env.ctrl_low).float(), torch.as_tensor(env.ctrl_high).float()
-        return TD3Learner(env.layout.state_dim, env.n_agents, low, high, d, gamma=s.gamma)
+        low, high = robot_bounds(env)
+        return TD3Learner(env.layout.state_dim, len(low), low, high, d, gamma=s.gamma)
 
     return run_off_policy(opened, s, d, make, name="td3")
