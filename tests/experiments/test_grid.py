@@ -473,6 +473,7 @@ def test_published_a_podt_variants_pin_their_settings() -> None:
         ("tuning.yml", "tuning_methods.yml"),
         ("baselines_tuning.yml", "baselines_tuning_methods.yml"),
         ("study.yml", "study_methods.yml"),
+        ("offpolicy.yml", "offpolicy_methods.yml"),
     ],
 )
 def test_shipped_grids_compose(grid_file: str, methods_file: str) -> None:
