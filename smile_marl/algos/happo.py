@@ -60,6 +60,9 @@ class HAPPOUpdate:
             the critic's.
         s: the run's :class:`~smile_marl.algos.settings.OnPolicySettings`.
         generator: the permutation generator (the agents' order, the minibatches).
+        head: the policy's :class:`~smile_marl.algos.ppo.LocScale` head: an agent's
+            minibatch step then runs the coordination module and that agent's head only
+            (:meth:`agent_log_prob`), not every agent's; None: the whole policy each step.
     """
 
     def __init__(
@@ -71,8 +74,11 @@ class HAPPOUpdate:
         critic_params: list[Any],
         s: Any,
         generator: Any,
+        head: Any = None,
     ) -> None:
         self.loss, self.coord, self.s, self.generator = loss, coord, s, generator
+        # the policy's Gaussian head, where one agent's part can run alone (agent_log_prob)
+        self.head = head if _per_agent_head(head) else None
         self.actor_params, self.critic_params = actor_params, critic_params
         self.n = coord.n_agents
         self.group = coord.config.group  # "joint", or "agent" with a partition
@@ -103,6 +109,29 @@ class HAPPOUpdate:
                 out.append(lp)
         return torch.cat(out)
 
+    def agent_log_prob(self, mb: Any, agent: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """Agent ``agent``'s log-probabilities of the batch's actions and its entropies, ``[B]``
+        each: the coordination module on every agent (it is shared), then only this agent's
+        slice of the per-agent head (HARL runs one agent's actor per step); equal to the whole
+        policy's (up to float rounding, an ``addmm`` for a ``baddbmm``)."""
+        from smile_marl.coordination.nets import AgentLinear
+
+        head = self.head
+        td = self.coord(mb.select((self.group, "observation")))
+        x = td.get((self.group, "enhanced_observation"))[:, agent]
+        for layer in head.head.mlp:
+            if isinstance(layer, AgentLinear):
+                x = torch.addmm(layer.bias[agent], x, layer.weight[agent])
+            else:
+                x = layer(x)
+        log_std = head.log_std[agent]
+        if head.real is not None:  # a partition's padding: mean 0, std 1 (LocScale)
+            real = head.real[agent].to(x.dtype)
+            x, log_std = x * real, log_std * real
+        normal = torch.distributions.Normal(x, log_std.exp().expand_as(x))
+        action = mb.get((self.group, "action"))[:, agent]
+        return normal.log_prob(action).sum(-1), normal.entropy().sum(-1)
+
     def joint_ratio(self, data: Any, agents: list[int]) -> torch.Tensor:
         """``Π_k π_k(a_k)/π_k^{old}(a_k)`` over ``agents`` under the current parameters, ``[N]``."""
         diff = self.log_probs(data) - data.get((self.group, "action_log_prob"))
@@ -121,11 +150,15 @@ class HAPPOUpdate:
             ):
                 mb = data[idx]
                 with coord.minibatch_pass():
-                    lp, dist, _ = self.loss._get_cur_log_prob(mb)
-                log_ratio = lp[:, agent] - mb.get((self.group, "action_log_prob"))[:, agent]
+                    if self.head is not None:
+                        lp, ent = self.agent_log_prob(mb, agent)
+                    else:
+                        lp_all, dist, _ = self.loss._get_cur_log_prob(mb)
+                        lp, ent = lp_all[:, agent], dist.entropy()[:, agent]
+                log_ratio = lp - mb.get((self.group, "action_log_prob"))[:, agent]
                 ratio = log_ratio.exp()
                 obj = happo_surrogate(ratio, advantage[idx], factor[idx], s.clip_epsilon)
-                entropy = dist.entropy()[:, agent].mean()
+                entropy = ent.mean()
                 total = obj - s.entropy_coeff * entropy
                 extra = coord.auxiliary_loss(mb)
                 if extra is not None:
@@ -199,3 +232,16 @@ class _Optims:
             )
         for k, o in enumerate(self.optims):
             o.load_state_dict(state[str(k)])
+
+
+def _per_agent_head(head: Any) -> bool:
+    """``head`` is a :class:`~smile_marl.algos.ppo.LocScale` over per-agent layers (no shared
+    parameters), so that one agent's part runs alone."""
+    from smile_marl.algos.ppo import AgentHead, LocScale
+    from smile_marl.coordination.nets import AgentLinear
+
+    if not isinstance(head, LocScale) or not isinstance(head.head, AgentHead) or head.head.share:
+        return False
+    return all(
+        layer.n_agents is not None for layer in head.head.mlp if isinstance(layer, AgentLinear)
+    )

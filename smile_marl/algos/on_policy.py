@@ -176,6 +176,7 @@ def run_on_policy(opened: Any, s: Any) -> dict[str, Any]:
             critic_params=[p for p in mods.critic.parameters() if id(p) not in pred_ids],
             s=s,
             generator=None,  # set below, once the permutation generator exists
+            head=mods.head,
         )
         optimizers, optim_state = updater.optimizers, updater.components
     pred_optim = (

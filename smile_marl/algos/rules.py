@@ -97,7 +97,7 @@ class LearningRule:
             loop's (:func:`~smile_marl.algos.build.build_modules`).
         policy_update: for a rule of the on-policy loop whose update is not PPO's epochs of
             minibatches: ``make(loss=, coord=, actor_params=, critic_params=, s=,
-            generator=)`` → an updater (``updater(data)`` → per-minibatch statistics as
+            generator=, head=)`` → an updater (``updater(data)`` → per-minibatch statistics as
             :func:`~smile_marl.algos.on_policy.minibatch_update`'s, ``optimizers``,
             ``components``): HAPPO's. None: :func:`~smile_marl.algos.on_policy.minibatch_update`.
     """

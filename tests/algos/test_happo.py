@@ -28,32 +28,32 @@ def test_the_weighted_clipped_objective_by_hand() -> None:
     assert float(happo_surrogate(ratio, advantage, factor, 0.2)) == pytest.approx(expected)
 
 
-def _fixed_batch(tiny_cfg, doi: str, N: int = 64):
+def _fixed_batch(tiny_cfg, doi: str, N: int = 64, *more: str):
     """HAPPO's modules for Hopper and a fixed batch: random observations and actions, their
     log-probabilities under the initial policy, a team advantage and value target."""
     torch.manual_seed(0)
     cfg = tiny_cfg("env=hopper", f"doi={doi}", "algo=happo", "algo.epochs=2",
-                   "algo.minibatch_size=32", "algo.lr=0.01")  # fmt: skip
+                   "algo.minibatch_size=32", "algo.lr=0.01", *more)  # fmt: skip
     s = derive(cfg)
     env = make_training_env(s)
     mods = build_modules(s, env)
     base = env.base_env if hasattr(env, "base_env") else env
-    n, L = base.n_group_agents, base.agent_obs_dim
+    n, L, A, g_ = base.n_group_agents, base.agent_obs_dim, base.agent_action_dim, base.group
     g = torch.Generator().manual_seed(1)
     adv = torch.randn(N, 1, 1, generator=g).expand(N, n, 1)
     data = TensorDict(
         {
-            (G, "observation"): torch.randn(N, n, L, generator=g),
+            (g_, "observation"): torch.randn(N, n, L, generator=g),
             "state": torch.randn(N, base.layout.state_dim, generator=g),
-            (G, "action"): torch.randn(N, n, 1, generator=g),
-            (G, "advantage"): adv.clone(),
-            (G, "value_target"): torch.randn(N, n, 1, generator=g),
+            (g_, "action"): torch.randn(N, n, A, generator=g),
+            (g_, "advantage"): adv.clone(),
+            (g_, "value_target"): torch.randn(N, n, 1, generator=g),
         },
         batch_size=[N],
     )
     with torch.no_grad():
         lp, _, _ = mods.loss._get_cur_log_prob(data)
-    data.set((G, "action_log_prob"), lp)
+    data.set((g_, "action_log_prob"), lp)
     updater = HAPPOUpdate(
         loss=mods.loss,
         coord=mods.coordination,
@@ -61,13 +61,34 @@ def _fixed_batch(tiny_cfg, doi: str, N: int = 64):
         critic_params=list(mods.critic.parameters()),
         s=s,
         generator=torch.Generator().manual_seed(2),
+        head=mods.head,
     )
+    assert updater.head is mods.head  # one agent's head alone per step
     return mods, updater, data, n
 
 
 def _agent_slices(mods, agent: int) -> list[torch.Tensor]:
     """Agent ``agent``'s slice of every per-agent tensor of the policy's head."""
     return [p.detach()[agent].clone() for p in mods.head.parameters()]
+
+
+@pytest.mark.parametrize(
+    ("doi", "more"),
+    [
+        ("none", ()),
+        ("apodt", ()),
+        ("podt", ("env.partition=[[thigh_joint,leg_joint],[foot_joint]]",)),
+    ],
+)
+def test_one_agents_log_probabilities_alone_equal_the_whole_policys(tiny_cfg, doi, more) -> None:
+    mods, updater, data, n = _fixed_batch(tiny_cfg, doi, 64, *more)
+    with torch.no_grad():
+        lp, dist, _ = mods.loss._get_cur_log_prob(data)
+        entropy = dist.entropy()
+        for agent in range(n):
+            alone, ent = updater.agent_log_prob(data, agent)
+            assert torch.allclose(alone, lp[:, agent], atol=1e-5), agent
+            assert torch.allclose(ent, entropy[:, agent], atol=1e-5), agent
 
 
 def test_each_agent_moves_only_its_own_head(tiny_cfg) -> None:
