@@ -231,7 +231,7 @@ def test_a2c_and_reinforce_baselines(tiny_cfg, algo: str) -> None:
 @pytest.mark.integration
 def test_unknown_loss_is_a_config_error(tiny_cfg, tmp_path) -> None:
     with pytest.raises(ValueError, match=r"config algo\.loss: expected one of \['ppo', 'a2c'"):
-        train.run(tiny_cfg("algo.loss=sac"))
+        train.run(tiny_cfg("algo.loss=no_such_rule"))
     assert not (tmp_path / "run").exists()  # refused before the run dir was made
 
 
