@@ -364,3 +364,17 @@ def test_a_per_joint_off_policy_run(tmp_path: Path, rule: str) -> None:
     for agent in trained_run.agents:
         np.testing.assert_allclose(fast[agent], slow[agent], atol=1e-6)
         assert np.all(np.abs(fast[agent]) <= 1.0)
+
+
+@pytest.mark.integration
+def test_a_happo_run(trained, tmp_path: Path) -> None:
+    summary = explain(
+        trained("hopper", "apodt", "algo=happo"),
+        out=tmp_path / "o",
+        renderer="schematic",
+        max_steps=15,
+        **FAST,
+    )
+    assert summary["method"] == "apodt" and len(summary["agents"]) == 3
+    for p in summary["postures"].values():
+        np.testing.assert_allclose(np.array(p["mean_doi"]).sum(-1), 1.0, atol=1e-5)
