@@ -194,22 +194,48 @@ class Study:
         cells = {(e, m): self.norm[(e, m)] for e in envs for m in (a, b)}
         return self._bootstrap(cells, lambda c: statistic(c, envs))
 
+    def _statistic(self, test: str, a: str, b: str) -> Callable[[dict, list[str]], np.ndarray]:
+        """A pairwise test's statistic of ``(cells, envs)``, cells ``(robot, method) -> [..., n]``
+        (vectorised over the leading axes): what the bootstrap resamples and the permutation
+        test shuffles."""
+        if test == "improvement":
+
+            def stat(c: dict, envs: list[str]) -> np.ndarray:
+                return np.mean([prob_improvement(c[(e, a)], c[(e, b)]) for e in envs], axis=0)
+
+        elif test == "non_inferiority" and self.spec.weighting == "robots":
+
+            def stat(c: dict, envs: list[str]) -> np.ndarray:
+                return np.mean([iqm(c[(e, a)]) - iqm(c[(e, b)]) for e in envs], axis=0)
+
+        elif test == "non_inferiority":
+
+            def stat(c: dict, envs: list[str]) -> np.ndarray:
+                pool = lambda m: np.concatenate([c[(e, m)] for e in envs], axis=-1)  # noqa: E731
+                return iqm(pool(a)) - iqm(pool(b))
+
+        elif test == "slope":
+
+            def stat(c: dict, envs: list[str]) -> np.ndarray:
+                n = np.array([self.spec.robots[e].joints for e in envs], dtype=np.float64)
+                d = np.stack([iqm(c[(e, a)]) - iqm(c[(e, b)]) for e in envs], axis=-1)  # [..., r]
+                dn = n - n.mean()
+                if len(envs) < 2 or not (dn**2).sum():
+                    return np.full(d.shape[:-1], math.nan)
+                return ((d - d.mean(-1, keepdims=True)) * dn).sum(-1) / (dn**2).sum()
+
+        else:
+            raise ValueError(f"study: no pairwise statistic for a {test!r} test")
+        return stat
+
     def improvement(self, a: str, b: str, envs: Sequence[str] | None = None) -> tuple:
         """P(a > b) averaged over ``envs`` (default: every robot where both ran)."""
-
-        def stat(c: dict, envs: list[str]) -> np.ndarray:
-            return np.mean([prob_improvement(c[(e, a)], c[(e, b)]) for e in envs], axis=0)
-
-        return self._pair(a, b, envs, stat)
+        return self._pair(a, b, envs, self._statistic("improvement", a, b))
 
     def iqm_difference(self, a: str, b: str, envs: Sequence[str] | None = None) -> tuple:
-        """IQM of ``a``'s normalised scores pooled over ``envs`` minus ``b``'s."""
-
-        def stat(c: dict, envs: list[str]) -> np.ndarray:
-            pool = lambda m: np.concatenate([c[(e, m)] for e in envs], axis=-1)  # noqa: E731
-            return iqm(pool(a)) - iqm(pool(b))
-
-        return self._pair(a, b, envs, stat)
+        """IQM of ``a``'s normalised scores pooled over ``envs`` minus ``b``'s (the study's
+        ``weighting: robots``: the mean over ``envs`` of each robot's IQM difference)."""
+        return self._pair(a, b, envs, self._statistic("non_inferiority", a, b))
 
     def aggregate_iqm(self, method: str, envs: Sequence[str] | None = None) -> tuple:
         """IQM of ``method``'s normalised scores pooled over ``envs`` (default: every robot it
@@ -219,24 +245,65 @@ class Study:
         if not envs:
             return math.nan, None, None
         cells = {e: self.norm[(e, method)] for e in envs}
+        if self.spec.weighting == "robots":  # every robot weighs the same
+            return self._bootstrap(cells, lambda c: np.mean([iqm(v) for v in c.values()], axis=0))
         return self._bootstrap(cells, lambda c: iqm(np.concatenate(list(c.values()), axis=-1)))
 
-    def slope(self, a: str, b: str) -> tuple:
-        """The least-squares slope of IQM_norm(a) − IQM_norm(b) on the robots' joints."""
-        envs = self.envs_with(a, b)
+    def slope(self, a: str, b: str, envs: Sequence[str] | None = None) -> tuple:
+        """The least-squares slope of IQM_norm(a) − IQM_norm(b) on the robots' joints (over
+        ``envs``; default: every robot where both ran)."""
+        envs = list(envs) if envs is not None else self.envs_with(a, b)
         if len(envs) < 2:
             return math.nan, None, None
-        cells = {(e, m): self.norm[(e, m)] for e in envs for m in (a, b)}
-        n = np.array([self.spec.robots[e].joints for e in envs], dtype=np.float64)
+        return self._pair(a, b, envs, self._statistic("slope", a, b))
 
-        def stat(c: dict) -> np.ndarray:
-            d = np.stack([iqm(c[(e, a)]) - iqm(c[(e, b)]) for e in envs], axis=-1)  # [..., r]
-            dn = n - n.mean()
-            if len(envs) < 2 or not (dn**2).sum():
-                return np.full(d.shape[:-1], math.nan)
-            return ((d - d.mean(-1, keepdims=True)) * dn).sum(-1) / (dn**2).sum()
+    def permutation(
+        self, h: Hypothesis, envs: Sequence[str] | None = None, *, seed: int = 0
+    ) -> float:
+        """The one-sided p-value of a pairwise hypothesis's statistic under its null, by a
+        permutation test stratified by robot: within each robot, ``a``'s and ``b``'s normalised
+        scores are pooled and relabelled at random (``permutations`` times), the statistic
+        recomputed, and p = (1 + #{null ≥ observed}) / (1 + permutations). The null is "no
+        difference" (the labels exchangeable on every robot; P(a > b) = 0.5, a slope of 0); for
+        ``non_inferiority`` ``a``'s scores are first raised by the margin, so the null is a
+        difference of −margin. NaN where the methods share no robot (``slope``: fewer than 2)."""
+        a, b = h.a, h.b
+        envs = list(envs) if envs is not None else self._robots(h, a, b)
+        if len(envs) < (2 if h.test == "slope" else 1):
+            return math.nan
+        stat = self._statistic(h.test, a, b)
+        shift = h.margin if h.test == "non_inferiority" else 0.0
+        cells = {
+            (e, m): self.norm[(e, m)] + (shift if m == a else 0.0) for e in envs for m in (a, b)
+        }
+        observed = float(np.asarray(stat({k: v[None] for k, v in cells.items()}, envs))[0])
+        if not math.isfinite(observed):
+            return math.nan
+        rng = np.random.default_rng(seed)
+        reps = self.spec.permutations
+        shuffled = {}
+        for e in envs:
+            x, y = cells[(e, a)], cells[(e, b)]
+            pool = np.concatenate([x, y])
+            order = rng.permuted(np.tile(np.arange(len(pool)), (reps, 1)), axis=1)
+            shuffled[(e, a)], shuffled[(e, b)] = pool[order[:, : len(x)]], pool[order[:, len(x) :]]
+        null = np.asarray(stat(shuffled, envs))
+        return float((1 + np.sum(null >= observed - 1e-12)) / (1 + reps))
 
-        return self._bootstrap(cells, stat)
+    def leave_one_out(self, h: Hypothesis) -> dict[str, tuple[tuple, str]]:
+        """A pairwise hypothesis's statistic, interval and verdict with each of its robots left
+        out in turn: ``{robot left out: ((value, lo, hi), verdict)}`` (empty with fewer robots
+        than the test needs once one is out)."""
+        envs = self.envs_with(h.a, h.b) if h.test == "slope" else self._robots(h, h.a, h.b)
+        if len(envs) < (3 if h.test == "slope" else 2):
+            return {}
+        fn = {"improvement": self.improvement, "non_inferiority": self.iqm_difference,
+              "slope": self.slope}[h.test]  # fmt: skip
+        out = {}
+        for e in envs:
+            v = fn(h.a, h.b, [x for x in envs if x != e])
+            out[e] = (v, verdict(v[1], v[2], h.bound))
+        return out
 
     def welch(self, a: str, b: str, env: str) -> float:
         """The two-sided p-value of Welch's t-test of ``a``'s raw final returns against ``b``'s
@@ -366,5 +433,23 @@ class Study:
         }
 
     def hypotheses(self) -> dict[str, dict[str, Any]]:
-        """Every registered hypothesis's :meth:`test`, in the study's order."""
-        return {name: self.test(h) for name, h in self.spec.hypotheses.items()}
+        """Every registered hypothesis's :meth:`test`, in the study's order; with the study's
+        ``correction: holm``, each confirmatory one also carries ``p`` (:meth:`permutation`),
+        ``p_holm`` (Holm across the confirmatory family) and ``interval_verdict`` (its
+        interval's verdict alone), and its ``verdict`` is *supported* only when both agree;
+        with ``leave_one_robot_out``, each pairwise one carries ``leave_one_out``."""
+        spec = self.spec
+        out = {name: self.test(h) for name, h in spec.hypotheses.items()}
+        if spec.correction == "holm":
+            family = list(spec.confirmatory)
+            ps = [self.permutation(spec.hypotheses[n]) for n in family]
+            for name, p, adjusted in zip(family, ps, holm(ps)):
+                r = out[name]
+                r["p"], r["p_holm"], r["interval_verdict"] = p, adjusted, r["verdict"]
+                if r["verdict"] == "supported" and not adjusted < spec.alpha:
+                    r["verdict"] = "inconclusive"
+        if spec.leave_one_robot_out:
+            for name, h in spec.hypotheses.items():
+                if h.test != "graph":
+                    out[name]["leave_one_out"] = self.leave_one_out(h)
+        return out

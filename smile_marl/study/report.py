@@ -25,6 +25,10 @@ from smile_marl.study.spec import Hypothesis, StudySpec, load_study
 __all__ = ["write_report"]
 
 _READING = "## Reading"
+_POOLING = {
+    "runs": "each run weighs the same",
+    "robots": "the mean of the robots' IQMs: every robot weighs the same",
+}
 _STATIC = "## Running it"
 
 
@@ -89,6 +93,35 @@ def _hypotheses_table(study: Study, h: dict[str, dict[str, Any]]) -> list[str]:
         lines.append(
             f"| {k} | {hyp.statement} | {stat} | {value} | **{r['verdict']}** | {per or '–'} |"
         )
+    return lines
+
+
+def _correction_table(study: Study, h: dict[str, dict[str, Any]]) -> list[str]:
+    """The confirmatory family's permutation p-values, Holm-adjusted, and what they make of
+    each interval's verdict (the study's ``correction: holm``)."""
+    lines = [
+        "| | statistic | interval's verdict | p (permutation, one-sided) | p (Holm) | verdict |",
+        "|---|---|---|---|---|---|",
+    ]
+    for k in study.spec.confirmatory:
+        r = h[k]
+        lines.append(
+            f"| {k} | {r.get('statistic', '–')} | {r['interval_verdict']} | "
+            f"{_num(r['p'], '.4f')} | {_num(r['p_holm'], '.4f')} | **{r['verdict']}** |"
+        )
+    return lines
+
+
+def _leave_one_out_table(study: Study, h: dict[str, dict[str, Any]]) -> list[str]:
+    """Each pairwise hypothesis with each of its robots left out in turn."""
+    lines = ["| | robot left out: value [95% CI] (verdict) |", "|---|---|"]
+    for k, r in h.items():
+        if "leave_one_out" not in r:
+            continue
+        cells = "; ".join(
+            f"{e}: {_ci(v, '.3f')} ({vd})" for e, (v, vd) in r["leave_one_out"].items()
+        )
+        lines.append(f"| {k} | {cells or '– (too few robots)'} |")
     return lines
 
 
@@ -398,13 +431,39 @@ def write_report(out: str | Path = "docs/study") -> str:
             "supported: on the other; inconclusive: it holds the threshold).",
             "",
             *_hypotheses_table(study, h),
+        ]
+        if spec.correction == "holm":
+            lines += [
+                "",
+                "## Multiplicity: Holm across the confirmatory hypotheses",
+                "",
+                f"Each confirmatory hypothesis's one-sided permutation test ({spec.permutations:,} "
+                "relabellings of the two methods' runs within each robot; the null: no "
+                "difference, or for a non-inferiority test a difference of −margin), the "
+                f"p-values Holm-adjusted across the {len(spec.confirmatory)} of them. A hypothesis "
+                f"is supported only when its interval says so and its adjusted p is below "
+                f"{spec.alpha:g}; the verdict column of the table above is this one.",
+                "",
+                *_correction_table(study, h),
+            ]
+        if spec.leave_one_robot_out:
+            lines += [
+                "",
+                "## Sensitivity: one robot left out",
+                "",
+                "Each pairwise hypothesis's statistic and interval with each of its robots left "
+                "out in turn, by the same rule (reported; no verdict uses it).",
+                "",
+                *_leave_one_out_table(study, h),
+            ]
+        lines += [
             "",
             "## Final evaluation returns",
             "",
             "IQM [95% CI] (seeds: every seed's final return); intervals only for cells of at "
             f"least {spec.min_seeds} seeds. Normalised scores use R_random → R_{ref} per robot: "
             f"{refs}. The last rows pool the normalised scores over robots (stratified "
-            f"bootstrap, strata: robots; {spec.notes.get('pooling', 'each run weighs the same')}"
+            f"bootstrap, strata: robots; {spec.notes.get('pooling', _POOLING[spec.weighting])}"
             "): over every robot the method ran, and over the robots where every method ran, "
             "the only like-for-like aggregate.",
             "",

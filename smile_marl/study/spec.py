@@ -27,6 +27,21 @@ A hypothesis names one of :data:`TESTS`:
 and *not supported* when it lies on the other side (``graph``: ρ above the bound, or MI's
 interval below ``mi_floor``); *inconclusive* otherwise. ``robots`` defaults to every robot
 where the methods ran.
+
+Optional top-level keys of the analysis (their defaults are the first study's analysis):
+
+* ``weighting``: ``runs`` (default; a pooled IQM pools every run, so a robot of 10 seeds weighs
+  twice one of 5, as rliable's pooled IQM) or ``robots`` (a pooled IQM is the mean over the
+  robots of each robot's IQM: every robot weighs the same). ``P(a > b)`` is a mean over the
+  robots either way.
+* ``correction``: ``none`` (default) or ``holm``: each hypothesis in ``confirmatory`` (default:
+  every hypothesis but the ``graph`` ones) also gets a one-sided, robot-stratified permutation
+  p-value (``permutations`` label shufflings, default 10,000), Holm-adjusted across them; a
+  confirmatory hypothesis is then *supported* only when its interval says so **and** its
+  adjusted p is below ``alpha`` (default 0.05), and *inconclusive* when only its interval does.
+* ``leave_one_robot_out``: ``false`` (default) or ``true``: each hypothesis's statistic,
+  interval and verdict recomputed with each of its robots left out in turn (reported; no
+  verdict uses it).
 """
 
 from __future__ import annotations
@@ -44,6 +59,8 @@ __all__ = ["STUDY_FILE", "TESTS", "Hypothesis", "Robot", "StudySpec", "load_stud
 STUDY_FILE = "study.yml"
 MAX_STUDY_FILE = 1024 * 1024  # bytes
 TESTS = ("improvement", "non_inferiority", "slope", "graph")
+WEIGHTINGS = ("runs", "robots")
+CORRECTIONS = ("none", "holm")
 _TEST_KEYS = {  # beyond statement, test and robots: required, then optional with defaults
     "improvement": ({"a", "b"}, {"threshold": 0.5}),
     "non_inferiority": ({"a", "b", "margin"}, {}),
@@ -124,6 +141,12 @@ class StudySpec:
     notes: dict[str, str] = field(default_factory=dict)  # per-section paragraphs of the report
     reproduction: dict[str, str] | None = None  # {runs: folder, commit: short hash}
     folder: str = "docs/study"  # where the study lives in its repository (commands name it)
+    weighting: str = "runs"  # pooled IQMs: "runs" (rliable's pooling) or "robots" (equal)
+    correction: str = "none"  # "holm": permutation p-values, Holm-adjusted, gate "supported"
+    alpha: float = 0.05  # correction="holm": the adjusted p below which a hypothesis may pass
+    confirmatory: tuple[str, ...] = ()  # the family Holm's correction runs over
+    permutations: int = 10_000  # label shufflings of each permutation test
+    leave_one_robot_out: bool = False  # the sensitivity check, reported
 
     @property
     def planned(self) -> dict[tuple[str, str], int]:
@@ -239,7 +262,8 @@ def parse_study(data: Any, where: str = "study file", *, folder: str = "docs/stu
         "",
         {"title", "frames", "robots", "methods", "reference", "hypotheses"},
         {"first_seed", "graph_methods", "min_seeds", "resamples", "pairs", "notes",
-         "reproduction", "folder"},
+         "reproduction", "folder", "weighting", "correction", "alpha", "confirmatory",
+         "permutations", "leave_one_robot_out"},
     )  # fmt: skip
     methods = _names(top["methods"], where, "methods")
     if not methods:
@@ -306,6 +330,22 @@ def parse_study(data: Any, where: str = "study file", *, folder: str = "docs/stu
     if repro is not None:
         _keys(repro, where, "reproduction", {"runs", "commit"}, set())
         repro = {k: _str(repro[k], where, f"reproduction.{k}") for k in ("runs", "commit")}
+    weighting = top.get("weighting", "runs")
+    if weighting not in WEIGHTINGS:
+        raise _fail(where, "weighting", f"one of {list(WEIGHTINGS)}", weighting)
+    correction = top.get("correction", "none")
+    if correction not in CORRECTIONS:
+        raise _fail(where, "correction", f"one of {list(CORRECTIONS)}", correction)
+    alpha = _num(top.get("alpha", 0.05), where, "alpha")
+    if not 0 < alpha < 1:
+        raise _fail(where, "alpha", "a probability in (0, 1)", alpha)
+    testable = tuple(k for k, v in hyps.items() if v.test != "graph")
+    confirmatory = _names(top.get("confirmatory", list(testable)), where, "confirmatory", testable)
+    if "confirmatory" in top and correction == "none":
+        raise _fail(where, "confirmatory", "no list without correction: holm", top["confirmatory"])
+    loo = top.get("leave_one_robot_out", False)
+    if not isinstance(loo, bool):
+        raise _fail(where, "leave_one_robot_out", "true or false", loo)
     return StudySpec(
         title=_str(top["title"], where, "title"),
         frames=_int(top["frames"], where, "frames", 1),
@@ -321,4 +361,10 @@ def parse_study(data: Any, where: str = "study file", *, folder: str = "docs/stu
         notes=dict(notes),
         reproduction=repro,
         folder=_str(top.get("folder", folder), where, "folder").rstrip("/"),
+        weighting=weighting,
+        correction=correction,
+        alpha=alpha,
+        confirmatory=confirmatory if correction == "holm" else (),
+        permutations=_int(top.get("permutations", 10_000), where, "permutations", 100),
+        leave_one_robot_out=loo,
     )

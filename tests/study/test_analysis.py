@@ -339,3 +339,117 @@ def test_the_report_needs_no_torch(tmp_path) -> None:
     blocked = (out / "README.md").read_text()
     assert "**1 of 160 runs in.**" in blocked and (out / "iqm.png").exists()
     assert write_report(out) == blocked
+
+
+# -- the second study's analysis: equal weighting, permutation tests, Holm, one robot left out --
+def _with(**changes) -> object:
+    """The first study's design with the given analysis keys changed."""
+    import dataclasses
+
+    return dataclasses.replace(FIRST, **changes)
+
+
+def _shifted(runs: list[Run], env: str, method: str, by: float) -> list[Run]:
+    """``runs`` with the final returns of one (robot, method) cell raised by ``by``."""
+    return [
+        Run(r.env, r.method, r.seed, r.final + (by if (r.env, r.method) == (env, method) else 0.0))
+        for r in runs
+    ]
+
+
+def test_robots_weigh_the_same_under_equal_weighting() -> None:
+    """HalfCheetah's 10 seeds carry the whole effect: pooling runs weighs it twice a 5-seed
+    robot; ``weighting: robots`` gives exactly the mean of the robots' IQM differences."""
+    runs = _runs({"ppo": 0.0, "apodt": 0.0}, spread=0.05)
+    runs = _shifted(runs, "halfcheetah", "apodt", 800.0)
+    by_runs, by_robots = _Study(runs, FIRST), _Study(runs, _with(weighting="robots"))
+    from smile_marl.study.analysis import iqm
+
+    per = [float(iqm(by_robots.norm[(e, "apodt")]) - iqm(by_robots.norm[(e, "ppo")])) for e in ENVS]
+    assert by_robots.iqm_difference("apodt", "ppo")[0] == pytest.approx(np.mean(per), abs=1e-12)
+    pool = lambda m: np.concatenate([by_runs.norm[(e, m)] for e in ENVS])  # noqa: E731
+    pooled = float(iqm(pool("apodt")) - iqm(pool("ppo")))
+    assert by_runs.iqm_difference("apodt", "ppo")[0] == pytest.approx(pooled, abs=1e-12)
+    assert abs(pooled - np.mean(per)) > 1e-3  # the two weightings are different statistics
+    agg = [float(iqm(by_robots.norm[(e, "apodt")])) for e in ENVS]
+    assert by_robots.aggregate_iqm("apodt")[0] == pytest.approx(np.mean(agg), abs=1e-12)
+    # P(a > b) is a mean over robots under either weighting
+    assert by_runs.improvement("apodt", "ppo") == by_robots.improvement("apodt", "ppo")
+
+
+def test_the_permutation_test_detects_an_effect_and_holds_its_size_under_the_null() -> None:
+    spec = _with(permutations=999)
+    h1, h2 = FIRST.hypotheses["H1"], FIRST.hypotheses["H2"]  # apodt > mappo; apodt vs ppo, 0.1
+    clear = _Study(_runs({"ppo": 0.0, "mappo": 0.0, "apodt": 0.5}), spec)
+    assert clear.permutation(h1) == pytest.approx(1 / 1000)  # no relabelling reaches it
+    small = 0
+    for i in range(40):  # no difference: p is ~uniform, so p < 0.05 in ~5% of the studies
+        null = _Study(_runs({"ppo": 0.0, "mappo": 0.0, "apodt": 0.0}, spread=0.2, seed=i), spec)
+        small += null.permutation(h1) < 0.05
+    assert small <= 6, small
+    # non-inferiority's null is a difference of -margin: 0.05 below is inside it, 0.3 is not
+    inside = _Study(_runs({"ppo": 0.0, "apodt": -0.05}, spread=0.05), spec)
+    outside = _Study(_runs({"ppo": 0.0, "apodt": -0.3}, spread=0.05), spec)
+    assert inside.permutation(h2) < 0.01 and outside.permutation(h2) > 0.5
+
+
+def test_holm_gates_a_supported_verdict() -> None:
+    runs = _runs({"ppo": 0.0, "mappo": 0.0, "apodt": 0.5, "full_central": 0.0})
+    family = ("H1", "H2", "H3")
+    strict = _Study(runs, _with(correction="holm", confirmatory=family, permutations=999,
+                                alpha=0.002))  # fmt: skip
+    h = strict.hypotheses()
+    ps = [h[k]["p"] for k in family]
+    assert [h[k]["p_holm"] for k in family] == pytest.approx(holm(ps))
+    for k in family:  # every interval says supported; min p 0.001, Holm-adjusted >= 0.002
+        assert h[k]["interval_verdict"] == "supported" and h[k]["p"] == pytest.approx(1 / 1000)
+        assert h[k]["p_holm"] >= 0.002 and h[k]["verdict"] == "inconclusive"
+    assert "p" not in h["H4"] and "p" not in h["H5"]  # outside the family
+    plain = _Study(runs, _with(correction="holm", confirmatory=family, permutations=999))
+    assert all(plain.hypotheses()[k]["verdict"] == "supported" for k in family)  # alpha 0.05
+    assert "p" not in Study(runs).hypotheses()["H1"]  # the first study's analysis: no test
+
+
+def test_leaving_out_the_one_robot_that_carries_the_effect_changes_the_verdict() -> None:
+    runs = _runs({"mappo": 0.0, "apodt": 0.0}, spread=0.1)
+    runs = _shifted(runs, "swimmer", "apodt", 600.0)
+    study = _Study(runs, _with(leave_one_robot_out=True, resamples=2000))
+    h = study.hypotheses()
+    loo = h["H1"]["leave_one_out"]
+    assert set(loo) == set(ENVS)
+    assert loo["swimmer"][1] != "supported"  # without swimmer there is no effect
+    for e in ENVS:
+        if e != "swimmer":  # swimmer's P = 1 lifts the mean of the others above 0.5
+            assert loo[e][0][0] > h["H1"]["value"][0] - 0.2
+    assert "leave_one_out" not in h["H4"] and "leave_one_out" in h["H5"]
+
+
+def test_the_report_shows_holm_and_the_robot_left_out_when_its_study_registers_them(
+    tmp_path,
+) -> None:
+    import json
+
+    from smile_marl.study.report import write_report
+
+    extra = ("weighting: robots\ncorrection: holm\nconfirmatory: [H1, H2]\npermutations: 999\n"
+             "leave_one_robot_out: true\nresamples: 1000\n")  # fmt: skip
+    first = (STUDY_DIR / "study.yml").read_text()
+    pooling = next(line for line in first.splitlines() if line.startswith("  pooling:"))
+    out = _study_folder(tmp_path / "study", first.replace(pooling + "\n", "") + extra)
+    for r in _runs({"ppo": 0.0, "mappo": 0.0, "full_central": 0.1, "apodt": 0.3}):
+        rec = {"env": r.env, "method": r.method, "seed": r.seed, "frames": 1003520,
+               "final": {"mean": r.final, "std": 0.0, "episodes": 20, "returns": [r.final] * 20},
+               "evals": [{"frames": 1003520, "final": True,
+                          "returns": [r.final] * 20}]}  # fmt: skip
+        (out / "runs" / f"{r.env}__{r.method}__{r.seed}.json").write_text(json.dumps(rec))
+    text = write_report(out)
+    assert "## Multiplicity: Holm across the confirmatory hypotheses" in text
+    assert "| H1 | P(apodt > mappo) | supported | 0.0010 | 0.0020 | **supported** |" in text
+    assert "## Sensitivity: one robot left out" in text
+    section = text.split("## Sensitivity: one robot left out")[1].split("\n## ")[0]
+    rows = {line.split(" | ")[0]: line for line in section.splitlines() if line.startswith("| H")}
+    assert set(rows) == {"| H1", "| H2", "| H3", "| H5"}  # H4 is a graph test
+    assert all(f"{e}: " in rows["| H1"] for e in ENVS) and rows["| H1"].count("(supported)") == 5
+    assert "every robot weighs the same" in text
+    plain = write_report(_one_run(tmp_path / "first"))
+    assert "## Multiplicity" not in plain and "## Sensitivity" not in plain

@@ -108,6 +108,20 @@ def test_the_first_studys_file_holds_its_registered_numbers() -> None:
             lambda d: d["hypotheses"]["better"].update(threshold=1.5),
             r"better\.threshold: expected a probability in \[0, 1\], got 1\.5",
         ),
+        (lambda d: d.update(weighting="seeds"), r"weighting: expected one of \['runs', 'robots'\]"),
+        (lambda d: d.update(correction="bonferroni"), r"correction: expected one of"),
+        (lambda d: d.update(correction="holm", alpha=1.5), r"alpha: expected a probability"),
+        (
+            lambda d: d.update(correction="holm", confirmatory=["graph"]),
+            r"confirmatory: 'graph' is not one of \['better', 'not_worse'\]",
+        ),
+        (
+            lambda d: d.update(confirmatory=["better"]),
+            r"confirmatory: expected no list without correction: holm",
+        ),
+        (lambda d: d.update(leave_one_robot_out="yes"), r"leave_one_robot_out: expected true"),
+        (lambda d: d.update(permutations=10), r"permutations: expected a whole number >= 100"),
+        (lambda d: d.update(weighted="robots"), r"weighted: unknown key; did you mean weighting"),
     ],
 )
 def test_a_bad_study_file_is_one_error_naming_the_key(change, message) -> None:
