@@ -1,5 +1,6 @@
 """``python -m smile_marl.study``: check a study's file, export its runs, derive its results table,
-regenerate its report, compare two exports.
+regenerate its report, recompute its graph diagnostics from the stored rows, compare two
+exports.
 
 A study is a folder (``docs/study`` is the first one) holding its ``study.yml`` (design and
 hypotheses: :mod:`smile_marl.study.spec`), ``REGISTRATION.md`` (the registered commit) and the
@@ -34,6 +35,10 @@ def main(argv: list[str] | None = None) -> None:
         "report", help="regenerate the report (README.md, SUMMARY.md, plots) from the JSONs"
     )
     rep.add_argument("--out", default="docs/study")
+    doi = sub.add_parser(
+        "doi", help="recompute the graph diagnostics from the stored per-step rows (doi_rows/)"
+    )
+    doi.add_argument("--out", default="docs/study")
     cmp = sub.add_parser("compare", help="compare the numbers of two exports of the same runs")
     cmp.add_argument("a", help="a folder of run JSONs (e.g. docs/study/first_registration/runs)")
     cmp.add_argument("b", help="another (e.g. docs/study/runs)")
@@ -54,6 +59,16 @@ def main(argv: list[str] | None = None) -> None:
                 print(f"  {name}: {detail}")
             same = sum(ok for _, ok, _ in rows)
             print(f"smile_marl.study: {same} of {len(rows)} run(s) in both are identical")
+            if same != len(rows):
+                raise SystemExit(1)
+        elif args.command == "doi":
+            from smile_marl.study.doi_rows import rederive
+
+            rows = rederive(args.out)
+            for name, ok, detail in rows:
+                print(f"  {name}: {'same' if ok else 'DIFFERENT'}: {detail}")
+            same = sum(ok for _, ok, _ in rows)
+            print(f"smile_marl.study: {same} of {len(rows)} run(s) re-derive from their rows")
             if same != len(rows):
                 raise SystemExit(1)
         elif args.command == "results":

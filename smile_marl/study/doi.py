@@ -146,12 +146,23 @@ def record_evaluation(run_dir: str | Path, *, episodes: int, seed: int) -> Evalu
 
 
 def graph_diagnostics(
-    run_dir: str | Path, *, final_returns: list[float], seed: int, rtol: float = 1e-4
+    run_dir: str | Path,
+    *,
+    final_returns: list[float],
+    seed: int,
+    rtol: float = 1e-4,
+    keep_episodes: int = 0,
 ) -> dict[str, Any]:
     """H4's diagnostics of the run in ``run_dir`` (module docstring); ``final_returns``: its
-    final evaluation's per-episode returns, on env seeds ``seed + 10000 + k``."""
+    final evaluation's per-episode returns, on env seeds ``seed + 10000 + k``.
+
+    ``keep_episodes`` > 0: the diagnostics are those of the first ``keep_episodes`` episodes'
+    steps, their DoI rounded to float16 (:func:`smile_marl.study.doi_rows.rows_of`), which are
+    returned too under ``"rows"`` (a :class:`~smile_marl.study.doi_rows.DoIRows`, for the
+    caller to write beside the run's JSON), so that they re-derive from the stored rows alone."""
     from smile_marl.algos.evaluation import EVAL_SEED_OFFSET
     from smile_marl.explain.postures import segment
+    from smile_marl.study.doi_rows import diagnostics_of_rows, rows_of
 
     steps = record_evaluation(run_dir, episodes=len(final_returns), seed=seed + EVAL_SEED_OFFSET)
     got, want = np.asarray(steps.returns), np.asarray(final_returns, dtype=np.float64)
@@ -159,17 +170,11 @@ def graph_diagnostics(
     if not worst <= rtol:
         return {"analysable": False, "returns_max_rel_diff": worst}
     labels = segment(steps, steps.robot).astype(str)
-    n = steps.doi.shape[1]
-    rows = np.clip(steps.doi, 1e-12, None)
-    rows = rows / rows.sum(-1, keepdims=True)
-    entropy = -(rows * np.log(rows)).sum(-1)  # [T, n]
-    counts = {str(k): int(v) for k, v in zip(*np.unique(labels, return_counts=True))}
-    out: dict[str, Any] = {
-        "analysable": True,
-        "returns_max_rel_diff": worst,
-        "steps": len(steps.episode),
-        "relative_row_entropy": float(entropy.mean() / np.log(n)),
-        "postures": counts,
-    }
-    out.update(excess_mutual_information(labels, steps.doi.argmax(-1), steps.episode, seed=seed))
+    out: dict[str, Any] = {"analysable": True, "returns_max_rel_diff": worst}
+    if keep_episodes > 0:
+        rows = rows_of(steps.doi, labels, steps.episode, episodes=keep_episodes)
+        out.update(diagnostics_of_rows(rows.doi, rows.posture, rows.episode, seed=seed))
+        out["rows"] = rows
+        return out
+    out.update(diagnostics_of_rows(steps.doi, labels, steps.episode, seed=seed))
     return out

@@ -101,12 +101,15 @@ def export_run(
     frames: int,
     graph_methods: Sequence[str] = (),
     diagnostics: bool = True,
+    keep_episodes: int = 0,
 ) -> Path | None:
     """Export the finished run in ``run_dir`` into ``out``; returns the JSON's path, or None for
     a run that is not finished yet. A ValueError names what is wrong with a finished one.
     ``frames``: the study's budget (a run finished before it is refused); ``graph_methods``:
     the methods whose learned graph is diagnosed (:func:`~smile_marl.study.doi.graph_diagnostics`,
-    unless ``diagnostics`` is false)."""
+    unless ``diagnostics`` is false); ``keep_episodes`` > 0: their per-step rows of that many
+    final-evaluation episodes are written to ``<out>/doi_rows/<run>.json`` and ``.bin.gz``
+    (:mod:`smile_marl.study.doi_rows`) and the diagnostics are those of the stored rows."""
     from smile_marl.runs.run_config import read_config
 
     run_dir, out = Path(run_dir), Path(out)
@@ -159,9 +162,12 @@ def export_run(
         if diagnostics:
             from smile_marl.study.doi import graph_diagnostics
 
-            doi["evaluation"] = graph_diagnostics(
-                run_dir, final_returns=final["returns"], seed=seed
+            ev = graph_diagnostics(
+                run_dir, final_returns=final["returns"], seed=seed, keep_episodes=keep_episodes
             )
+            if "rows" in ev:
+                ev["rows"] = _keep_rows(ev["rows"], out / DOI_ROWS / name)
+            doi["evaluation"] = ev
         record["doi"] = doi
     text = json.dumps(record, indent=1, sort_keys=True) + "\n"
     path = out / "runs" / f"{name}.json"
@@ -181,6 +187,30 @@ def export_run(
     tmp.write_text(text)
     tmp.replace(path)
     return path
+
+
+DOI_ROWS = "doi_rows"  # the per-step graph evidence's folder in a study
+
+
+def _keep_rows(rows: Any, stem: Path) -> dict[str, Any]:
+    """Write ``rows`` at ``stem`` (or find the same rows there from an interrupted export);
+    the run JSON's reference to them."""
+    import numpy as np
+
+    from smile_marl.study.doi_rows import read_rows, write_rows
+
+    meta = stem.with_name(stem.name + ".json")
+    if sf.lexists(meta):
+        old = read_rows(stem)
+        same = all(np.array_equal(getattr(old, k), getattr(rows, k))
+                   for k in ("doi", "posture", "episode"))  # fmt: skip
+        if not same:
+            raise ValueError(f"doi rows {str(stem)!r}: exist with other rows; never overwritten")
+    else:
+        write_rows(rows, stem)
+    info = json.loads(sf.read_text(meta))
+    return {"file": f"{DOI_ROWS}/{stem.name}", "episodes": info["episodes"],
+            "sha256": info["sha256"]}  # fmt: skip
 
 
 EXPORT_LOCK = ".export.lock"
@@ -229,7 +259,12 @@ def export(root: str | Path, out: str | Path, *, log: Any = print) -> list[Path]
                     f"(<robot>__<method>__<seed> of {out / 'study.yml'})"
                 )
             path = export_run(
-                d, out, commit=commit, frames=spec.frames, graph_methods=spec.graph_methods
+                d,
+                out,
+                commit=commit,
+                frames=spec.frames,
+                graph_methods=spec.graph_methods,
+                keep_episodes=spec.doi_rows_episodes,
             )
             if path is not None:
                 log(f"  exported {d.name}")

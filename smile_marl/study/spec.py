@@ -42,6 +42,10 @@ Optional top-level keys of the analysis (their defaults are the first study's an
 * ``leave_one_robot_out``: ``false`` (default) or ``true``: each hypothesis's statistic,
   interval and verdict recomputed with each of its robots left out in turn (reported; no
   verdict uses it).
+* ``doi_rows_episodes``: 0 (default) or k: the export keeps, for each run of a graph method,
+  every step's DoI matrix and posture of the first k episodes of its final evaluation
+  (:mod:`smile_marl.study.doi_rows`, ``<study>/doi_rows/``), and its graph diagnostics are those
+  of the stored rows, so ``python -m smile_marl.study doi`` recomputes them from the files.
 """
 
 from __future__ import annotations
@@ -147,6 +151,7 @@ class StudySpec:
     confirmatory: tuple[str, ...] = ()  # the family Holm's correction runs over
     permutations: int = 10_000  # label shufflings of each permutation test
     leave_one_robot_out: bool = False  # the sensitivity check, reported
+    doi_rows_episodes: int = 0  # graph methods: the final evaluation's episodes kept per step
 
     @property
     def planned(self) -> dict[tuple[str, str], int]:
@@ -263,7 +268,7 @@ def parse_study(data: Any, where: str = "study file", *, folder: str = "docs/stu
         {"title", "frames", "robots", "methods", "reference", "hypotheses"},
         {"first_seed", "graph_methods", "min_seeds", "resamples", "pairs", "notes",
          "reproduction", "folder", "weighting", "correction", "alpha", "confirmatory",
-         "permutations", "leave_one_robot_out"},
+         "permutations", "leave_one_robot_out", "doi_rows_episodes"},
     )  # fmt: skip
     methods = _names(top["methods"], where, "methods")
     if not methods:
@@ -367,4 +372,5 @@ def parse_study(data: Any, where: str = "study file", *, folder: str = "docs/stu
         confirmatory=confirmatory if correction == "holm" else (),
         permutations=_int(top.get("permutations", 10_000), where, "permutations", 100),
         leave_one_robot_out=loo,
+        doi_rows_episodes=_int(top.get("doi_rows_episodes", 0), where, "doi_rows_episodes", 0),
     )

@@ -7,6 +7,7 @@ import csv
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 pytest.importorskip("torchrl")
@@ -156,3 +157,31 @@ def test_export_takes_only_the_runs_of_the_studys_design(tmp_path: Path) -> None
     (out / "study.yml").unlink()
     with pytest.raises(ValueError, match=r"study\.yml'?: missing; a study declares its design"):
         E.export(tmp_path / "nope", out)
+
+
+@pytest.mark.integration
+def test_export_keeps_the_graphs_rows_and_its_diagnostics_rederive_from_them(
+    runs: Path, tmp_path: Path
+) -> None:
+    from smile_marl.study.doi_rows import read_rows, rederive
+
+    commit = rd.source_commit()
+    if commit is None or commit.endswith("+dirty"):
+        pytest.skip("needs a clean git checkout (the runs record its commit)")
+    out = _out(tmp_path, commit)
+    path = E.export_run(runs / "hopper__apodt__3", out, commit=commit, frames=1536,
+                        graph_methods=["apodt"], keep_episodes=1)  # fmt: skip
+    ev = json.loads(path.read_text())["doi"]["evaluation"]
+    assert ev["analysable"] and ev["rows"]["file"] == "doi_rows/hopper__apodt__3"
+    rows = read_rows(out / "doi_rows" / "hopper__apodt__3")
+    assert len(np.unique(rows.episode)) == 1 and ev["steps"] == len(rows.episode)
+    assert rows.doi.shape[1:] == (3, 3) and rows.doi.dtype == np.float16
+    assert [(n, ok) for n, ok, _ in rederive(out)] == [("hopper__apodt__3", True)]
+    # the same export again finds the same rows; other rows there are never overwritten
+    (out / "runs" / "hopper__apodt__3.json").unlink()
+    assert E.export_run(runs / "hopper__apodt__3", out, commit=commit, frames=1536,
+                        graph_methods=["apodt"], keep_episodes=1) == path  # fmt: skip
+    (out / "runs" / "hopper__apodt__3.json").unlink()
+    with pytest.raises(ValueError, match="exist with other rows; never overwritten"):
+        E.export_run(runs / "hopper__apodt__3", out, commit=commit, frames=1536,
+                     graph_methods=["apodt"], keep_episodes=2)  # fmt: skip
