@@ -62,7 +62,7 @@ def main(argv: list[str] | None = None) -> None:
             if same != len(rows):
                 raise SystemExit(1)
         elif args.command == "doi":
-            from smile_marl.study.doi_rows import rederive
+            from smile_marl.study.doi import rederive
 
             rows = rederive(args.out)
             for name, ok, detail in rows:

@@ -22,6 +22,7 @@ versions differ); otherwise ``analysable`` is false and nothing else is kept.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,10 +31,12 @@ import numpy as np
 
 __all__ = [
     "EvaluationSteps",
+    "diagnostics_of_rows",
     "excess_mutual_information",
     "graph_diagnostics",
     "mutual_information",
     "record_evaluation",
+    "rederive",
 ]
 
 
@@ -89,6 +92,29 @@ def excess_mutual_information(
         "excess_mi": observed - float(null.mean()),
         "p_value": float((1 + (null >= observed).sum()) / (1 + shifts)),
     }
+
+
+def diagnostics_of_rows(
+    doi: np.ndarray, posture: np.ndarray, episode: np.ndarray, *, seed: int
+) -> dict[str, Any]:
+    """The graph's diagnostics of these steps (:mod:`smile_marl.study.doi`): ``steps``,
+    ``relative_row_entropy``, ``postures`` (counts) and the excess MI of the posture with each
+    joint's most attended joint, against ``seed``'s circular shifts."""
+    doi = np.asarray(doi)
+    if doi.dtype == np.float16:  # stored rows: computed on in double precision
+        doi = doi.astype(np.float64)
+    n = doi.shape[1]
+    rows = np.clip(doi, 1e-12, None)
+    rows = rows / rows.sum(-1, keepdims=True)
+    entropy = -(rows * np.log(rows)).sum(-1)  # [T, n]
+    counts = {str(k): int(v) for k, v in zip(*np.unique(posture, return_counts=True))}
+    out: dict[str, Any] = {
+        "steps": len(episode),
+        "relative_row_entropy": float(entropy.mean() / np.log(n)),
+        "postures": counts,
+    }
+    out.update(excess_mutual_information(posture, doi.argmax(-1), episode, seed=seed))
+    return out
 
 
 @dataclass
@@ -162,7 +188,7 @@ def graph_diagnostics(
     caller to write beside the run's JSON), so that they re-derive from the stored rows alone."""
     from smile_marl.algos.evaluation import EVAL_SEED_OFFSET
     from smile_marl.explain.postures import segment
-    from smile_marl.study.doi_rows import diagnostics_of_rows, rows_of
+    from smile_marl.study.doi_rows import rows_of
 
     steps = record_evaluation(run_dir, episodes=len(final_returns), seed=seed + EVAL_SEED_OFFSET)
     got, want = np.asarray(steps.returns), np.asarray(final_returns, dtype=np.float64)
@@ -178,3 +204,40 @@ def graph_diagnostics(
         return out
     out.update(diagnostics_of_rows(steps.doi, labels, steps.episode, seed=seed))
     return out
+
+
+RECOMPUTED = ("steps", "relative_row_entropy", "postures", "mutual_information", "null_mi",
+              "excess_mi", "p_value")  # fmt: skip
+
+
+def rederive(out: str | Path) -> list[tuple[str, bool, str]]:
+    """For every run JSON of the study in ``out`` whose graph diagnostics came from stored rows:
+    the diagnostics recomputed from ``<out>/doi_rows/`` alone against the JSON's, ``(run, same,
+    what differs or the numbers)``."""
+    from smile_marl.runs import safe_files as sf
+    from smile_marl.study.doi_rows import read_rows
+    from smile_marl.study.records import read_record
+
+    out = Path(out)
+    found = []
+    for path in sorted((out / "runs").glob("*.json")):
+        r = read_record(path)
+        ev = (r.get("doi") or {}).get("evaluation") or {}
+        ref = ev.get("rows")
+        if not isinstance(ref, dict) or not isinstance(ref.get("file"), str):
+            continue
+        name = path.stem
+        if ref["file"] != f"doi_rows/{name}":
+            raise ValueError(f"run file {str(path)!r}: doi.evaluation.rows.file is not its own")
+        rows = read_rows(out / ref["file"])
+        if ref.get("sha256") != json.loads(sf.read_text(out / f"{ref['file']}.json"))["sha256"]:
+            found.append((name, False, "its rows' SHA-256 is not the one its JSON names"))
+            continue
+        got = diagnostics_of_rows(rows.doi, rows.posture, rows.episode, seed=int(r["seed"]))
+        diff = [k for k in RECOMPUTED if got.get(k) != ev.get(k)]
+        detail = (
+            f"ρ {got['relative_row_entropy']:.4f}, excess MI {got['excess_mi']:.4f} bits "
+            f"(p {got['p_value']:.3f}), {got['steps']} steps of {ref.get('episodes')} episodes"
+        )
+        found.append((name, not diff, "differs in " + ", ".join(diff) if diff else detail))
+    return found

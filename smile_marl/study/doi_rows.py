@@ -15,8 +15,9 @@ No pickle, no object arrays: :func:`read_rows` reads both files with the run fil
 symlink, no FIFO, bounded sizes), inflates at most the stated size, and checks the size and the
 digest before one number is used; anything else is one ValueError naming the file.
 
-The diagnostics a study reports for such a run are :func:`diagnostics_of_rows` of exactly these
-rows (the DoI rounded to float16 first), so ``python -m smile_marl.study doi --out <study>``
+The diagnostics a study reports for such a run are
+:func:`smile_marl.study.doi.diagnostics_of_rows` of exactly these rows (the DoI rounded to float16
+first), so ``python -m smile_marl.study doi --out <study>`` (:func:`smile_marl.study.doi.rederive`)
 recomputes them from the files alone and compares them with the run JSONs.
 """
 
@@ -28,13 +29,12 @@ import json
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from smile_marl.runs import safe_files as sf
 
-__all__ = ["FORMAT", "DoIRows", "diagnostics_of_rows", "read_rows", "rows_of", "write_rows"]
+__all__ = ["FORMAT", "DoIRows", "read_rows", "rows_of", "write_rows"]
 
 FORMAT = "smile_marl.doi_rows/1"
 MAX_STEPS = 1_000_000
@@ -67,31 +67,6 @@ def rows_of(doi: np.ndarray, posture: np.ndarray, episode: np.ndarray, *, episod
         posture=np.asarray(posture).astype(str)[keep],
         episode=episode[keep].astype(np.int64),
     )
-
-
-def diagnostics_of_rows(
-    doi: np.ndarray, posture: np.ndarray, episode: np.ndarray, *, seed: int
-) -> dict[str, Any]:
-    """The graph's diagnostics of these steps (:mod:`smile_marl.study.doi`): ``steps``,
-    ``relative_row_entropy``, ``postures`` (counts) and the excess MI of the posture with each
-    joint's most attended joint, against ``seed``'s circular shifts."""
-    from smile_marl.study.doi import excess_mutual_information
-
-    doi = np.asarray(doi)
-    if doi.dtype == np.float16:  # stored rows: computed on in double precision
-        doi = doi.astype(np.float64)
-    n = doi.shape[1]
-    rows = np.clip(doi, 1e-12, None)
-    rows = rows / rows.sum(-1, keepdims=True)
-    entropy = -(rows * np.log(rows)).sum(-1)  # [T, n]
-    counts = {str(k): int(v) for k, v in zip(*np.unique(posture, return_counts=True))}
-    out: dict[str, Any] = {
-        "steps": len(episode),
-        "relative_row_entropy": float(entropy.mean() / np.log(n)),
-        "postures": counts,
-    }
-    out.update(excess_mutual_information(posture, doi.argmax(-1), episode, seed=seed))
-    return out
 
 
 def _payload(rows: DoIRows) -> tuple[bytes, list[str]]:
@@ -182,38 +157,3 @@ def read_rows(stem: str | Path) -> DoIRows:
         posture=np.asarray(labels)[codes],
         episode=np.frombuffer(rest[T:], dtype="<u2").astype(np.int64),
     )
-
-
-RECOMPUTED = ("steps", "relative_row_entropy", "postures", "mutual_information", "null_mi",
-              "excess_mi", "p_value")  # fmt: skip
-
-
-def rederive(out: str | Path) -> list[tuple[str, bool, str]]:
-    """For every run JSON of the study in ``out`` whose graph diagnostics came from stored rows:
-    the diagnostics recomputed from ``<out>/doi_rows/`` alone against the JSON's, ``(run, same,
-    what differs or the numbers)``."""
-    from smile_marl.study.records import read_record
-
-    out = Path(out)
-    found = []
-    for path in sorted((out / "runs").glob("*.json")):
-        r = read_record(path)
-        ev = (r.get("doi") or {}).get("evaluation") or {}
-        ref = ev.get("rows")
-        if not isinstance(ref, dict) or not isinstance(ref.get("file"), str):
-            continue
-        name = path.stem
-        if ref["file"] != f"doi_rows/{name}":
-            raise ValueError(f"run file {str(path)!r}: doi.evaluation.rows.file is not its own")
-        rows = read_rows(out / ref["file"])
-        if ref.get("sha256") != json.loads(sf.read_text(out / f"{ref['file']}.json"))["sha256"]:
-            found.append((name, False, "its rows' SHA-256 is not the one its JSON names"))
-            continue
-        got = diagnostics_of_rows(rows.doi, rows.posture, rows.episode, seed=int(r["seed"]))
-        diff = [k for k in RECOMPUTED if got.get(k) != ev.get(k)]
-        detail = (
-            f"ρ {got['relative_row_entropy']:.4f}, excess MI {got['excess_mi']:.4f} bits "
-            f"(p {got['p_value']:.3f}), {got['steps']} steps of {ref.get('episodes')} episodes"
-        )
-        found.append((name, not diff, "differs in " + ", ".join(diff) if diff else detail))
-    return found

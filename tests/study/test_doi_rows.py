@@ -11,14 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from smile_marl.study.doi_rows import (
-    DoIRows,
-    diagnostics_of_rows,
-    read_rows,
-    rederive,
-    rows_of,
-    write_rows,
-)
+from smile_marl.study.doi import diagnostics_of_rows, rederive
+from smile_marl.study.doi_rows import DoIRows, read_rows, rows_of, write_rows
 
 LABELS = np.array(["flight", "landing", "stance"])
 

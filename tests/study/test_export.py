@@ -163,7 +163,8 @@ def test_export_takes_only_the_runs_of_the_studys_design(tmp_path: Path) -> None
 def test_export_keeps_the_graphs_rows_and_its_diagnostics_rederive_from_them(
     runs: Path, tmp_path: Path
 ) -> None:
-    from smile_marl.study.doi_rows import read_rows, rederive
+    from smile_marl.study.doi import rederive
+    from smile_marl.study.doi_rows import read_rows
 
     commit = rd.source_commit()
     if commit is None or commit.endswith("+dirty"):
