@@ -54,23 +54,11 @@ def main(argv: list[str] | None = None) -> None:
         elif args.command == "compare":
             from smile_marl.study.reproduce import compare_exports
 
-            rows = compare_exports(args.a, args.b)
-            for name, _, detail in rows:
-                print(f"  {name}: {detail}")
-            same = sum(ok for _, ok, _ in rows)
-            print(f"smile_marl.study: {same} of {len(rows)} run(s) in both are identical")
-            if same != len(rows):
-                raise SystemExit(1)
+            _verdicts(compare_exports(args.a, args.b), "in both are identical", marks=False)
         elif args.command == "doi":
             from smile_marl.study.doi import rederive
 
-            rows = rederive(args.out)
-            for name, ok, detail in rows:
-                print(f"  {name}: {'same' if ok else 'DIFFERENT'}: {detail}")
-            same = sum(ok for _, ok, _ in rows)
-            print(f"smile_marl.study: {same} of {len(rows)} run(s) re-derive from their rows")
-            if same != len(rows):
-                raise SystemExit(1)
+            _verdicts(rederive(args.out), "re-derive from their rows", marks=True)
         elif args.command == "results":
             print(f"smile_marl.study: {derive_results(args.out)}")
         else:
@@ -78,3 +66,14 @@ def main(argv: list[str] | None = None) -> None:
 
             write_report(args.out)
             print(f"smile_marl.study: report in {args.out}/README.md")
+
+
+def _verdicts(rows: list[tuple[str, bool, str]], what: str, *, marks: bool) -> None:
+    """Print ``(run, same, detail)`` rows and their count; exit 1 unless every run is the same."""
+    for name, ok, detail in rows:
+        mark = ("same: " if ok else "DIFFERENT: ") if marks else ""
+        print(f"  {name}: {mark}{detail}")
+    same = sum(ok for _, ok, _ in rows)
+    print(f"smile_marl.study: {same} of {len(rows)} run(s) {what}")
+    if same != len(rows):
+        raise SystemExit(1)
