@@ -4,7 +4,8 @@ Reads each run's ``evals.jsonl`` (every periodic evaluation's per-episode return
 ``provenance.jsonl`` under ``--runs`` (``<env>__<rule>[_<doi>]__<seed>/``, as
 ``benchmarks/learning_offpolicy.sh`` names them; files read without following links, with size
 limits) and writes ``README.md``'s table part (``--out``/``table.md``: each run's evaluations,
-the last one's mean, the frames, the commit and the versions it ran on) and ``curves.png``
+the last one's mean, the frames, the wall-clock hours at its last logged row, the commit and
+the versions it ran on) and ``curves.png``
 (the evaluation mean against frames, one line per run). Seeds 0–2 are tuning seeds: the table
 is exploratory, never a result.
 
@@ -35,6 +36,19 @@ def _jsonl(path: Path) -> list[dict[str, Any]]:
     return out
 
 
+def _wall_s(path: Path) -> float | None:
+    """The run's wall-clock seconds at its last logged row (``metrics.csv``'s ``time``)."""
+    import csv
+
+    if not sf.lexists(path):
+        return None
+    rows = list(csv.DictReader(sf.read_text(path).splitlines()))
+    try:
+        return float(rows[-1]["time"]) if rows else None
+    except (KeyError, ValueError):
+        return None
+
+
 def load(runs: Path) -> list[dict[str, Any]]:
     table = []
     for d in sorted(p for p in runs.iterdir() if p.is_dir() and not p.is_symlink()):
@@ -44,11 +58,12 @@ def load(runs: Path) -> list[dict[str, Any]]:
         env, name, seed = parts
         evals = [e for e in _jsonl(d / "evals.jsonl") if isinstance(e.get("returns"), list)]
         prov = _jsonl(d / "provenance.jsonl")
+        wall = _wall_s(d / "metrics.csv")
         points = [(int(e["frames"]), sum(e["returns"]) / len(e["returns"])) for e in evals]
         table.append({
             "env": env, "name": name, "seed": int(seed), "points": points,
             "final": bool(evals and evals[-1].get("final")),
-            "commit": prov[0].get("commit") if prov else None,
+            "commit": prov[0].get("commit") if prov else None, "wall_s": wall,
             "versions": prov[0].get("versions", {}) if prov else {},
         })  # fmt: skip
     return table
@@ -57,15 +72,16 @@ def load(runs: Path) -> list[dict[str, Any]]:
 def render(table: list[dict[str, Any]]) -> str:
     lines = [
         "| robot | rule | seed | frames | evaluations (mean return, 10 episodes each) | last | "
-        "finished |",
-        "| --- | --- | --- | --- | --- | --- | --- |",
+        "finished | wall h |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in table:
         pts = ", ".join(f"{v:.0f}" for _, v in r["points"])
         last = f"{r['points'][-1][1]:.0f}" if r["points"] else ""
         frames = r["points"][-1][0] if r["points"] else 0
+        wall = f"{r['wall_s'] / 3600:.2f}" if r.get("wall_s") else ""
         lines.append(f"| {r['env']} | `{r['name']}` | {r['seed']} | {frames:,} | {pts} | "
-                     f"{last} | {'yes' if r['final'] else 'no'} |")  # fmt: skip
+                     f"{last} | {'yes' if r['final'] else 'no'} | {wall} |")  # fmt: skip
     commits = sorted({str(r["commit"]) for r in table})
     versions = sorted({json.dumps(r["versions"], sort_keys=True) for r in table})
     lines += ["", f"Commit(s): {', '.join(commits)}; versions: {'; '.join(versions)}."]
