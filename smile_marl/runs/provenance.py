@@ -1,7 +1,10 @@
 """What ran each segment of a run: ``provenance.jsonl``, one line per start or resume.
 
 A 1M-frame run reproduces bit for bit only on the same versions, so each line records the
-commit of the source that ran and the versions of the packages its numbers depend on.
+commit of the source that ran and the versions of the packages its numbers depend on; and only
+on the same kind of processor (the same commit and versions give other numbers on another CPU:
+its vector kernels round differently), so it records the CPU's model and the vector capability
+torch dispatches to.
 """
 
 from __future__ import annotations
@@ -41,9 +44,36 @@ def source_commit() -> str | None:
     return head + ("+dirty" if dirty else "")
 
 
+def cpu_description() -> dict[str, str | None]:
+    """``model``: the first ``model name`` of ``/proc/cpuinfo`` (Linux; ``platform.processor()``
+    elsewhere); ``capability``: torch's CPU kernel dispatch (``"AVX2"``, ``"AVX512"``, …) when
+    torch is loaded, else ``None``."""
+    import platform
+    import sys
+
+    model = None
+    try:
+        with open("/proc/cpuinfo", "rb") as f:
+            for line in f.read(1 << 20).decode(errors="replace").splitlines():
+                if line.startswith("model name"):
+                    model = line.split(":", 1)[1].strip()[:200]
+                    break
+    except OSError:
+        pass
+    capability = None
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        try:
+            capability = str(torch.backends.cpu.get_cpu_capability())
+        except (AttributeError, RuntimeError):
+            capability = None
+    return {"model": model or platform.processor() or None, "capability": capability}
+
+
 def record_provenance(run_dir: Path, *, event: str, frames: int) -> None:
     """Append what runs this segment of the run (a start or a resume) to ``provenance.jsonl``:
-    the commit, the versions of the packages its numbers depend on, Python, host and time."""
+    the commit, the versions of the packages its numbers depend on, the CPU
+    (:func:`cpu_description`), Python, host and time."""
     import platform
     from importlib import metadata
 
@@ -62,6 +92,7 @@ def record_provenance(run_dir: Path, *, event: str, frames: int) -> None:
         "commit": source_commit(),
         "smile_marl": __version__,
         "versions": versions,
+        "cpu": cpu_description(),
         "python": platform.python_version(),
         "host": socket.gethostname(),
         "pid": os.getpid(),

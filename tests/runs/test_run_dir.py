@@ -206,6 +206,7 @@ def test_resume_may_extend_total_frames_and_change_neutral_keys(
     for p in prov:
         assert set(p["versions"]) >= {"torch", "torchrl", "tensordict", "mujoco", "numpy"}
         assert all(p["versions"][k] for k in ("torch", "torchrl", "tensordict", "mujoco", "numpy"))
+        assert p["cpu"]["capability"] and p["cpu"]["model"]  # numbers depend on the CPU too
     assert prov[1]["commit"] == rd.source_commit()  # this checkout's commit (None outside git)
 
 
