@@ -268,7 +268,7 @@ class Study:
         ``non_inferiority`` ``a``'s scores are first raised by the margin, so the null is a
         difference of −margin. NaN where the methods share no robot (``slope``: fewer than 2)."""
         a, b = h.a, h.b
-        envs = list(envs) if envs is not None else self._robots(h, a, b)
+        envs = list(envs) if envs is not None else self._pair_robots(h)
         if len(envs) < (2 if h.test == "slope" else 1):
             return math.nan
         stat = self._statistic(h.test, a, b)
@@ -294,11 +294,10 @@ class Study:
         """A pairwise hypothesis's statistic, interval and verdict with each of its robots left
         out in turn: ``{robot left out: ((value, lo, hi), verdict)}`` (empty with fewer robots
         than the test needs once one is out)."""
-        envs = self.envs_with(h.a, h.b) if h.test == "slope" else self._robots(h, h.a, h.b)
+        envs = self._pair_robots(h)
         if len(envs) < (3 if h.test == "slope" else 2):
             return {}
-        fn = {"improvement": self.improvement, "non_inferiority": self.iqm_difference,
-              "slope": self.slope}[h.test]  # fmt: skip
+        fn = self._pair_test(h)
         out = {}
         for e in envs:
             v = fn(h.a, h.b, [x for x in envs if x != e])
@@ -399,6 +398,15 @@ class Study:
     def _robots(self, h: Hypothesis, *methods: str) -> list[str]:
         return [e for e in (h.robots or self.envs) if all((e, m) in self.norm for m in methods)]
 
+    def _pair_robots(self, h: Hypothesis) -> list[str]:
+        """The robots a pairwise hypothesis is tested on (a slope: every robot where both ran)."""
+        return self.envs_with(h.a, h.b) if h.test == "slope" else self._robots(h, h.a, h.b)
+
+    def _pair_test(self, h: Hypothesis) -> Callable[..., tuple]:
+        """The pairwise hypothesis's ``(a, b, envs) -> (value, lo, hi)``."""
+        return {"improvement": self.improvement, "non_inferiority": self.iqm_difference,
+                "slope": self.slope}[h.test]  # fmt: skip
+
     def test(self, h: Hypothesis) -> dict[str, Any]:
         """One hypothesis's statistic, interval, per-robot results and verdict, by its test."""
         if h.test == "graph":
@@ -418,10 +426,10 @@ class Study:
                 "spearman": {m: self.spearman(m, h.b) for m in (h.a, *h.secondary)},
                 "verdict": verdict(lo, hi, h.bound),
             }
-        envs = self._robots(h, h.a, h.b)
+        envs = self._pair_robots(h)
         if not envs:
             return {"verdict": "inconclusive", "envs": []}
-        fn = self.improvement if h.test == "improvement" else self.iqm_difference
+        fn = self._pair_test(h)
         pt, lo, hi = fn(h.a, h.b, envs)
         per = {e: fn(h.a, h.b, [e]) for e in envs}
         return {

@@ -197,12 +197,11 @@ def graph_diagnostics(
         return {"analysable": False, "returns_max_rel_diff": worst}
     labels = segment(steps, steps.robot).astype(str)
     out: dict[str, Any] = {"analysable": True, "returns_max_rel_diff": worst}
-    if keep_episodes > 0:
-        rows = rows_of(steps.doi, labels, steps.episode, episodes=keep_episodes)
-        out.update(diagnostics_of_rows(rows.doi, rows.posture, rows.episode, seed=seed))
-        out["rows"] = rows
-        return out
-    out.update(diagnostics_of_rows(steps.doi, labels, steps.episode, seed=seed))
+    doi, episode = steps.doi, steps.episode
+    if keep_episodes > 0:  # the diagnostics of exactly the rows kept
+        out["rows"] = rows = rows_of(doi, labels, episode, episodes=keep_episodes)
+        doi, labels, episode = rows.doi, rows.posture, rows.episode
+    out.update(diagnostics_of_rows(doi, labels, episode, seed=seed))
     return out
 
 
